@@ -1,0 +1,2 @@
+//! Wire format (issue 2, in progress).
+#![no_std]
