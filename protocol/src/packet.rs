@@ -22,6 +22,11 @@ impl SensorId {
         }
     }
 
+    /// The id in the low four bits of `byte` (the header's id nibble).
+    pub const fn from_nibble(byte: u8) -> SensorId {
+        SensorId(byte & 0x0F)
+    }
+
     /// The id as a number, 0..=15.
     pub const fn get(self) -> u8 {
         self.0
