@@ -48,6 +48,8 @@ pub struct DecoderStats {
     pub frames_accepted: u64,
     /// Bytes of rejected frames, delimiters included.
     pub bytes_discarded: u64,
+    /// 0x00 bytes with no frame before them (idle fill or a flush before the first frame).
+    pub idle_bytes: u64,
     /// Frames rejected for a CRC mismatch.
     pub crc_errors: u64,
     /// Frames rejected for bad COBS stuffing.
@@ -123,6 +125,7 @@ impl Decoder {
                 bytes_received: 0,
                 frames_accepted: 0,
                 bytes_discarded: 0,
+                idle_bytes: 0,
                 crc_errors: 0,
                 cobs_errors: 0,
                 oversize_frames: 0,
@@ -300,7 +303,8 @@ impl Iterator for Feed<'_, '_> {
                 // The common case: a whole frame inside this chunk, decoded where it lies.
                 Some(_) if fresh => {
                     if body.is_empty() {
-                        continue; // idle 0x00 between frames
+                        d.stats.idle_bytes += 1;
+                        continue;
                     }
                     return Some(d.complete(FrameSource::Slice(body)));
                 }
