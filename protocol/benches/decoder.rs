@@ -1,4 +1,5 @@
 //! Decoder throughput on a 1M-frame garment stream (nine sensors, 60 Hz, compass every 6th
+#![allow(missing_docs)] // criterion_group! generates undocumented items
 //! packet), fed in 4 KiB chunks as a serial reader would. Target: ≥ 200 MB/s on one core.
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
