@@ -513,13 +513,6 @@ pub fn parse_raw(raw: &[u8]) -> Result<Packet, FrameError> {
                     version: announce.protocol_version,
                 });
             }
-            if !rest.is_empty() {
-                return Err(FrameError::TooLong {
-                    kind,
-                    len: raw.len(),
-                    expected: raw.len() - rest.len(),
-                });
-            }
             if announce.vref_a > GYRO_MAX || announce.vref_b > GYRO_MAX {
                 return Err(FrameError::InvalidField {
                     field: "announce.vref",

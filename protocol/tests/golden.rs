@@ -215,3 +215,17 @@ fn hand_packing_beats_postcard_for_samples() {
     );
     assert!(share > 0.95);
 }
+
+#[test]
+fn announce_with_appended_fields_is_accepted() {
+    // SPEC.md: the announce may grow at its end within a version.
+    let mut buf = [0u8; MAX_FRAME_LEN];
+    let frame = encode(&example_announce(), &mut buf).unwrap();
+    let mut raw = [0u8; MAX_FRAME_LEN];
+    let n = cobs::decode(&frame[..frame.len() - 1], &mut raw).unwrap();
+    let mut longer = raw[..n - CRC_LEN].to_vec();
+    longer.push(0x07);
+    let crc = crc::crc16(&longer);
+    longer.extend_from_slice(&crc.to_be_bytes());
+    assert_eq!(parse_raw(&longer), Ok(example_announce()));
+}
