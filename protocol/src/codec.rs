@@ -502,8 +502,10 @@ pub fn parse_raw(raw: &[u8]) -> Result<Packet, FrameError> {
             }))
         }
         PacketKind::Announce => {
-            let (announce, rest): (Announce, &[u8]) =
-                postcard::take_from_bytes(payload).map_err(|_| match payload.first() {
+            // Trailing bytes are fields a newer firmware of this version appended (SPEC.md,
+            // stability promise): the CRC vouches for them, this decoder does not need them.
+            let (announce, _appended): (Announce, &[u8]) = postcard::take_from_bytes(payload)
+                .map_err(|_| match payload.first() {
                     // The version is the first field: name it even if the rest won't parse.
                     Some(&v) if v != PROTOCOL_VERSION => FrameError::UnknownVersion { version: v },
                     _ => FrameError::InvalidField { field: "announce" },
