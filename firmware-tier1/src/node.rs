@@ -802,3 +802,6 @@ pub fn next_orientation(current: Orientation, h: &Heading) -> Orientation {
         other => other,
     }
 }
+
+#[cfg(test)]
+mod tests;
