@@ -8,8 +8,8 @@
 //!
 //! Frame switching follows the Tier-1 firmware's rule (thesis sec. 4.4): the next reading is
 //! taken in "upright front" once the limb's pitch exceeds 60° in magnitude. To avoid chattering
-//! around 60° it switches back to level only when |pitch| drops below 55° (5° hysteresis;
-//! both thresholds configurable). The decision uses the limb pitch of the reading just taken
+//! around 60° it switches back to level only when |pitch| drops below 50° (10° hysteresis, the
+//! same as `firmware-tier1`'s `LEVEL_BELOW_DECIDEG`; both thresholds configurable). The decision uses the limb pitch of the reading just taken
 //! (`atan2(a_x, √(a_y² + a_z²))` from the same accelerometer sample), so like the real firmware
 //! the new frame applies from the *next* reading.
 
@@ -39,7 +39,7 @@ impl Default for CompassEmulatorConfig {
         CompassEmulatorConfig {
             rate_hz: 10.0,
             enter_upright_deg: 60.0,
-            exit_upright_deg: 55.0,
+            exit_upright_deg: 50.0,
             switch_frames: true,
         }
     }
@@ -236,14 +236,14 @@ mod tests {
             }
         }
         assert_eq!(readings, 40, "10 Hz over 4 s at 60 Hz");
-        // Upright front only after a reading above 60°, level again only after one below 55°.
+        // Upright front only after a reading above 60°, level again only after one below 50°.
         for w in frames.windows(2) {
             let ((p0, f0), (_, f1)) = (w[0], w[1]);
             if f0 == CompassFrame::Level && f1 == CompassFrame::UprightFront {
                 assert!(p0 > 60.0);
             }
             if f0 == CompassFrame::UprightFront && f1 == CompassFrame::Level {
-                assert!(p0 < 55.0);
+                assert!(p0 < 50.0);
             }
         }
         assert!(frames.iter().any(|(_, f)| *f == CompassFrame::UprightFront));

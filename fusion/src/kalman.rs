@@ -39,9 +39,11 @@ pub struct KalmanConfig {
 }
 
 impl KalmanConfig {
-    /// The default, chosen by the measured sweep in `tests/kalman_sweep.rs` (the R/Q with the
-    /// smallest RMS limb-vector error on its simulated yardstick motion, rounded): R/Q = 1,
-    /// steady-state gain 0.62.
+    /// The default, chosen by the measured sweep `kalman_default_sweep` in `tests/kalman.rs`:
+    /// R/Q over {0.01, 0.1, 0.3, 1, 3, 10, 30, 100} on a simulated yardstick motion (30 s at
+    /// 60 Hz, 10 Hz compass, 3 seeds), minimising the RMS limb-vector error angle. R/Q = 1
+    /// (steady-state gain 0.618) gave 1.598° against 1.672° without the filter and 6.68° at
+    /// R/Q = 100. Q = 1e−4 rad² only sets the scale; P₀ = 1 rad² trusts the first reading.
     pub const DEFAULT: KalmanConfig = KalmanConfig {
         q: 1e-4,
         r: 1e-4,

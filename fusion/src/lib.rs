@@ -21,6 +21,10 @@
 //! - [`compass`]: the HMC6343's tilt compensation, frame maps, compass words.
 //! - [`emulate`]: an emulated HMC6343 from accel + mag, for sources without the part (BROAD).
 //! - [`angles`]: heading/pitch/roll ↔ quaternions, frame conversion, the limb vector.
+//! - [`calibration`]: accelerometer 6/9-parameter fits, gyro zero rates and z combination,
+//!   compass misalignment and hard-iron procedure, per-sensor calibration files (`std`).
+//! - [`body`]: the nine-segment stick figure of sec. 4.8.
+//! - [`metrics`]: the thesis' error angle; BROAD's total/heading/inclination errors.
 //!
 //! # Precision
 //! The filter state and every per-sample computation are `f32`: the inputs are quantised to
@@ -32,11 +36,14 @@
 #![cfg_attr(not(feature = "std"), no_std)]
 
 pub mod angles;
+pub mod body;
+pub mod calibration;
 pub mod compass;
 pub mod emulate;
 pub mod estimator;
 pub mod kalman;
 pub mod kinematics;
+pub mod metrics;
 pub mod thesis;
 
 pub use compass::HeadingPitchRoll;
