@@ -3,7 +3,8 @@
 //!
 //! - [`adxl345`], [`hmc6343`], [`lpr530al`]: the board's devices, one driver each;
 //! - [`adc`]: the converter trait the analog gyros are read through;
-//! - [`node`]: the tick loop that turns readings into packets on the Tier-2 link.
+//! - [`node`]: the tick loop that turns readings into packets on the Tier-2 link;
+//! - [`time`]: the clock trait its tick budget reads.
 #![cfg_attr(not(any(feature = "std", test)), no_std)]
 
 pub mod adc;
@@ -11,5 +12,6 @@ pub mod adxl345;
 pub mod hmc6343;
 pub mod lpr530al;
 pub mod node;
+pub mod time;
 
 pub use node::{Node, NodeConfig, SampleRate};

@@ -8,10 +8,11 @@
 //! - device work is fixed: one ADXL345 burst, ten conversions, on compass ticks one HMC6343
 //!   post (1 ms) — or, for a compass being recovered, its 10 ms presence check instead;
 //! - arbitration losses on the link are retried after a randomised, growing backoff
-//!   ([`Backoff`]) only while the estimated time spent in the tick (delays issued, bytes
-//!   moved at the configured bus speeds) plus the next wait and transfer stays inside
-//!   [`Backoff::budget_percent`] of the period; otherwise the packet is dropped, its sequence
-//!   number is not reused, and the daemon counts the gap.
+//!   ([`Backoff`]) only while the time spent in the tick so far (read from the board's
+//!   [`Clock`]: it includes waits for a busy bus, which no estimate could know) plus the next
+//!   wait and a worst-case transfer stays inside [`Backoff::budget_percent`] of the period;
+//!   otherwise the packet is dropped, its sequence number is not reused, and the daemon counts
+//!   the gap.
 //!
 //! ## Compass frame switching
 //! The thesis reads the compass level and switches to upright front when |pitch| > 60° (sec.
@@ -41,6 +42,7 @@ use crate::adc::GyroAdc;
 use crate::adxl345::{self, Adxl345};
 use crate::hmc6343::{self, Heading, Hmc6343, Orientation};
 use crate::lpr530al::{self, Chip, ChipReading, GyroConfig, Lpr530alPair, OutputSelect};
+use crate::time::Clock;
 
 /// Switch to upright front above this |pitch|, tenths of a degree (thesis sec. 3.1.3).
 pub const UPRIGHT_ABOVE_DECIDEG: i16 = 600;
@@ -91,8 +93,11 @@ pub struct Backoff {
     /// Attempts per packet at most.
     pub max_attempts: u8,
     /// Share of the tick period the whole tick may use, percent; the rest is margin for the
-    /// board's timer and the work the estimate does not see.
+    /// board's timer interrupt latency and the loop around `tick`.
     pub budget_percent: u8,
+    /// Time one frame may need on the link, µs: a full frame (23 bytes) at 100 kHz is 2.2 ms.
+    /// A retry is only started if this much time is left in the budget after its wait.
+    pub frame_time_us: u32,
 }
 
 impl Default for Backoff {
@@ -102,6 +107,7 @@ impl Default for Backoff {
             max_exponent: 4,
             max_attempts: 12,
             budget_percent: 75,
+            frame_time_us: 2_500,
         }
     }
 }
@@ -128,22 +134,17 @@ pub struct NodeConfig {
     pub compass: hmc6343::Config,
     /// Gyro settings.
     pub gyro: GyroConfig,
-    /// Local (sensor) bus clock, Hz: for the tick-time estimate.
-    pub local_bus_hz: u32,
-    /// Tier-2 link clock, Hz: for the tick-time estimate.
-    pub link_bus_hz: u32,
-    /// Time one gyro conversion takes on this board, µs: for the tick-time estimate.
-    pub adc_conversion_us: u32,
     /// Retry policy on the link.
     pub backoff: Backoff,
 }
 
-/// The bridge's default 7-bit address on the Tier-2 link.
-pub const DEFAULT_BRIDGE_ADDRESS: u8 = 0x48;
+/// The bridge's default 7-bit address on the Tier-2 link (the thesis does not give the Gumstix
+/// converter's; `sim-bus` uses the same).
+pub const DEFAULT_BRIDGE_ADDRESS: u8 = 0x42;
 
 impl NodeConfig {
     /// The garment's settings for board `sensor`: 60 Hz, compass every 6th packet (10 Hz),
-    /// an announce every 10 s, 400 kHz buses.
+    /// an announce every 10 s.
     pub const fn garment(sensor: SensorId) -> NodeConfig {
         NodeConfig {
             sensor,
@@ -165,14 +166,12 @@ impl NodeConfig {
                 select: OutputSelect::Amplified4xWith1xFallback,
                 adc_reference_mv: 3300,
             },
-            local_bus_hz: 400_000,
-            link_bus_hz: 400_000,
-            adc_conversion_us: 20,
             backoff: Backoff {
                 slot_us: 400,
                 max_exponent: 4,
                 max_attempts: 12,
                 budget_percent: 75,
+                frame_time_us: 2_500,
             },
         }
     }
@@ -188,9 +187,6 @@ impl NodeConfig {
         }
         if self.bridge_address > 0x7F || self.accel_address > 0x7F {
             return Err(ConfigError::BadAddress);
-        }
-        if self.local_bus_hz == 0 || self.link_bus_hz == 0 {
-            return Err(ConfigError::ZeroBusSpeed);
         }
         if self.backoff.max_attempts == 0 || self.backoff.budget_percent > 100 {
             return Err(ConfigError::BadBackoff);
@@ -211,8 +207,6 @@ pub enum ConfigError {
     },
     /// An I²C address does not fit 7 bits.
     BadAddress,
-    /// A bus speed of 0 Hz.
-    ZeroBusSpeed,
     /// No attempts allowed, or a budget over 100 %.
     BadBackoff,
 }
@@ -258,7 +252,7 @@ pub struct TickReport {
     pub compass_frame: CompassFrame,
     /// Saturation bits in the packet.
     pub saturation: Saturation,
-    /// Estimated time the tick took, µs.
+    /// Time the tick took, µs (by the board's clock).
     pub busy_us: u32,
 }
 
@@ -283,32 +277,8 @@ pub struct NodeStats {
     pub recoveries: u32,
     /// Compass frame changes.
     pub frame_switches: u32,
-    /// Largest estimated tick time, µs.
+    /// Longest tick, µs.
     pub max_busy_us: u32,
-}
-
-/// A [`DelayNs`] that passes delays on and adds them up: the drivers' waits count against the
-/// tick's time budget without the node needing a clock.
-struct CountingDelay<'a, D> {
-    inner: &'a mut D,
-    spent_ns: &'a mut u64,
-}
-
-impl<D: DelayNs> DelayNs for CountingDelay<'_, D> {
-    fn delay_ns(&mut self, ns: u32) {
-        self.inner.delay_ns(ns);
-        *self.spent_ns += u64::from(ns);
-    }
-
-    fn delay_us(&mut self, us: u32) {
-        self.inner.delay_us(us);
-        *self.spent_ns += u64::from(us) * 1_000;
-    }
-
-    fn delay_ms(&mut self, ms: u32) {
-        self.inner.delay_ms(ms);
-        *self.spent_ns += u64::from(ms) * 1_000_000;
-    }
 }
 
 /// xorshift32: the backoff's random source, seeded from the sensor id so the nine boards'
@@ -340,17 +310,21 @@ struct Readings {
     compass: CompassWords,
 }
 
-/// One Tier-1 board: its three drivers, the Tier-2 link and a delay.
+/// One Tier-1 board: its three drivers, the Tier-2 link, a delay and a clock.
 ///
 /// `AI` and `CI` are the accelerometer's and the compass's handles on the local bus (two
-/// `embedded-hal-bus` devices on one bus, or two buses); `L` is the Tier-2 link.
-pub struct Node<AI, CI, G, L, D> {
+/// `embedded-hal-bus` devices on one bus, or two buses); `L` is the Tier-2 link; `T` tells
+/// the time, for the tick's budget.
+pub struct Node<AI, CI, G, L, D, T> {
     config: NodeConfig,
     accel: Adxl345<AI>,
     compass: Hmc6343<CI>,
     gyros: Lpr530alPair<G>,
     link: L,
     delay: D,
+    clock: T,
+    /// Clock reading at the start of the current tick.
+    tick_start_us: u32,
     started: bool,
     /// Data packets built since boot; its low byte is the sequence number.
     count: u32,
@@ -362,23 +336,19 @@ pub struct Node<AI, CI, G, L, D> {
     stats: NodeStats,
 }
 
-/// Time to move `bytes` bytes (address bytes included) over I²C at `hz`: 9 clocks a byte.
-const fn transfer_us(bytes: u32, hz: u32) -> u32 {
-    bytes * 9 * 1_000_000 / hz + 1
-}
-
 /// Clamp into the 13-bit accelerometer slot: a corrupted read must not stop the packet.
 fn clamp_accel(v: i16) -> i16 {
     v.clamp(-4096, 4095)
 }
 
-impl<AI, CI, G, L, D> Node<AI, CI, G, L, D>
+impl<AI, CI, G, L, D, T> Node<AI, CI, G, L, D, T>
 where
     AI: I2c,
     CI: I2c,
     G: GyroAdc,
     L: I2c,
     D: DelayNs,
+    T: Clock,
 {
     /// A node over these buses. Nothing is sent until the first [`Node::tick`] (or
     /// [`Node::start`]).
@@ -389,6 +359,7 @@ where
         adc: G,
         link: L,
         delay: D,
+        clock: T,
     ) -> Result<Self, ConfigError> {
         config.validate()?;
         Ok(Node {
@@ -397,6 +368,8 @@ where
             gyros: Lpr530alPair::new(adc, config.gyro),
             link,
             delay,
+            clock,
+            tick_start_us: 0,
             started: false,
             count: 0,
             faults: Faults::default(),
@@ -433,14 +406,15 @@ where
         &self.link
     }
 
-    /// Take the node apart: accelerometer bus, compass bus, ADC, link, delay.
-    pub fn release(self) -> (AI, CI, G, L, D) {
+    /// Take the node apart: accelerometer bus, compass bus, ADC, link, delay, clock.
+    pub fn release(self) -> (AI, CI, G, L, D, T) {
         (
             self.accel.release(),
             self.compass.release(),
             self.gyros.release(),
             self.link,
             self.delay,
+            self.clock,
         )
     }
 
@@ -449,13 +423,8 @@ where
     /// `tick` if the board did not; may take longer than a tick (the compass EEPROM check).
     pub fn start(&mut self) -> Delivery {
         self.started = true;
-        let mut spent_ns = 0u64;
-        let mut delay = CountingDelay {
-            inner: &mut self.delay,
-            spent_ns: &mut spent_ns,
-        };
         self.faults.accel = self.accel.init().is_err();
-        self.faults.compass = self.compass.init(&mut delay).is_err();
+        self.faults.compass = self.compass.init(&mut self.delay).is_err();
         if self.faults.accel {
             self.stats.device_faults += 1;
         }
@@ -463,33 +432,29 @@ where
             self.stats.device_faults += 1;
         }
         self.read_gyros();
-        // Boot has no tick to stay inside: the announce gets a whole period.
-        self.send_announce(self.config.sample_rate.period_us()).0
+        // Boot has no tick to stay inside: the announce gets a budget of its own.
+        self.tick_start_us = self.clock.now_us();
+        self.send_announce()
     }
 
-    /// One tick: read, build, send. Call once per [`SampleRate::period_us`].
+    /// One tick: read, build, send. Call once per [`SampleRate::period_us`], right after the
+    /// board's timer fires.
     pub fn tick(&mut self) -> TickReport {
         let boot_announce = if self.started {
             None
         } else {
             Some(self.start())
         };
-        let mut busy_us = 0u32;
+        self.tick_start_us = self.clock.now_us();
 
         // Accelerometer: re-initialise first if it was lost.
-        let (local, link_hz) = (self.config.local_bus_hz, self.config.link_bus_hz);
-        if self.faults.accel {
-            busy_us += transfer_us(4 + 4 * 3, local);
-            if self.accel.init().is_ok() {
-                self.stats.recoveries += 1;
-                self.faults.accel = false;
-            }
+        if self.faults.accel && self.accel.init().is_ok() {
+            self.stats.recoveries += 1;
+            self.faults.accel = false;
         }
         if !self.faults.accel {
-            busy_us += transfer_us(9, local);
             match self.accel.read_raw() {
                 Ok(raw) => {
-                    self.faults.accel = false;
                     self.readings.accel = AccelCounts {
                         x: clamp_accel(raw.x),
                         y: clamp_accel(raw.y),
@@ -500,15 +465,12 @@ where
             }
         }
 
-        busy_us += 10 * self.config.adc_conversion_us;
         self.read_gyros();
 
         let full = self.count % u32::from(self.config.compass_every) == 0;
         let words_frame = self.compass_frame();
         if full {
-            let mut spent_ns = 0u64;
-            self.read_compass(&mut spent_ns);
-            busy_us += (spent_ns / 1_000) as u32 + transfer_us(2 + 7, local);
+            self.read_compass();
         }
 
         // The announce goes first so its `seq` names the data packet that follows.
@@ -516,10 +478,7 @@ where
         let announce = if boot_announce.is_some() {
             boot_announce
         } else if announce_every != 0 && self.count % announce_every == 0 && self.count != 0 {
-            let budget_left = self.budget_us().saturating_sub(busy_us);
-            let (delivery, used) = self.send_announce(budget_left);
-            busy_us += used;
-            Some(delivery)
+            Some(self.send_announce())
         } else {
             None
         };
@@ -558,15 +517,14 @@ where
                 gyro: self.gyro_counts(),
             })
         };
-        let budget_left = self.budget_us().saturating_sub(busy_us);
-        let (delivery, used) = self.send_packet(&packet, budget_left, link_hz);
-        busy_us += used;
+        let delivery = self.send_packet(&packet);
 
         self.count = self.count.wrapping_add(1);
         self.stats.data_packets = self.stats.data_packets.wrapping_add(1);
         if delivery.sent() {
             self.stats.delivered += 1;
         }
+        let busy_us = self.elapsed_us();
         self.stats.max_busy_us = self.stats.max_busy_us.max(busy_us);
         TickReport {
             seq: header.seq,
@@ -578,6 +536,11 @@ where
             saturation: header.saturation,
             busy_us,
         }
+    }
+
+    /// Microseconds since the tick started (the clock wraps; the difference does not care).
+    fn elapsed_us(&mut self) -> u32 {
+        self.clock.now_us().wrapping_sub(self.tick_start_us)
     }
 
     fn budget_us(&self) -> u32 {
@@ -619,21 +582,18 @@ where
 
     /// Compass tick: recover the part if it was lost, post heading, then decide the frame
     /// for the following readings.
-    fn read_compass(&mut self, spent_ns: &mut u64) {
-        let mut delay = CountingDelay {
-            inner: &mut self.delay,
-            spent_ns,
-        };
+    fn read_compass(&mut self) {
+        let delay = &mut self.delay;
         if self.faults.compass {
             // Only the presence check and the orientation: the rate lives in EEPROM and was
             // made sure of at boot, and a full init would not fit the tick.
-            if self.compass.recover(&mut delay).is_err() {
+            if self.compass.recover(delay).is_err() {
                 return;
             }
             self.stats.recoveries += 1;
             self.faults.compass = false;
         }
-        let heading = match self.compass.read_heading(&mut delay) {
+        let heading = match self.compass.read_heading(delay) {
             Ok(h) => h,
             Err(_) => {
                 self.stats.device_faults += 1;
@@ -649,7 +609,7 @@ where
         let current = self.compass.orientation();
         let wanted = next_orientation(current, &heading);
         if wanted != current {
-            if self.compass.set_orientation(wanted, &mut delay).is_ok() {
+            if self.compass.set_orientation(wanted, delay).is_ok() {
                 self.stats.frame_switches += 1;
             } else {
                 self.stats.device_faults += 1;
@@ -712,19 +672,18 @@ where
         })
     }
 
-    /// Send an announce within `budget_us`; returns its fate and the time used.
-    fn send_announce(&mut self, budget_us: u32) -> (Delivery, u32) {
+    /// Send an announce inside the current tick's budget.
+    fn send_announce(&mut self) -> Delivery {
         let packet = self.announce_packet();
-        let link_hz = self.config.link_bus_hz;
-        let (delivery, used) = self.send_packet(&packet, budget_us, link_hz);
+        let delivery = self.send_packet(&packet);
         if delivery.sent() {
             self.stats.announces += 1;
         }
-        (delivery, used)
+        delivery
     }
 
-    /// Encode and write one frame, retrying arbitration losses within `budget_us`.
-    fn send_packet(&mut self, packet: &Packet, budget_us: u32, link_hz: u32) -> (Delivery, u32) {
+    /// Encode and write one frame, retrying arbitration losses inside the tick's budget.
+    fn send_packet(&mut self, packet: &Packet) -> Delivery {
         let mut buf = [0u8; MAX_FRAME_LEN];
         let frame = match protocol::encode(packet, &mut buf) {
             Ok(f) => f,
@@ -732,34 +691,34 @@ where
             // did, the packet is lost like one the bridge refused, and the node carries on.
             Err(_) => {
                 self.stats.dropped_link_error += 1;
-                return (Delivery::LinkError(ErrorKind::Other), 0);
+                return Delivery::LinkError(ErrorKind::Other);
             }
         };
-        let cost = transfer_us(frame.len() as u32 + 1, link_hz);
         let backoff = self.config.backoff;
-        let mut used = 0u32;
+        let budget = self.budget_us();
         let mut attempts = 0u8;
         loop {
             attempts += 1;
-            used += cost;
             match self.link.write(self.config.bridge_address, frame) {
-                Ok(()) => return (Delivery::Sent { attempts }, used),
+                Ok(()) => return Delivery::Sent { attempts },
                 Err(e) if e.kind() == ErrorKind::ArbitrationLoss => {
                     let exponent = u32::from(attempts.min(backoff.max_exponent));
                     let slots = 1 + self.jitter.next() % (1u32 << exponent);
                     let wait = slots * backoff.slot_us;
-                    let out_of_time = used.saturating_add(wait).saturating_add(cost) > budget_us;
-                    if attempts >= backoff.max_attempts || out_of_time {
+                    let finish = self
+                        .elapsed_us()
+                        .saturating_add(wait)
+                        .saturating_add(backoff.frame_time_us);
+                    if attempts >= backoff.max_attempts || finish > budget {
                         self.stats.dropped_out_of_time += 1;
-                        return (Delivery::OutOfTime { attempts }, used);
+                        return Delivery::OutOfTime { attempts };
                     }
                     self.stats.retries += 1;
                     self.delay.delay_us(wait);
-                    used += wait;
                 }
                 Err(e) => {
                     self.stats.dropped_link_error += 1;
-                    return (Delivery::LinkError(e.kind()), used);
+                    return Delivery::LinkError(e.kind());
                 }
             }
         }

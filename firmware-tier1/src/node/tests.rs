@@ -6,7 +6,9 @@ use super::*;
 use crate::adc::GyroChannel;
 use embedded_hal::i2c::{ErrorType, NoAcknowledgeSource, Operation};
 use embedded_hal_mock::eh1::i2c::{Mock, Transaction as T};
+use std::cell::Cell;
 use std::collections::VecDeque;
+use std::rc::Rc;
 
 const ACC: u8 = 0x53;
 const CMP: u8 = 0x19;
@@ -62,17 +64,29 @@ impl I2c for FakeLink {
     }
 }
 
-/// Sums the delays it is asked for.
+/// Sums the delays it is asked for and lets that much time pass on `now_ns` (the mocks' bus
+/// transfers take no time).
 #[derive(Default)]
 struct TallyDelay {
     total_ns: u64,
     calls: Vec<u64>,
+    now_ns: Rc<Cell<u64>>,
 }
 
 impl DelayNs for TallyDelay {
     fn delay_ns(&mut self, ns: u32) {
         self.total_ns += u64::from(ns);
         self.calls.push(u64::from(ns));
+        self.now_ns.set(self.now_ns.get() + u64::from(ns));
+    }
+}
+
+/// The clock the delay advances.
+struct FakeClock(Rc<Cell<u64>>);
+
+impl Clock for FakeClock {
+    fn now_us(&mut self) -> u32 {
+        (self.0.get() / 1_000) as u32
     }
 }
 
@@ -109,9 +123,11 @@ fn heading(h: u16, p: i16, r: i16) -> [T; 2] {
     ]
 }
 
-type TestNode = Node<Mock, Mock, FlatAdc, FakeLink, TallyDelay>;
+type TestNode = Node<Mock, Mock, FlatAdc, FakeLink, TallyDelay, FakeClock>;
 
 fn node(config: NodeConfig, accel: &[T], compass: &[T]) -> TestNode {
+    let delay = TallyDelay::default();
+    let clock = FakeClock(delay.now_ns.clone());
     Node::new(
         config,
         Mock::new(accel),
@@ -121,7 +137,8 @@ fn node(config: NodeConfig, accel: &[T], compass: &[T]) -> TestNode {
             fail_chip_a: false,
         },
         FakeLink::default(),
-        TallyDelay::default(),
+        delay,
+        clock,
     )
     .unwrap()
 }
@@ -143,7 +160,7 @@ fn decoded(node: &TestNode) -> Vec<Packet> {
 }
 
 fn finish(node: TestNode) {
-    let (mut a, mut c, _, _, _) = node.release();
+    let (mut a, mut c, _, _, _, _) = node.release();
     a.done();
     c.done();
 }

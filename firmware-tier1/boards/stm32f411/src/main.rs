@@ -8,8 +8,9 @@
 //! - ADC1 on the ten LPR530AL outputs (PA0–PA7, PB0, PB1), 10-bit like the thesis' PIC18 so the
 //!   counts need no scaling;
 //! - TIM2 paces the ticks (thesis sec. 4.1: a timer sets the 30/60 Hz packet rate), SysTick
-//!   serves the drivers' delays and the link backoff, the independent watchdog resets the MCU
-//!   if a tick ever hangs (the HAL's I²C waits have no timeout on a bus held low).
+//!   serves the drivers' delays and the link backoff, the DWT cycle counter is the node's clock
+//!   for its tick budget, and the independent watchdog resets the MCU if a tick ever hangs (the
+//!   HAL's I²C waits have no timeout on a bus held low).
 //!
 //! The board's id comes from `TIER1_SENSOR_ID` at build time (0..=15, default 0). See README.md
 //! for the pin map and wiring.
@@ -22,6 +23,7 @@ use core::convert::Infallible;
 use cortex_m_rt::entry;
 use embedded_hal_bus::i2c::RefCellDevice;
 use firmware_tier1::adc::{GyroAdc, GyroChannel};
+use firmware_tier1::time::Clock;
 use firmware_tier1::{Node, NodeConfig};
 use panic_halt as _;
 use protocol::SensorId;
@@ -100,6 +102,36 @@ impl GyroAdc for BoardAdc {
     }
 }
 
+/// Core clock in MHz (set in `main`).
+const SYSCLK_MHZ: u32 = 84;
+
+/// The DWT cycle counter as the node's microsecond clock. CYCCNT wraps every 51 s at 84 MHz;
+/// the node reads it at least once per tick, so accumulating the wrapped differences is exact.
+struct CycleClock {
+    last: u32,
+    cycles: u64,
+}
+
+impl CycleClock {
+    fn new(mut dcb: cortex_m::peripheral::DCB, mut dwt: cortex_m::peripheral::DWT) -> CycleClock {
+        dcb.enable_trace();
+        dwt.enable_cycle_counter();
+        CycleClock {
+            last: cortex_m::peripheral::DWT::cycle_count(),
+            cycles: 0,
+        }
+    }
+}
+
+impl Clock for CycleClock {
+    fn now_us(&mut self) -> u32 {
+        let now = cortex_m::peripheral::DWT::cycle_count();
+        self.cycles += u64::from(now.wrapping_sub(self.last));
+        self.last = now;
+        (self.cycles / u64::from(SYSCLK_MHZ)) as u32
+    }
+}
+
 #[entry]
 fn main() -> ! {
     // Both `take`s succeed exactly once, at reset; there is nothing to fall back to otherwise.
@@ -108,9 +140,11 @@ fn main() -> ! {
     };
 
     // 25 MHz crystal on the Black Pill; 84 MHz core, APB1 42 MHz (I²C needs ≤ 50 MHz).
-    let mut rcc = dp
-        .RCC
-        .freeze(Config::hse(25.MHz()).sysclk(84.MHz()).pclk1(42.MHz()));
+    let mut rcc = dp.RCC.freeze(
+        Config::hse(25.MHz())
+            .sysclk(SYSCLK_MHZ.MHz())
+            .pclk1(42.MHz()),
+    );
 
     let mut watchdog = IndependentWatchdog::new(dp.IWDG);
     // Boot includes the HMC6343's 500 ms reset when its rate EEPROM is rewritten.
@@ -159,13 +193,12 @@ fn main() -> ! {
     };
 
     let delay = cp.SYST.delay(&rcc.clocks);
+    let clock = CycleClock::new(cp.DCB, cp.DWT);
 
     let Some(id) = SensorId::new(SENSOR_ID) else {
         unreachable!("parse_sensor_id keeps it below 16");
     };
-    let mut config = NodeConfig::garment(id);
-    // 10 conversions of 112 + 12 ADC cycles at 21 MHz (ADC prescaler /4 of APB2 84 MHz).
-    config.adc_conversion_us = 6;
+    let config = NodeConfig::garment(id);
     let Ok(mut node) = Node::new(
         config,
         RefCellDevice::new(&sensors),
@@ -173,6 +206,7 @@ fn main() -> ! {
         adc,
         link,
         delay,
+        clock,
     ) else {
         panic!("garment configuration refused");
     };
