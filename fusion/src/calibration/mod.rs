@@ -9,6 +9,7 @@ mod accel;
 mod compass;
 mod gyro;
 mod lm;
+mod sensor;
 #[cfg(feature = "std")]
 mod set;
 
@@ -21,8 +22,9 @@ pub use gyro::{
     GyroCalibration, GyroError, ADC_COUNTS_PER_VOLT, SENSITIVITY_1X_V_PER_RAD_S,
     SENSITIVITY_4X_V_PER_RAD_S, ZERO_RATE_V,
 };
+pub use sensor::{PacketError, SensorCalibration};
 #[cfg(feature = "std")]
-pub use set::{CalibrationSet, SensorCalibration};
+pub use set::CalibrationSet;
 
 /// Why a calibration fit was refused.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -13,36 +13,9 @@
 
 use protocol::SensorId;
 use serde::{Deserialize, Serialize};
+use std::vec::Vec;
 
-use super::{AccelCalibration, CompassMisalignment, GyroCalibration};
-
-/// Everything calibrated about one Tier-1 board.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct SensorCalibration {
-    /// The board.
-    pub id: SensorId,
-    /// ADXL345.
-    #[serde(default)]
-    pub accel: AccelCalibration,
-    /// LPR530AL pair.
-    #[serde(default)]
-    pub gyro: GyroCalibration,
-    /// HMC6343 pitch/roll offset against the board.
-    #[serde(default)]
-    pub compass: CompassMisalignment,
-}
-
-impl SensorCalibration {
-    /// Datasheet values (calibration method A) for board `id`.
-    pub fn datasheet(id: SensorId) -> SensorCalibration {
-        SensorCalibration {
-            id,
-            accel: AccelCalibration::DATASHEET,
-            gyro: GyroCalibration::DATASHEET,
-            compass: CompassMisalignment::default(),
-        }
-    }
-}
+use super::SensorCalibration;
 
 /// Calibrations of a garment's boards. Serialises as an array of tables (`[[sensor]]` in TOML),
 /// kept sorted by id.
