@@ -1,3 +1,73 @@
-//! The simulated garment: register-level device models, the shared Tier-2 bus and bridge, and
-//! scripted motion with ground truth. Filled in by issue 3; nothing here works yet.
+//! The simulated garment: the test bench that stands in for the hardware (issue 3). Firmware
+//! drivers talk to it through `embedded-hal` 1.0 exactly as they would to real chips, and it
+//! knows the true motion, so every accuracy claim in the project can be measured.
+//!
+//! Conventions (frames, angles, units): `docs/frames.md`. Time: nanoseconds, per-board
+//! [`clock::SimClock`]s on a shared timebase.
+//!
+//! # Module map
+//! - [`adxl345`], [`lpr530al`], [`hmc6343`]: register/command-level device models with seeded,
+//!   datasheet-typical error models ([`adxl345::Adxl345ErrorSpec`] …) and [`fault::FaultKnobs`].
+//! - [`i2c`]: the board's sensor bus ([`i2c::SensorBus`], an `embedded_hal::i2c::I2c`),
+//!   bus-time accounting, [`i2c::SimI2cError`].
+//! - [`link`]: the shared multi-master Tier-2 bus ([`link::LinkBus`] per master), the
+//!   I²C-to-serial bridge's FIFO and UART, timestamped output ([`link::UartSink`]).
+//! - [`garment`]: [`Garment`] of N boards, [`NodeHandles`], the scheduler and [`SimNode`].
+//! - [`truth`], [`skeleton`], [`motions`]: exact kinematics, the nine-segment skeleton and the
+//!   scripted motions (thesis rigs of ch. 5 with [`motions::RigStep`]s, full-body sequences).
+//! - [`emitter`]: a stand-in node that reads the parts and emits frames (until the firmware's
+//!   `Node` plugs in).
+//! - [`math`], [`rng`], [`clock`]: f64 rotations, seeded PRNGs, simulated time.
+//!
+//! # Building a garment and running nodes
+//! ```
+//! use sim_bus::{Garment, GarmentConfig, SimNode};
+//! use sim_bus::motions::FullBodySequence;
+//! use sim_bus::emitter::FrameEmitter;
+//! use sim_bus::link::CountingSink;
+//!
+//! let g = Garment::new(FullBodySequence::default(), GarmentConfig::<9>::new(7));
+//! let bridge = g.link().config().bridge_address;
+//! let mut nodes = core::array::from_fn::<_, 9, _>(|i| {
+//!     let h = g.node(i).unwrap();
+//!     FrameEmitter::new(i as u8, h.sensor_bus, h.gyro_adc, h.link_bus, h.delay, bridge, 6)
+//! });
+//! let mut refs: [&mut dyn SimNode; 9] = nodes.each_mut().map(|n| n as &mut dyn SimNode);
+//! let mut out = CountingSink::default();
+//! g.run_until(2_000_000_000, &mut refs, &mut out); // 2 s of garment
+//! assert!(out.bytes > 0);
+//! ```
+//! The firmware's `Node` plugs in the same way, wrapped in a closure:
+//! `let mut n = || { let _ = node.tick(); };` — any `FnMut()` is a [`SimNode`].
+//!
+//! # The scheduler contract
+//! [`Garment::run_until`] calls node `k`'s `tick` at board `k`'s tick times
+//! (`phase + j·period`, period = 1/tick_hz with the board's seeded oscillator error, phase
+//! seeded within one period), with board `k`'s clock set to the tick time — or left where it
+//! is if the previous tick ran past it (counted as an overrun). Inside `tick` the node uses its
+//! [`NodeHandles`]; every transaction, conversion and delay advances its board's clock.
+//! Ticks never interleave: they run in order of tick time, ties by board index.
+//!
+//! # Measured figures
+//! See `sim-bus/README.md` (compass accuracy still / under acceleration, benchmark).
 #![cfg_attr(not(feature = "std"), no_std)]
+#![warn(missing_docs)]
+
+pub mod adxl345;
+pub mod clock;
+pub mod emitter;
+pub mod fault;
+pub mod garment;
+pub mod hmc6343;
+pub mod i2c;
+pub mod link;
+pub mod lpr530al;
+pub mod math;
+pub mod motions;
+pub mod rng;
+pub mod skeleton;
+pub mod truth;
+
+pub use garment::{
+    Board, BoardConfig, BoardFaults, Garment, GarmentConfig, NodeHandles, RunStats, SimNode,
+};
