@@ -1,2 +1,24 @@
-//! `tier2`: the Tier-2 daemon (filled in by issue 6).
-fn main() {}
+//! `tier2`: the Tier-2 daemon. A thin main: parse, set up logging, run, exit code.
+
+use std::process::ExitCode;
+
+use clap::Parser;
+use tier2_daemon::cli::Cli;
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let filter = tracing_subscriber::EnvFilter::try_new(&cli.log)
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_target(false)
+        .init();
+    match tier2_daemon::run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("tier2: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,103 @@
+//! The `tier2` command line. The command and flag names are the interface (issue 6): keep them.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+
+/// Tier-2 daemon of the e-textile motion-capture garment: serial frames in, orientations, a
+/// stick figure and an MCAP recording out.
+#[derive(Debug, Clone, PartialEq, Parser)]
+#[command(name = "tier2", version, about)]
+pub struct Cli {
+    /// Log filter (tracing's EnvFilter syntax), e.g. `info` or `tier2_daemon=debug`.
+    #[arg(long, global = true, default_value = "info")]
+    pub log: String,
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Clone, PartialEq, Subcommand)]
+pub enum Command {
+    /// Simulate the whole garment through the same pipeline and report accuracy against truth.
+    Simulate(SimulateArgs),
+    /// The live daemon: read one or more bridge serial ports.
+    Run(RunArgs),
+    /// Re-run a raw capture, or an MCAP recording's raw channel, through the pipeline.
+    Replay(ReplayArgs),
+    /// Print the frames of a raw capture (or stdin) and the decoder's counters.
+    Decode(DecodeArgs),
+}
+
+/// `tier2 simulate`.
+#[derive(Debug, Clone, PartialEq, Args)]
+pub struct SimulateArgs {
+    /// Simulated seconds.
+    #[arg(long, default_value_t = 60.0)]
+    pub duration: f64,
+    /// Seed of every random process in the simulation.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Motion script (see `--motion list`).
+    #[arg(long, default_value = "natural")]
+    pub motion: String,
+    /// Orientation filter.
+    #[arg(long)]
+    pub filter: Option<String>,
+    /// Recording to write.
+    #[arg(long, default_value = "suit.mcap")]
+    pub out: PathBuf,
+    /// Suit configuration (defaults to the built-in nine-sensor garment).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Print the summary as one JSON object on stdout instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `tier2 run`.
+#[derive(Debug, Clone, PartialEq, Args)]
+pub struct RunArgs {
+    /// Serial port of a bridge (repeat for a garment with several bridges).
+    #[arg(long = "port", required = true)]
+    pub ports: Vec<PathBuf>,
+    /// Baud rate (8N1).
+    #[arg(long, default_value_t = 115_200)]
+    pub baud: u32,
+    /// Suit configuration.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Recording to write (default: the config's recording.out).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Stop after this many seconds (default: run until SIGINT/SIGTERM).
+    #[arg(long)]
+    pub duration: Option<f64>,
+}
+
+/// `tier2 replay`.
+#[derive(Debug, Clone, PartialEq, Args)]
+pub struct ReplayArgs {
+    /// A raw capture (bridge bytes) or an MCAP recording made by tier2.
+    pub input: PathBuf,
+    /// Suit configuration.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Orientation filter (overrides the config).
+    #[arg(long)]
+    pub filter: Option<String>,
+    /// Recording to write.
+    #[arg(long, default_value = "replay.mcap")]
+    pub out: PathBuf,
+}
+
+/// `tier2 decode`.
+#[derive(Debug, Clone, PartialEq, Args)]
+pub struct DecodeArgs {
+    /// Raw capture file, or `-` for stdin.
+    pub input: String,
+    /// One JSON object per line instead of readable lines.
+    #[arg(long)]
+    pub json: bool,
+}

@@ -1,0 +1,6 @@
+//! One module per subcommand.
+
+pub mod decode;
+pub mod replay;
+pub mod run;
+pub mod simulate;

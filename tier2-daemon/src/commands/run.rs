@@ -1,0 +1,131 @@
+//! `tier2 run`: the live daemon. One reader thread per serial port feeds a bounded queue; the
+//! pipeline drains it, records, and redraws the status line. SIGINT/SIGTERM (or `--duration`)
+//! stop the readers, the queue is drained, the recording finished, and the exit is clean.
+
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::RecvTimeoutError;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use anyhow::Result;
+use tracing::info;
+
+use crate::cli::RunArgs;
+use crate::config::SuitConfig;
+use crate::pipeline::{Pipeline, PipelineCounters};
+use crate::record::{Recorder, RecordingSummary};
+use crate::source::{self, SourceEvent};
+use crate::status::StatusLine;
+
+/// What a finished run did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunSummary {
+    /// Pipeline counters.
+    pub counters: PipelineCounters,
+    /// The recording's contents.
+    pub recording: Option<RecordingSummary>,
+    /// Bytes dropped because the queue was full.
+    pub bytes_dropped: u64,
+    /// Port (re)opens, per port.
+    pub opens: Vec<u64>,
+}
+
+/// Run the live daemon until `shutdown` is set or `args.duration` passes.
+pub fn run(args: &RunArgs, shutdown: Arc<AtomicBool>) -> Result<RunSummary> {
+    let config = match &args.config {
+        Some(path) => SuitConfig::load(path)?,
+        None => SuitConfig::default(),
+    };
+    let out = args.out.clone().unwrap_or_else(|| config.recording.out.clone());
+    let recorder = Recorder::create(&out)?;
+    info!(out = %out.display(), ports = args.ports.len(), "recording");
+    let mut pipeline = Pipeline::new(config, args.ports.len(), Some(recorder));
+
+    let epoch = Instant::now();
+    let (tx, rx) = source::queue();
+    let reader_stop = Arc::new(AtomicBool::new(false));
+    let readers: Vec<_> = args
+        .ports
+        .iter()
+        .enumerate()
+        .map(|(i, path)| {
+            source::spawn_serial(
+                path.clone(),
+                args.baud,
+                i,
+                tx.clone(),
+                epoch,
+                reader_stop.clone(),
+            )
+        })
+        .collect();
+    drop(tx);
+
+    let deadline = args.duration.map(|s| epoch + Duration::from_secs_f64(s.max(0.0)));
+    let mut status = StatusLine::new();
+    let mut on_estimate = |_: &crate::tracker::Estimate| {};
+    loop {
+        let stop = shutdown.load(Ordering::Relaxed) || deadline.is_some_and(|d| Instant::now() >= d);
+        if stop {
+            break;
+        }
+        match rx.recv_timeout(Duration::from_millis(100)) {
+            Ok(SourceEvent::Data(chunk)) => pipeline.feed(&chunk, &mut on_estimate)?,
+            Ok(SourceEvent::Ended { .. }) => {}
+            Err(RecvTimeoutError::Timeout) => pipeline.tick_idle()?,
+            Err(RecvTimeoutError::Disconnected) => break,
+        }
+        pipeline.source_bytes_dropped = readers
+            .iter()
+            .map(|r| r.counters.bytes_dropped.load(Ordering::Relaxed))
+            .sum();
+        status.maybe_show(&pipeline);
+    }
+
+    // Drain: stop the readers, take what they had queued, then close the file.
+    reader_stop.store(true, Ordering::Relaxed);
+    let opens: Vec<u64> = readers
+        .iter()
+        .map(|r| r.counters.opens.load(Ordering::Relaxed))
+        .collect();
+    let dropped: u64 = readers
+        .iter()
+        .map(|r| r.counters.bytes_dropped.load(Ordering::Relaxed))
+        .sum();
+    for r in readers {
+        r.join();
+    }
+    while let Ok(event) = rx.try_recv() {
+        if let SourceEvent::Data(chunk) = event {
+            pipeline.feed(&chunk, &mut on_estimate)?;
+        }
+    }
+    status.finish();
+    let counters = *pipeline.counters();
+    let recording = pipeline.finish()?;
+    info!(
+        packets = counters.packets,
+        estimates = counters.estimates,
+        out = %out.display(),
+        "recording finished"
+    );
+    Ok(RunSummary {
+        counters,
+        recording,
+        bytes_dropped: dropped,
+        opens,
+    })
+}
+
+/// MCAP files start with these magic bytes.
+pub const MCAP_MAGIC: &[u8] = b"\x89MCAP0\r\n";
+
+/// True when `path` starts like an MCAP file.
+pub fn is_mcap(path: &Path) -> std::io::Result<bool> {
+    use std::io::Read;
+    let mut head = [0u8; 8];
+    let mut f = std::fs::File::open(path)?;
+    let n = f.read(&mut head)?;
+    Ok(n == 8 && head == MCAP_MAGIC)
+}

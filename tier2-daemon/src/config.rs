@@ -1,0 +1,488 @@
+//! The suit configuration (`suit.toml`): which sensor is on which segment and how it is
+//! mounted, segment lengths, calibration per sensor, the filter and its parameters, recording
+//! options. Unknown keys and bad values are refused with the file, the key and the reason.
+
+use std::path::{Path, PathBuf};
+
+use fusion::body::{BodyDimensions, Segment};
+use fusion::calibration::{CalibrationSet, SensorCalibration};
+use fusion::{GyroMapping, KalmanConfig, ThesisConfig};
+use nalgebra::UnitQuaternion;
+use protocol::SensorId;
+use serde::Deserialize;
+
+/// Why a configuration was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("{file}: cannot read: {source}")]
+    Read {
+        /// The file.
+        file: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// TOML syntax or a value of the wrong type (the message names key and line).
+    #[error("{file}: {message}")]
+    Parse {
+        /// The file.
+        file: PathBuf,
+        /// toml's description, with key path and position.
+        message: String,
+    },
+    /// A key this version does not know.
+    #[error("{file}: unknown key `{key}`")]
+    UnknownKey {
+        /// The file.
+        file: PathBuf,
+        /// Dotted path of the key.
+        key: String,
+    },
+    /// A value of the right type but unusable.
+    #[error("{file}: `{key}`: {reason}")]
+    BadValue {
+        /// The file.
+        file: PathBuf,
+        /// Dotted path of the key.
+        key: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+}
+
+/// Snake-case names of the nine segments, as written in `suit.toml`.
+pub const SEGMENT_NAMES: [(&str, Segment); 9] = [
+    ("torso", Segment::Torso),
+    ("left_upper_arm", Segment::LeftUpperArm),
+    ("left_forearm", Segment::LeftForearm),
+    ("right_upper_arm", Segment::RightUpperArm),
+    ("right_forearm", Segment::RightForearm),
+    ("left_thigh", Segment::LeftThigh),
+    ("left_shin", Segment::LeftShin),
+    ("right_thigh", Segment::RightThigh),
+    ("right_shin", Segment::RightShin),
+];
+
+/// The name of a segment.
+pub fn segment_name(segment: Segment) -> &'static str {
+    SEGMENT_NAMES
+        .iter()
+        .find(|(_, s)| *s == segment)
+        .map_or("unknown", |(n, _)| n)
+}
+
+/// The file's shape (what serde reads before validation).
+#[derive(Debug, Clone, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+struct RawConfig {
+    garment: RawGarment,
+    sensor: Vec<RawSensor>,
+    body: RawBody,
+    filter: RawFilter,
+    calibration: RawCalibration,
+    recording: RawRecording,
+}
+
+/// `[body]`: any subset of [`BodyDimensions`]' fields, the rest default.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+struct RawBody {
+    torso_length: f32,
+    torso_depth: f32,
+    shoulder_width: f32,
+    hip_width: f32,
+    upper_arm: f32,
+    forearm: f32,
+    thigh: f32,
+    shin: f32,
+}
+
+impl Default for RawBody {
+    fn default() -> Self {
+        let d = BodyDimensions::default();
+        RawBody {
+            torso_length: d.torso_length,
+            torso_depth: d.torso_depth,
+            shoulder_width: d.shoulder_width,
+            hip_width: d.hip_width,
+            upper_arm: d.upper_arm,
+            forearm: d.forearm,
+            thigh: d.thigh,
+            shin: d.shin,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+struct RawGarment {
+    sample_rate_hz: f64,
+}
+
+impl Default for RawGarment {
+    fn default() -> Self {
+        RawGarment {
+            sample_rate_hz: 60.0,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSensor {
+    id: i64,
+    segment: String,
+    #[serde(default)]
+    mounting: RawMounting,
+}
+
+#[derive(Debug, Clone, Copy, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+struct RawMounting {
+    roll_deg: f64,
+    pitch_deg: f64,
+    yaw_deg: f64,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+struct RawFilter {
+    name: String,
+    mapping: String,
+    kalman: bool,
+    kalman_q: f64,
+    kalman_r: f64,
+}
+
+impl Default for RawFilter {
+    fn default() -> Self {
+        RawFilter {
+            name: "thesis".into(),
+            mapping: "thesis".into(),
+            kalman: true,
+            kalman_q: f64::from(KalmanConfig::DEFAULT.q),
+            kalman_r: f64::from(KalmanConfig::DEFAULT.r),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+struct RawCalibration {
+    file: Option<PathBuf>,
+    sensor: Vec<SensorCalibration>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+struct RawRecording {
+    out: PathBuf,
+    raw: bool,
+    packets: bool,
+}
+
+impl Default for RawRecording {
+    fn default() -> Self {
+        RawRecording {
+            out: PathBuf::from("suit.mcap"),
+            raw: true,
+            packets: true,
+        }
+    }
+}
+
+/// One sensor's place on the body.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensorPlacement {
+    /// Board id.
+    pub id: SensorId,
+    /// Segment it is sewn onto.
+    pub segment: Segment,
+    /// The board's axes expressed in the segment frame (identity: board x along the limb,
+    /// board z out of the front of the body): `Rz(yaw)·Ry(pitch)·Rx(roll)` of the
+    /// `sensor.mounting` angles, about the segment's own axes. The segment's orientation is
+    /// the board's times the inverse of this.
+    pub board_to_segment: UnitQuaternion<f32>,
+}
+
+/// Orientation filters the daemon can run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FilterChoice {
+    /// The thesis' filter (ch. 4).
+    Thesis(ThesisConfig),
+}
+
+impl FilterChoice {
+    /// Names accepted by `--filter` and `filter.name`.
+    pub const NAMES: [&'static str; 1] = ["thesis"];
+
+    /// The filter called `name`, with default parameters.
+    pub fn by_name(name: &str) -> Option<FilterChoice> {
+        match name {
+            "thesis" => Some(FilterChoice::Thesis(ThesisConfig::default())),
+            _ => None,
+        }
+    }
+
+    /// Its name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            FilterChoice::Thesis(_) => "thesis",
+        }
+    }
+
+    /// A fresh estimator.
+    pub fn build(&self) -> Box<dyn fusion::OrientationEstimator + Send> {
+        match self {
+            FilterChoice::Thesis(c) => {
+                Box::new(fusion::ThesisFilter::new(*c).unwrap_or_default())
+            }
+        }
+    }
+}
+
+/// Recording options.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordingOptions {
+    /// Where the recording goes.
+    pub out: PathBuf,
+    /// Record the raw byte chunks (needed for `tier2 replay`).
+    pub raw: bool,
+    /// Record every decoded packet.
+    pub packets: bool,
+}
+
+/// A validated suit configuration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SuitConfig {
+    /// Data packets per second assumed until a sensor announces its rate.
+    pub sample_rate_hz: f64,
+    /// The sensors, in file order.
+    pub sensors: Vec<SensorPlacement>,
+    /// Segment lengths.
+    pub body: BodyDimensions,
+    /// Filter.
+    pub filter: FilterChoice,
+    /// Calibration per sensor.
+    pub calibration: CalibrationSet,
+    /// Recording.
+    pub recording: RecordingOptions,
+}
+
+impl Default for SuitConfig {
+    /// The thesis' garment: sensors 0..=8 on the nine segments in [`SEGMENT_NAMES`] order,
+    /// mounted straight, datasheet calibration.
+    fn default() -> Self {
+        SuitConfig {
+            sample_rate_hz: 60.0,
+            sensors: SEGMENT_NAMES
+                .iter()
+                .enumerate()
+                .map(|(i, (_, segment))| SensorPlacement {
+                    id: SensorId::from_nibble(i as u8),
+                    segment: *segment,
+                    board_to_segment: UnitQuaternion::identity(),
+                })
+                .collect(),
+            body: BodyDimensions::default(),
+            filter: FilterChoice::Thesis(ThesisConfig::default()),
+            calibration: CalibrationSet::default(),
+            recording: RecordingOptions {
+                out: PathBuf::from("suit.mcap"),
+                raw: true,
+                packets: true,
+            },
+        }
+    }
+}
+
+impl SuitConfig {
+    /// Read and validate `path`.
+    pub fn load(path: &Path) -> Result<SuitConfig, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            file: path.to_path_buf(),
+            source,
+        })?;
+        SuitConfig::parse(&text, path)
+    }
+
+    /// Parse and validate `text`; `file` names it in errors and anchors relative paths.
+    pub fn parse(text: &str, file: &Path) -> Result<SuitConfig, ConfigError> {
+        let file_buf = file.to_path_buf();
+        let mut unknown = Vec::new();
+        let de = toml::Deserializer::new(text);
+        let raw: RawConfig = serde_ignored::deserialize(de, |path| unknown.push(path.to_string()))
+            .map_err(|e| {
+                // `deny_unknown_fields` reports unknown keys too; keep toml's key and position.
+                ConfigError::Parse {
+                    file: file_buf.clone(),
+                    message: e.to_string().trim_end().to_string(),
+                }
+            })?;
+        if let Some(key) = unknown.into_iter().next() {
+            return Err(ConfigError::UnknownKey {
+                file: file_buf,
+                key,
+            });
+        }
+        let bad = |key: String, reason: String| ConfigError::BadValue {
+            file: file_buf.clone(),
+            key,
+            reason,
+        };
+
+        let rate = raw.garment.sample_rate_hz;
+        if !(rate.is_finite() && rate > 0.0 && rate <= 1000.0) {
+            return Err(bad(
+                "garment.sample_rate_hz".into(),
+                format!("{rate} is not a rate in (0, 1000] Hz"),
+            ));
+        }
+
+        let mut sensors = Vec::with_capacity(raw.sensor.len());
+        for (i, s) in raw.sensor.iter().enumerate() {
+            let id = u8::try_from(s.id)
+                .ok()
+                .and_then(SensorId::new)
+                .ok_or_else(|| bad(format!("sensor[{i}].id"), format!("{} is not 0..=15", s.id)))?;
+            if sensors.iter().any(|p: &SensorPlacement| p.id == id) {
+                return Err(bad(
+                    format!("sensor[{i}].id"),
+                    format!("sensor {} is listed twice", s.id),
+                ));
+            }
+            let segment = SEGMENT_NAMES
+                .iter()
+                .find(|(n, _)| *n == s.segment)
+                .map(|(_, seg)| *seg)
+                .ok_or_else(|| {
+                    let names: Vec<&str> = SEGMENT_NAMES.iter().map(|(n, _)| *n).collect();
+                    bad(
+                        format!("sensor[{i}].segment"),
+                        format!("unknown segment {:?}; expected one of {}", s.segment, names.join(", ")),
+                    )
+                })?;
+            if let Some(other) = sensors.iter().find(|p: &&SensorPlacement| p.segment == segment) {
+                return Err(bad(
+                    format!("sensor[{i}].segment"),
+                    format!("{} already carries sensor {}", s.segment, other.id.get()),
+                ));
+            }
+            let m = s.mounting;
+            if ![m.roll_deg, m.pitch_deg, m.yaw_deg].iter().all(|a| a.is_finite()) {
+                return Err(bad(
+                    format!("sensor[{i}].mounting"),
+                    "angles must be finite numbers of degrees".into(),
+                ));
+            }
+            sensors.push(SensorPlacement {
+                id,
+                segment,
+                board_to_segment: UnitQuaternion::from_euler_angles(
+                    (m.roll_deg as f32).to_radians(),
+                    (m.pitch_deg as f32).to_radians(),
+                    (m.yaw_deg as f32).to_radians(),
+                ),
+            });
+        }
+        if sensors.is_empty() {
+            sensors = SuitConfig::default().sensors;
+        }
+
+        let b = &raw.body;
+        let body = BodyDimensions {
+            torso_length: b.torso_length,
+            torso_depth: b.torso_depth,
+            shoulder_width: b.shoulder_width,
+            hip_width: b.hip_width,
+            upper_arm: b.upper_arm,
+            forearm: b.forearm,
+            thigh: b.thigh,
+            shin: b.shin,
+        };
+        for (key, v) in [
+            ("torso_length", body.torso_length),
+            ("torso_depth", body.torso_depth),
+            ("shoulder_width", body.shoulder_width),
+            ("hip_width", body.hip_width),
+            ("upper_arm", body.upper_arm),
+            ("forearm", body.forearm),
+            ("thigh", body.thigh),
+            ("shin", body.shin),
+        ] {
+            if !(v.is_finite() && v > 0.0 && v < 3.0) {
+                return Err(bad(format!("body.{key}"), format!("{v} m is not a length in (0, 3) m")));
+            }
+        }
+
+        let f = &raw.filter;
+        let filter = match f.name.as_str() {
+            "thesis" => {
+                let mapping = match f.mapping.as_str() {
+                    "thesis" => GyroMapping::Thesis,
+                    "exact_zyx" => GyroMapping::ExactZyx,
+                    other => {
+                        return Err(bad(
+                            "filter.mapping".into(),
+                            format!("unknown mapping {other:?}; expected thesis or exact_zyx"),
+                        ))
+                    }
+                };
+                let kalman = KalmanConfig {
+                    q: f.kalman_q as f32,
+                    r: f.kalman_r as f32,
+                    p0: KalmanConfig::DEFAULT.p0,
+                };
+                if f.kalman && !kalman.is_valid() {
+                    return Err(bad(
+                        "filter.kalman_q".into(),
+                        format!("Q = {}, R = {}: need finite Q >= 0 and R > 0", f.kalman_q, f.kalman_r),
+                    ));
+                }
+                FilterChoice::Thesis(ThesisConfig {
+                    mapping,
+                    kalman: f.kalman.then_some(kalman),
+                })
+            }
+            other => {
+                return Err(bad(
+                    "filter.name".into(),
+                    format!("unknown filter {other:?}; expected one of {}", FilterChoice::NAMES.join(", ")),
+                ))
+            }
+        };
+
+        let mut calibration = CalibrationSet::default();
+        if let Some(cal_file) = &raw.calibration.file {
+            let cal_path = file.parent().map_or(cal_file.clone(), |d| d.join(cal_file));
+            let text = std::fs::read_to_string(&cal_path).map_err(|e| {
+                bad("calibration.file".into(), format!("cannot read {}: {e}", cal_path.display()))
+            })?;
+            calibration = toml::from_str(&text).map_err(|e| ConfigError::Parse {
+                file: cal_path.clone(),
+                message: e.to_string().trim_end().to_string(),
+            })?;
+        }
+        for cal in &raw.calibration.sensor {
+            calibration.insert(*cal);
+        }
+
+        Ok(SuitConfig {
+            sample_rate_hz: rate,
+            sensors,
+            body,
+            filter,
+            calibration,
+            recording: RecordingOptions {
+                out: raw.recording.out,
+                raw: raw.recording.raw,
+                packets: raw.recording.packets,
+            },
+        })
+    }
+
+    /// The placement of sensor `id`, if configured.
+    pub fn placement(&self, id: SensorId) -> Option<&SensorPlacement> {
+        self.sensors.iter().find(|s| s.id == id)
+    }
+}

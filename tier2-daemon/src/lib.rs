@@ -1,0 +1,68 @@
+//! The Tier-2 daemon of the e-textile garment (thesis sec. 3.2, 4.2–4.8): bridge bytes in,
+//! per-sensor orientation, the stick figure and an MCAP recording out.
+//!
+//! `main.rs` only parses the command line; everything here takes its I/O as arguments so tests
+//! drive it with bytes from `sim-bus` and never need a real port.
+
+pub mod cli;
+pub mod config;
+pub mod messages;
+pub mod pipeline;
+pub mod record;
+pub mod schemas;
+pub mod source;
+pub mod status;
+pub mod tracker;
+pub mod commands;
+
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+
+use anyhow::{Context, Result};
+use cli::{Cli, Command};
+
+/// A flag set by SIGINT or SIGTERM.
+pub fn shutdown_flag() -> Result<Arc<AtomicBool>> {
+    let flag = Arc::new(AtomicBool::new(false));
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(signal, flag.clone())
+            .context("cannot install the signal handler")?;
+    }
+    Ok(flag)
+}
+
+/// Run one command line.
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Decode(args) => {
+            let stdout = std::io::stdout();
+            let mut out = std::io::BufWriter::new(stdout.lock());
+            if args.input == "-" {
+                commands::decode::decode(&mut std::io::stdin().lock(), &mut out, args.json)?;
+            } else {
+                let mut file = std::fs::File::open(&args.input)
+                    .with_context(|| format!("cannot open capture {}", args.input))?;
+                commands::decode::decode(&mut file, &mut out, args.json)?;
+            }
+            std::io::Write::flush(&mut out)?;
+            Ok(())
+        }
+        Command::Run(args) => {
+            let shutdown = shutdown_flag()?;
+            commands::run::run(&args, shutdown)?;
+            Ok(())
+        }
+        Command::Replay(args) => {
+            let s = commands::replay::replay(&args)?;
+            eprintln!(
+                "replayed {} packets into {} ({} estimates, {} decode errors)",
+                s.counters.packets,
+                args.out.display(),
+                s.counters.estimates,
+                s.counters.decode_errors
+            );
+            Ok(())
+        }
+        Command::Simulate(args) => commands::simulate::simulate_command(&args),
+    }
+}

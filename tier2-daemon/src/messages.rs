@@ -1,0 +1,362 @@
+//! The JSON messages recorded on each channel (schemas in [`crate::schemas`]).
+
+use protocol::{CompassFrame, Packet};
+use serde::Serialize;
+
+/// Foxglove's time: seconds and nanoseconds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct Time {
+    /// Whole seconds.
+    pub sec: u32,
+    /// Nanoseconds, < 10⁹.
+    pub nsec: u32,
+}
+
+impl Time {
+    /// From nanoseconds.
+    pub fn from_ns(ns: u64) -> Time {
+        Time {
+            sec: (ns / 1_000_000_000) as u32,
+            nsec: (ns % 1_000_000_000) as u32,
+        }
+    }
+}
+
+/// A 3-vector.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Vec3 {
+    /// x.
+    pub x: f64,
+    /// y.
+    pub y: f64,
+    /// z.
+    pub z: f64,
+}
+
+impl From<[f32; 3]> for Vec3 {
+    fn from(v: [f32; 3]) -> Vec3 {
+        Vec3 {
+            x: f64::from(v[0]),
+            y: f64::from(v[1]),
+            z: f64::from(v[2]),
+        }
+    }
+}
+
+/// A quaternion, Foxglove's field order.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Quat {
+    /// x.
+    pub x: f64,
+    /// y.
+    pub y: f64,
+    /// z.
+    pub z: f64,
+    /// w (scalar).
+    pub w: f64,
+}
+
+impl From<nalgebra::UnitQuaternion<f32>> for Quat {
+    fn from(q: nalgebra::UnitQuaternion<f32>) -> Quat {
+        Quat {
+            x: f64::from(q.i),
+            y: f64::from(q.j),
+            z: f64::from(q.k),
+            w: f64::from(q.w),
+        }
+    }
+}
+
+/// Lower-case name of a compass frame, as recorded.
+pub fn frame_name(frame: CompassFrame) -> &'static str {
+    match frame {
+        CompassFrame::Level => "level",
+        CompassFrame::UprightSideways => "upright_sideways",
+        CompassFrame::UprightFront => "upright_front",
+    }
+}
+
+/// `etextile.RawChunk`.
+#[derive(Debug, Clone, Serialize)]
+pub struct RawChunkMsg {
+    /// Arrival time.
+    pub timestamp: Time,
+    /// Source index.
+    pub source: usize,
+    /// Base64 of the bytes.
+    pub data: String,
+}
+
+/// Standard base64 (RFC 4648, with padding).
+pub fn base64(bytes: &[u8]) -> String {
+    const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
+    for group in bytes.chunks(3) {
+        let b = [group[0], *group.get(1).unwrap_or(&0), *group.get(2).unwrap_or(&0)];
+        let n = u32::from(b[0]) << 16 | u32::from(b[1]) << 8 | u32::from(b[2]);
+        for i in 0..4 {
+            if i <= group.len() {
+                out.push(ALPHABET[(n >> (18 - 6 * i) & 63) as usize] as char);
+            } else {
+                out.push('=');
+            }
+        }
+    }
+    out
+}
+
+/// Decode standard base64; `None` on any character outside the alphabet or bad padding.
+pub fn unbase64(text: &str) -> Option<Vec<u8>> {
+    let value = |c: u8| -> Option<u32> {
+        Some(match c {
+            b'A'..=b'Z' => c - b'A',
+            b'a'..=b'z' => c - b'a' + 26,
+            b'0'..=b'9' => c - b'0' + 52,
+            b'+' => 62,
+            b'/' => 63,
+            _ => return None,
+        } as u32)
+    };
+    let bytes = text.as_bytes();
+    if bytes.len() % 4 != 0 {
+        return None;
+    }
+    let mut out = Vec::with_capacity(bytes.len() / 4 * 3);
+    for (i, quad) in bytes.chunks(4).enumerate() {
+        let last = i == bytes.len() / 4 - 1;
+        let pad = quad.iter().rev().take_while(|&&c| c == b'=').count();
+        if pad > 2 || (pad > 0 && !last) {
+            return None;
+        }
+        let mut n = 0u32;
+        for &c in &quad[..4 - pad] {
+            n = n << 6 | value(c)?;
+        }
+        n <<= 6 * pad as u32;
+        let got = [(n >> 16) as u8, (n >> 8) as u8, n as u8];
+        out.extend_from_slice(&got[..3 - pad]);
+    }
+    Some(out)
+}
+
+/// `etextile.Packet`.
+#[derive(Debug, Clone, Serialize)]
+pub struct PacketMsg {
+    /// Arrival time.
+    pub timestamp: Time,
+    /// Sensor id.
+    pub sensor: u8,
+    /// `half`, `full` or `announce`.
+    pub kind: &'static str,
+    /// Sequence number.
+    pub seq: u8,
+    /// Compass frame named by the header.
+    pub compass_frame: &'static str,
+    /// Devices flagged as not answering.
+    pub faults: Vec<&'static str>,
+    /// Gyro axes sent from the 1× output.
+    pub saturated: Vec<&'static str>,
+    /// ADXL345 counts (data packets).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub accel: Option<[i16; 3]>,
+    /// Gyro counts A x, A z, B y, B z (data packets).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gyro: Option<[u16; 4]>,
+    /// Compass words (full packets).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub compass: Option<[i32; 3]>,
+    /// Vref reading (full packets).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub vref: Option<VrefMsg>,
+    /// The announce fields (announce packets).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub announce: Option<AnnounceMsg>,
+}
+
+/// One chip's Vref.
+#[derive(Debug, Clone, Serialize)]
+pub struct VrefMsg {
+    /// `A` or `B`.
+    pub chip: &'static str,
+    /// Counts.
+    pub counts: u16,
+}
+
+/// The announce, flattened.
+#[derive(Debug, Clone, Serialize)]
+pub struct AnnounceMsg {
+    /// Protocol version.
+    pub protocol_version: u8,
+    /// Firmware `major.minor.patch`.
+    pub firmware: String,
+    /// Data packets per second.
+    pub sample_rate_hz: u16,
+    /// Full packet every N.
+    pub compass_every: u8,
+    /// `±2g` … `±16g`.
+    pub accel_range: &'static str,
+    /// FULL_RES.
+    pub accel_full_resolution: bool,
+    /// Gyro mode.
+    pub gyro_mode: &'static str,
+    /// ADC reference, mV.
+    pub adc_reference_mv: u16,
+    /// Vref A, counts.
+    pub vref_a: u16,
+    /// Vref B, counts.
+    pub vref_b: u16,
+    /// Announce period in data packets.
+    pub announce_every: u16,
+}
+
+impl PacketMsg {
+    /// The message for `packet` received at `t_ns`.
+    pub fn new(t_ns: u64, packet: &Packet) -> PacketMsg {
+        let h = packet.header();
+        let mut faults = Vec::new();
+        for (on, name) in [
+            (h.faults.accel, "accel"),
+            (h.faults.gyro_a, "gyro_a"),
+            (h.faults.gyro_b, "gyro_b"),
+            (h.faults.compass, "compass"),
+        ] {
+            if on {
+                faults.push(name);
+            }
+        }
+        let mut saturated = Vec::new();
+        for (on, name) in [
+            (h.saturation.a_x, "a_x"),
+            (h.saturation.a_z, "a_z"),
+            (h.saturation.b_y, "b_y"),
+            (h.saturation.b_z, "b_z"),
+        ] {
+            if on {
+                saturated.push(name);
+            }
+        }
+        let mut msg = PacketMsg {
+            timestamp: Time::from_ns(t_ns),
+            sensor: h.sensor.get(),
+            kind: "half",
+            seq: h.seq,
+            compass_frame: frame_name(h.compass_frame),
+            faults,
+            saturated,
+            accel: None,
+            gyro: None,
+            compass: None,
+            vref: None,
+            announce: None,
+        };
+        let sample = |a: &protocol::AccelCounts, g: &protocol::GyroCounts| {
+            ([a.x, a.y, a.z], [g.a_x, g.a_z, g.b_y, g.b_z])
+        };
+        match packet {
+            Packet::Half(p) => {
+                let (a, g) = sample(&p.accel, &p.gyro);
+                msg.accel = Some(a);
+                msg.gyro = Some(g);
+            }
+            Packet::Full(p) => {
+                let (a, g) = sample(&p.accel, &p.gyro);
+                msg.kind = "full";
+                msg.accel = Some(a);
+                msg.gyro = Some(g);
+                msg.compass = Some([
+                    i32::from(p.compass.heading),
+                    i32::from(p.compass.pitch),
+                    i32::from(p.compass.roll),
+                ]);
+                msg.vref = Some(VrefMsg {
+                    chip: match p.vref.chip {
+                        protocol::GyroChip::A => "A",
+                        protocol::GyroChip::B => "B",
+                    },
+                    counts: p.vref.counts,
+                });
+            }
+            Packet::Announce(p) => {
+                let a = &p.announce;
+                msg.kind = "announce";
+                msg.announce = Some(AnnounceMsg {
+                    protocol_version: a.protocol_version,
+                    firmware: format!(
+                        "{}.{}.{}",
+                        a.firmware.major, a.firmware.minor, a.firmware.patch
+                    ),
+                    sample_rate_hz: a.sample_rate_hz,
+                    compass_every: a.compass_every,
+                    accel_range: match a.accel_range {
+                        protocol::AccelRange::G2 => "±2g",
+                        protocol::AccelRange::G4 => "±4g",
+                        protocol::AccelRange::G8 => "±8g",
+                        protocol::AccelRange::G16 => "±16g",
+                    },
+                    accel_full_resolution: a.accel_full_resolution,
+                    gyro_mode: match a.gyro_mode {
+                        protocol::GyroMode::Amplified4xWith1xFallback => "4x_with_1x_fallback",
+                        protocol::GyroMode::Amplified4x => "4x",
+                        protocol::GyroMode::Normal1x => "1x",
+                    },
+                    adc_reference_mv: a.adc_reference_mv,
+                    vref_a: a.vref_a,
+                    vref_b: a.vref_b,
+                    announce_every: a.announce_every,
+                });
+            }
+        }
+        msg
+    }
+}
+
+/// `etextile.Orientation`.
+#[derive(Debug, Clone, Serialize)]
+pub struct OrientationMsg {
+    /// Sample time.
+    pub timestamp: Time,
+    /// Sensor id.
+    pub sensor: u8,
+    /// Body segment the sensor is on.
+    pub segment: &'static str,
+    /// Filter name.
+    pub filter: &'static str,
+    /// Board → ENU.
+    pub orientation: Quat,
+    /// Heading, degrees.
+    pub heading_deg: f64,
+    /// Pitch, degrees.
+    pub pitch_deg: f64,
+    /// Roll, degrees.
+    pub roll_deg: f64,
+    /// Frame of the angles.
+    pub frame: &'static str,
+    /// Limb unit vector, ENU.
+    pub limb: Vec3,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn base64_matches_rfc4648_vectors_and_round_trips() {
+        for (plain, coded) in [
+            ("", ""),
+            ("f", "Zg=="),
+            ("fo", "Zm8="),
+            ("foo", "Zm9v"),
+            ("foob", "Zm9vYg=="),
+            ("fooba", "Zm9vYmE="),
+            ("foobar", "Zm9vYmFy"),
+        ] {
+            assert_eq!(base64(plain.as_bytes()), coded);
+            assert_eq!(unbase64(coded).unwrap(), plain.as_bytes());
+        }
+        let all: Vec<u8> = (0..=255).collect();
+        assert_eq!(unbase64(&base64(&all)).unwrap(), all);
+        assert_eq!(unbase64("Zm9v!A=="), None);
+        assert_eq!(unbase64("Zg==Zm8="), None);
+        assert_eq!(unbase64("Zm9"), None);
+    }
+}

@@ -1,0 +1,369 @@
+//! The daemon's core: chunks from any source → one decoder per source → per-sensor trackers →
+//! body → recording. It takes its input as values and its recording as an argument, so the
+//! same code serves `run`, `replay`, `simulate` and the tests.
+
+use anyhow::Result;
+use fusion::body::{Body, Joint, Segment};
+use nalgebra::UnitQuaternion;
+use protocol::{Decoder, DecoderStats, Packet, MAX_SENSORS};
+use serde::Serialize;
+
+use crate::config::{segment_name, SuitConfig};
+use crate::messages::{frame_name, OrientationMsg, Quat, Time, Vec3};
+use crate::record::{topics, BodyFrame, Recorder, SegmentPose};
+use crate::schemas;
+use crate::source::Chunk;
+use crate::tracker::{Estimate, Tracker};
+
+/// Counters of the pipeline itself.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct PipelineCounters {
+    /// Chunks taken.
+    pub chunks: u64,
+    /// Packets decoded, all sources.
+    pub packets: u64,
+    /// Packets from sensor ids the configuration does not place.
+    pub unplaced_packets: u64,
+    /// Estimates produced.
+    pub estimates: u64,
+    /// Stick-figure frames produced.
+    pub body_frames: u64,
+    /// Decode errors, all sources.
+    pub decode_errors: u64,
+}
+
+/// The pipeline.
+pub struct Pipeline {
+    config: SuitConfig,
+    decoders: Vec<Decoder>,
+    trackers: Vec<Option<Tracker>>,
+    body: Body,
+    segments: [Option<UnitQuaternion<f32>>; 9],
+    recorder: Option<Recorder>,
+    counters: PipelineCounters,
+    last_t_ns: u64,
+    last_diagnostics_ns: u64,
+    /// Dropped-by-source bytes, refreshed by the caller (live sources only).
+    pub source_bytes_dropped: u64,
+}
+
+/// Recorded time between diagnostics messages.
+const DIAGNOSTICS_INTERVAL_NS: u64 = 1_000_000_000;
+
+impl Pipeline {
+    /// A pipeline for `sources` byte streams, recording into `recorder` if given.
+    pub fn new(config: SuitConfig, sources: usize, recorder: Option<Recorder>) -> Pipeline {
+        let mut trackers: Vec<Option<Tracker>> = (0..MAX_SENSORS).map(|_| None).collect();
+        for placement in &config.sensors {
+            trackers[placement.id.index()] = Some(Tracker::new(
+                *placement,
+                config.calibration.get_or_datasheet(placement.id),
+                config.filter.build(),
+                config.sample_rate_hz,
+            ));
+        }
+        Pipeline {
+            body: Body::new(config.body),
+            config,
+            decoders: (0..sources.max(1)).map(|_| Decoder::new()).collect(),
+            trackers,
+            segments: [None; 9],
+            recorder,
+            counters: PipelineCounters::default(),
+            last_t_ns: 0,
+            last_diagnostics_ns: 0,
+            source_bytes_dropped: 0,
+        }
+    }
+
+    /// The configuration it runs.
+    pub fn config(&self) -> &SuitConfig {
+        &self.config
+    }
+
+    /// Its counters.
+    pub fn counters(&self) -> &PipelineCounters {
+        &self.counters
+    }
+
+    /// Decoder counters of one source.
+    pub fn decoder_stats(&self, source: usize) -> Option<&DecoderStats> {
+        self.decoders.get(source).map(|d| d.stats())
+    }
+
+    /// The trackers of the configured sensors.
+    pub fn trackers(&self) -> impl Iterator<Item = &Tracker> {
+        self.trackers.iter().flatten()
+    }
+
+    /// The recorder, to add channels of its own (simulation truth).
+    pub fn recorder_mut(&mut self) -> Option<&mut Recorder> {
+        self.recorder.as_mut()
+    }
+
+    /// Feed one chunk; `on_estimate` sees every estimate it produces, in order.
+    pub fn feed(&mut self, chunk: &Chunk, on_estimate: &mut dyn FnMut(&Estimate)) -> Result<()> {
+        self.counters.chunks += 1;
+        let t = chunk.t_host_ns;
+        self.last_t_ns = self.last_t_ns.max(t);
+        if self.config.recording.raw {
+            if let Some(r) = self.recorder.as_mut() {
+                r.raw(t, chunk.source, &chunk.bytes)?;
+            }
+        }
+        let source = chunk.source.min(self.decoders.len() - 1);
+        // Collect first: the decoder borrows itself while yielding.
+        let mut packets: Vec<Packet> = Vec::new();
+        for item in self.decoders[source].feed(&chunk.bytes) {
+            match item {
+                Ok(p) => packets.push(p),
+                Err(e) => {
+                    self.counters.decode_errors += 1;
+                    tracing::debug!(source, error = %e, "frame rejected");
+                }
+            }
+        }
+        for packet in &packets {
+            self.on_packet(t, packet, on_estimate)?;
+        }
+        self.maybe_diagnostics(t)?;
+        Ok(())
+    }
+
+    fn on_packet(
+        &mut self,
+        t: u64,
+        packet: &Packet,
+        on_estimate: &mut dyn FnMut(&Estimate),
+    ) -> Result<()> {
+        self.counters.packets += 1;
+        if self.config.recording.packets {
+            if let Some(r) = self.recorder.as_mut() {
+                r.packet(t, packet)?;
+            }
+        }
+        let id = packet.header().sensor;
+        let Some(tracker) = self.trackers[id.index()].as_mut() else {
+            self.counters.unplaced_packets += 1;
+            return Ok(());
+        };
+        let Some(est) = tracker.on_packet(t, packet) else {
+            return Ok(());
+        };
+        let filter = tracker.filter_name();
+        self.counters.estimates += 1;
+        on_estimate(&est);
+        if let Some(r) = self.recorder.as_mut() {
+            let a = est.angles.angles;
+            let msg = OrientationMsg {
+                timestamp: Time::from_ns(est.t_ns),
+                sensor: id.get(),
+                segment: segment_name(est.segment),
+                filter,
+                orientation: Quat::from(est.board),
+                heading_deg: f64::from(a.heading.to_degrees()),
+                pitch_deg: f64::from(a.pitch.to_degrees()),
+                roll_deg: f64::from(a.roll.to_degrees()),
+                frame: frame_name(est.angles.frame),
+                limb: Vec3::from(est.limb),
+            };
+            r.orientation(&topics::orientation(id.get()), &msg)?;
+        }
+        self.segments[est.segment.index()] = Some(est.segment_orientation);
+        // One figure per garment tick: when the torso (or, without one, the first placed
+        // sensor) reports.
+        let driver = self
+            .config
+            .sensors
+            .iter()
+            .find(|s| s.segment == Segment::Torso)
+            .or(self.config.sensors.first())
+            .map(|s| s.id);
+        if driver == Some(id) {
+            let frame = self.body_frame(&self.segments);
+            self.counters.body_frames += 1;
+            if let Some(r) = self.recorder.as_mut() {
+                r.body(
+                    est.t_ns,
+                    &frame,
+                    topics::BODY_SCENE,
+                    topics::BODY_TF,
+                    "",
+                    [0.1, 0.6, 1.0, 1.0],
+                )?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The stick figure for these segment orientations (a segment never seen hangs straight
+    /// down; a missing torso stands upright facing north).
+    pub fn body_frame(&self, segments: &[Option<UnitQuaternion<f32>>; 9]) -> BodyFrame {
+        body_frame(&self.body, segments)
+    }
+
+    fn maybe_diagnostics(&mut self, t: u64) -> Result<()> {
+        if t.saturating_sub(self.last_diagnostics_ns) < DIAGNOSTICS_INTERVAL_NS {
+            return Ok(());
+        }
+        self.last_diagnostics_ns = t;
+        let msg = self.diagnostics(t);
+        if let Some(r) = self.recorder.as_mut() {
+            r.write(topics::DIAGNOSTICS, schemas::DIAGNOSTICS, t, &msg)?;
+        }
+        Ok(())
+    }
+
+    /// A diagnostics snapshot.
+    pub fn diagnostics(&self, t: u64) -> Diagnostics {
+        let mut d = Diagnostics {
+            timestamp: Time::from_ns(t),
+            frames_accepted: 0,
+            frames_rejected: 0,
+            crc_errors: 0,
+            bytes_discarded: 0,
+            bytes_dropped: self.source_bytes_dropped,
+            pipeline: self.counters,
+            sensors: Vec::new(),
+        };
+        for dec in &self.decoders {
+            let s = dec.stats();
+            d.frames_accepted += s.frames_accepted;
+            d.frames_rejected += s.frames_rejected();
+            d.crc_errors += s.crc_errors;
+            d.bytes_discarded += s.bytes_discarded;
+        }
+        for t in self.trackers() {
+            let h = t.health();
+            d.sensors.push(SensorDiagnostics {
+                sensor: t.placement().id.get(),
+                segment: segment_name(t.placement().segment),
+                packets: h.packets,
+                lost: h.lost,
+                rate_hz: h.rate_hz,
+                faults: fault_names(&h.faults),
+                frame: frame_name(h.frame),
+            });
+        }
+        d
+    }
+
+    /// Close the recording (if any) and return what it holds.
+    pub fn finish(mut self) -> Result<Option<crate::record::RecordingSummary>> {
+        let t = self.last_t_ns;
+        let msg = self.diagnostics(t);
+        match self.recorder.take() {
+            Some(mut r) => {
+                r.write(topics::DIAGNOSTICS, schemas::DIAGNOSTICS, t, &msg)?;
+                Ok(Some(r.finish()?))
+            }
+            None => Ok(None),
+        }
+    }
+
+    /// Close the open chunk if it is due (call when idle, so a quiet port still flushes).
+    pub fn tick_idle(&mut self) -> Result<()> {
+        if let Some(r) = self.recorder.as_mut() {
+            r.maybe_flush(self.last_t_ns)?;
+        }
+        Ok(())
+    }
+}
+
+/// The stick figure for these segment orientations (see [`Pipeline::body_frame`]).
+pub fn body_frame(body: &Body, segments: &[Option<UnitQuaternion<f32>>; 9]) -> BodyFrame {
+    // Standing, facing north: torso x up, y east (the wearer's right), z north.
+    let standing = UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(
+        nalgebra::Matrix3::from_columns(&[
+            nalgebra::Vector3::z(),
+            nalgebra::Vector3::x(),
+            nalgebra::Vector3::y(),
+        ]),
+    ));
+    let torso = segments[0].unwrap_or(standing);
+    let mut limbs = [[0.0, 0.0, -1.0]; 8];
+    for (i, q) in segments[1..].iter().enumerate() {
+        if let Some(q) = q {
+            let v = q * nalgebra::Vector3::x();
+            limbs[i] = [v.x, v.y, v.z];
+        }
+    }
+    let pose = body.pose_from_vectors(&torso, &limbs);
+    let d = body.dims;
+    let limb_names: [(Segment, Joint, Joint); 8] = [
+        (Segment::LeftUpperArm, Joint::LeftShoulder, Joint::LeftElbow),
+        (Segment::LeftForearm, Joint::LeftElbow, Joint::LeftWrist),
+        (Segment::RightUpperArm, Joint::RightShoulder, Joint::RightElbow),
+        (Segment::RightForearm, Joint::RightElbow, Joint::RightWrist),
+        (Segment::LeftThigh, Joint::LeftHip, Joint::LeftKnee),
+        (Segment::LeftShin, Joint::LeftKnee, Joint::LeftAnkle),
+        (Segment::RightThigh, Joint::RightHip, Joint::RightKnee),
+        (Segment::RightShin, Joint::RightKnee, Joint::RightAnkle),
+    ];
+    BodyFrame {
+        torso_center: [0.0, 0.0, 0.0],
+        torso_orientation: torso,
+        torso_size: [d.torso_length, d.shoulder_width, d.torso_depth],
+        limbs: limb_names
+            .iter()
+            .map(|&(seg, a, b)| SegmentPose {
+                name: segment_name(seg),
+                start: pose.joint(a),
+                end: pose.joint(b),
+                orientation: segments[seg.index()].unwrap_or_else(UnitQuaternion::identity),
+            })
+            .collect(),
+    }
+}
+
+fn fault_names(f: &protocol::Faults) -> Vec<&'static str> {
+    [
+        (f.accel, "accel"),
+        (f.gyro_a, "gyro_a"),
+        (f.gyro_b, "gyro_b"),
+        (f.compass, "compass"),
+    ]
+    .into_iter()
+    .filter_map(|(on, n)| on.then_some(n))
+    .collect()
+}
+
+/// `etextile.Diagnostics`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Diagnostics {
+    /// When.
+    pub timestamp: Time,
+    /// Frames accepted, all sources.
+    pub frames_accepted: u64,
+    /// Frames rejected, all sources.
+    pub frames_rejected: u64,
+    /// CRC errors, all sources.
+    pub crc_errors: u64,
+    /// Bytes of rejected frames.
+    pub bytes_discarded: u64,
+    /// Bytes dropped before decoding (queue full).
+    pub bytes_dropped: u64,
+    /// Pipeline counters.
+    pub pipeline: PipelineCounters,
+    /// Per sensor.
+    pub sensors: Vec<SensorDiagnostics>,
+}
+
+/// One sensor's line in [`Diagnostics`].
+#[derive(Debug, Clone, Serialize)]
+pub struct SensorDiagnostics {
+    /// Id.
+    pub sensor: u8,
+    /// Segment.
+    pub segment: &'static str,
+    /// Data packets.
+    pub packets: u64,
+    /// Lost packets.
+    pub lost: u64,
+    /// Arrival rate, Hz.
+    pub rate_hz: f64,
+    /// Current faults.
+    pub faults: Vec<&'static str>,
+    /// Current compass frame.
+    pub frame: &'static str,
+}

@@ -1,0 +1,267 @@
+//! Where bridge bytes come from: serial ports, capture files, stdin, the simulated garment.
+//!
+//! Every live source gets its own reader thread that hands chunks to the pipeline through a
+//! bounded queue and never waits on it: when the queue is full the chunk is dropped and counted
+//! (the pipeline reports it), so a slow sink can never stall a serial port into overrunning.
+//! A serial port that fails is reopened every second until it returns.
+
+use std::io::Read;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc::{Receiver, SyncSender, TrySendError};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use tracing::{info, warn};
+
+/// Chunks a reader may have queued before it starts dropping.
+pub const QUEUE_DEPTH: usize = 256;
+
+/// Bytes from one source, stamped with the host time of their arrival.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Chunk {
+    /// Index of the source in the order given.
+    pub source: usize,
+    /// Host time the read returned, ns since the pipeline's epoch.
+    pub t_host_ns: u64,
+    /// The bytes.
+    pub bytes: Vec<u8>,
+}
+
+/// What a reader thread tells the pipeline.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum SourceEvent {
+    /// Bytes arrived.
+    Data(Chunk),
+    /// The source ended for good (end of file, or shutdown).
+    Ended {
+        /// Index of the source.
+        source: usize,
+    },
+}
+
+/// Counters a reader shares with the pipeline.
+#[derive(Debug, Default)]
+pub struct SourceCounters {
+    /// Bytes read from the source.
+    pub bytes_read: AtomicU64,
+    /// Bytes dropped because the queue was full.
+    pub bytes_dropped: AtomicU64,
+    /// Chunks dropped because the queue was full.
+    pub chunks_dropped: AtomicU64,
+    /// Times the source was (re)opened.
+    pub opens: AtomicU64,
+    /// Times the source failed and was scheduled for reopening.
+    pub failures: AtomicU64,
+}
+
+/// A running reader thread.
+pub struct Reader {
+    /// Human-readable name (the path, `stdin`, …).
+    pub name: String,
+    /// Its counters.
+    pub counters: Arc<SourceCounters>,
+    handle: Option<JoinHandle<()>>,
+}
+
+impl Reader {
+    /// Wait for the thread to end (it ends at end of input or once shutdown is set).
+    pub fn join(mut self) {
+        if let Some(h) = self.handle.take() {
+            let _ = h.join();
+        }
+    }
+}
+
+/// Sends chunks without blocking (live sources) or with blocking (files, which must not lose
+/// anything and have no deadline).
+struct Outlet {
+    tx: SyncSender<SourceEvent>,
+    lossy: bool,
+    counters: Arc<SourceCounters>,
+    epoch: Instant,
+    source: usize,
+}
+
+impl Outlet {
+    /// Hand a chunk to the pipeline; false once the pipeline has gone.
+    fn send(&self, bytes: &[u8]) -> bool {
+        let n = bytes.len() as u64;
+        self.counters.bytes_read.fetch_add(n, Ordering::Relaxed);
+        let chunk = SourceEvent::Data(Chunk {
+            source: self.source,
+            t_host_ns: self.epoch.elapsed().as_nanos() as u64,
+            bytes: bytes.to_vec(),
+        });
+        if !self.lossy {
+            return self.tx.send(chunk).is_ok();
+        }
+        match self.tx.try_send(chunk) {
+            Ok(()) => true,
+            Err(TrySendError::Full(_)) => {
+                self.counters.bytes_dropped.fetch_add(n, Ordering::Relaxed);
+                self.counters.chunks_dropped.fetch_add(1, Ordering::Relaxed);
+                true
+            }
+            Err(TrySendError::Disconnected(_)) => false,
+        }
+    }
+
+    fn ended(&self) {
+        let _ = self.tx.send(SourceEvent::Ended {
+            source: self.source,
+        });
+    }
+}
+
+/// The queue every reader feeds and the pipeline drains.
+pub fn queue() -> (SyncSender<SourceEvent>, Receiver<SourceEvent>) {
+    std::sync::mpsc::sync_channel(QUEUE_DEPTH)
+}
+
+/// Start a reader over any `Read` (a capture file, stdin): reads to the end, loses nothing.
+pub fn spawn_stream<R: Read + Send + 'static>(
+    name: String,
+    mut input: R,
+    source: usize,
+    tx: SyncSender<SourceEvent>,
+    epoch: Instant,
+    shutdown: Arc<AtomicBool>,
+) -> Reader {
+    let counters = Arc::new(SourceCounters::default());
+    let outlet = Outlet {
+        tx,
+        lossy: false,
+        counters: counters.clone(),
+        epoch,
+        source,
+    };
+    let thread_name = name.clone();
+    let handle = std::thread::Builder::new()
+        .name(format!("read {name}"))
+        .spawn(move || {
+            outlet.counters.opens.fetch_add(1, Ordering::Relaxed);
+            let mut buf = vec![0u8; 64 * 1024];
+            while !shutdown.load(Ordering::Relaxed) {
+                match input.read(&mut buf) {
+                    Ok(0) => break,
+                    Ok(n) => {
+                        if !outlet.send(&buf[..n]) {
+                            break;
+                        }
+                    }
+                    Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                    Err(e) => {
+                        warn!(source = %thread_name, error = %e, "read failed; source ends");
+                        outlet.counters.failures.fetch_add(1, Ordering::Relaxed);
+                        break;
+                    }
+                }
+            }
+            outlet.ended();
+        })
+        .ok();
+    Reader {
+        name,
+        counters,
+        handle,
+    }
+}
+
+/// How often a lost serial port is retried.
+pub const REOPEN_INTERVAL: Duration = Duration::from_secs(1);
+
+/// Start a reader on a serial port (8N1). It reopens the port every [`REOPEN_INTERVAL`] while
+/// it is missing or after it fails, warning each time, until shutdown.
+pub fn spawn_serial(
+    path: PathBuf,
+    baud: u32,
+    source: usize,
+    tx: SyncSender<SourceEvent>,
+    epoch: Instant,
+    shutdown: Arc<AtomicBool>,
+) -> Reader {
+    let counters = Arc::new(SourceCounters::default());
+    let outlet = Outlet {
+        tx,
+        lossy: true,
+        counters: counters.clone(),
+        epoch,
+        source,
+    };
+    let name = path.display().to_string();
+    let port_name = name.clone();
+    let handle = std::thread::Builder::new()
+        .name(format!("serial {name}"))
+        .spawn(move || {
+            serial_loop(&port_name, baud, &outlet, &shutdown);
+            outlet.ended();
+        })
+        .ok();
+    Reader {
+        name,
+        counters,
+        handle,
+    }
+}
+
+fn serial_loop(path: &str, baud: u32, outlet: &Outlet, shutdown: &AtomicBool) {
+    let mut buf = vec![0u8; 4096];
+    let mut attempt: u64 = 0;
+    while !shutdown.load(Ordering::Relaxed) {
+        let opened = serialport::new(path, baud)
+            .data_bits(serialport::DataBits::Eight)
+            .parity(serialport::Parity::None)
+            .stop_bits(serialport::StopBits::One)
+            .flow_control(serialport::FlowControl::None)
+            .timeout(Duration::from_millis(100))
+            .open();
+        let mut port = match opened {
+            Ok(p) => p,
+            Err(e) => {
+                attempt += 1;
+                warn!(port = %path, attempt, error = %e, "serial port unavailable, retrying in 1 s");
+                sleep_unless_shutdown(REOPEN_INTERVAL, shutdown);
+                continue;
+            }
+        };
+        outlet.counters.opens.fetch_add(1, Ordering::Relaxed);
+        info!(port = %path, baud, "serial port open");
+        attempt = 0;
+        loop {
+            if shutdown.load(Ordering::Relaxed) {
+                return;
+            }
+            match port.read(&mut buf) {
+                Ok(0) => {
+                    // A pty whose other end closed reads 0: treat as lost.
+                    warn!(port = %path, "serial port closed, reopening");
+                    break;
+                }
+                Ok(n) => {
+                    if !outlet.send(&buf[..n]) {
+                        return;
+                    }
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::TimedOut => continue,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                Err(e) => {
+                    warn!(port = %path, error = %e, "serial port lost, reopening");
+                    break;
+                }
+            }
+        }
+        outlet.counters.failures.fetch_add(1, Ordering::Relaxed);
+        drop(port);
+        sleep_unless_shutdown(REOPEN_INTERVAL, shutdown);
+    }
+}
+
+fn sleep_unless_shutdown(total: Duration, shutdown: &AtomicBool) {
+    let step = Duration::from_millis(50);
+    let start = Instant::now();
+    while start.elapsed() < total && !shutdown.load(Ordering::Relaxed) {
+        std::thread::sleep(step);
+    }
+}

@@ -1,0 +1,209 @@
+//! One sensor's tracker: raw counts → calibrated SI sample → orientation filter → estimate,
+//! plus the sensor's health (rate, loss, faults, compass frame).
+
+use fusion::body::Segment;
+use fusion::calibration::SensorCalibration;
+use fusion::{FramedAngles, OrientationEstimator};
+use nalgebra::UnitQuaternion;
+use protocol::{CompassFrame, Faults, Packet, SensorId};
+
+use crate::config::SensorPlacement;
+
+/// One orientation estimate leaving a tracker.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate {
+    /// Sample time, ns (the sensor's tick clock mapped to the pipeline's time base).
+    pub t_ns: u64,
+    /// Board.
+    pub sensor: SensorId,
+    /// Segment it is on.
+    pub segment: Segment,
+    /// Board orientation, board FLU → ENU.
+    pub board: UnitQuaternion<f32>,
+    /// Segment orientation, segment frame → ENU (board orientation with the mounting undone).
+    pub segment_orientation: UnitQuaternion<f32>,
+    /// The filter's angles and their frame.
+    pub angles: FramedAngles,
+    /// The segment's limb vector (segment x in ENU).
+    pub limb: [f32; 3],
+}
+
+/// What a tracker knows about its sensor's link and devices.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Health {
+    /// Data packets taken.
+    pub packets: u64,
+    /// Data packets missing from sequence gaps.
+    pub lost: u64,
+    /// Packets repeating the previous sequence number (ignored).
+    pub duplicates: u64,
+    /// Samples the filter refused (non-finite or out-of-range values).
+    pub refused: u64,
+    /// Packets without gyro rates (a gyro chip faulty), skipped by the filter.
+    pub gyro_gaps: u64,
+    /// Faults of the latest packet.
+    pub faults: Faults,
+    /// Compass frame of the latest packet.
+    pub frame: CompassFrame,
+    /// Data packets per second, smoothed over about a second of arrivals.
+    pub rate_hz: f64,
+    /// Sample rate the sensor announced, if it has.
+    pub announced_rate_hz: Option<u16>,
+    /// Announces received.
+    pub announces: u64,
+}
+
+/// One sensor's tracker.
+pub struct Tracker {
+    placement: SensorPlacement,
+    calibration: SensorCalibration,
+    estimator: Box<dyn OrientationEstimator + Send>,
+    period_s: f64,
+    last_seq: Option<u8>,
+    ticks: u64,
+    t0_ns: u64,
+    last_arrival_ns: Option<u64>,
+    last_accel: [f32; 3],
+    health: Health,
+}
+
+/// Re-anchor the tick clock when it disagrees with arrival times by more than this (a reboot,
+/// a long outage, or a sender clock off by more than the link can explain).
+const REANCHOR_NS: u64 = 1_000_000_000;
+
+impl Tracker {
+    /// A tracker for `placement`, assuming `sample_rate_hz` until the sensor announces its own.
+    pub fn new(
+        placement: SensorPlacement,
+        calibration: SensorCalibration,
+        estimator: Box<dyn OrientationEstimator + Send>,
+        sample_rate_hz: f64,
+    ) -> Tracker {
+        Tracker {
+            placement,
+            calibration,
+            estimator,
+            period_s: 1.0 / sample_rate_hz,
+            last_seq: None,
+            ticks: 0,
+            t0_ns: 0,
+            last_arrival_ns: None,
+            last_accel: [0.0, 0.0, fusion::calibration::STANDARD_GRAVITY as f32],
+            health: Health::default(),
+        }
+    }
+
+    /// The sensor's health.
+    pub fn health(&self) -> &Health {
+        &self.health
+    }
+
+    /// Where the sensor is.
+    pub fn placement(&self) -> &SensorPlacement {
+        &self.placement
+    }
+
+    /// Name of the running filter.
+    pub fn filter_name(&self) -> &'static str {
+        self.estimator.name()
+    }
+
+    /// Take one packet that arrived at `arrival_ns`; data packets yield an estimate.
+    pub fn on_packet(&mut self, arrival_ns: u64, packet: &Packet) -> Option<Estimate> {
+        let header = packet.header();
+        self.health.faults = header.faults;
+        self.health.frame = header.compass_frame;
+        match packet {
+            Packet::Announce(a) => {
+                self.health.announces += 1;
+                let rate = a.announce.sample_rate_hz;
+                if rate > 0 {
+                    self.period_s = 1.0 / f64::from(rate);
+                    self.health.announced_rate_hz = Some(rate);
+                }
+                // The announce names the next data packet's number (SPEC.md).
+                self.last_seq = Some(header.seq.wrapping_sub(1));
+                return None;
+            }
+            Packet::Half(_) | Packet::Full(_) => {}
+        }
+
+        // dt from the sequence step (SPEC.md): lost packets stretch it.
+        let step = match self.last_seq {
+            None => 1,
+            Some(last) => match header.seq.wrapping_sub(last) {
+                0 => {
+                    self.health.duplicates += 1;
+                    return None;
+                }
+                n => n,
+            },
+        };
+        if self.last_seq.is_some() {
+            self.health.lost += u64::from(step - 1);
+        }
+        self.last_seq = Some(header.seq);
+        self.health.packets += 1;
+        self.track_rate(arrival_ns);
+        let dt = self.period_s * f64::from(step);
+        self.ticks += u64::from(step);
+        let t_ns = self.sample_time(arrival_ns);
+
+        match self.calibration.imu_sample(packet, dt as f32) {
+            Ok(mut sample) => {
+                // A faulty accelerometer reads NaN: hold its last good value for the filters
+                // that use it.
+                if sample.accel.iter().all(|a| a.is_finite()) {
+                    self.last_accel = sample.accel;
+                } else {
+                    sample.accel = self.last_accel;
+                }
+                if self.estimator.update(&sample).is_err() {
+                    self.health.refused += 1;
+                }
+            }
+            // A faulty gyro chip: no rates this tick, the state holds.
+            Err(_) => self.health.gyro_gaps += 1,
+        }
+        let board = self.estimator.orientation();
+        let segment_orientation = board * self.placement.board_to_segment.inverse();
+        let limb = segment_orientation * nalgebra::Vector3::x();
+        Some(Estimate {
+            t_ns,
+            sensor: header.sensor,
+            segment: self.placement.segment,
+            board,
+            segment_orientation,
+            angles: self.estimator.heading_pitch_roll(),
+            limb: [limb.x, limb.y, limb.z],
+        })
+    }
+
+    /// The tick clock mapped onto arrival times: anchored at the first packet, re-anchored when
+    /// the two disagree by more than [`REANCHOR_NS`].
+    fn sample_time(&mut self, arrival_ns: u64) -> u64 {
+        let offset = |ticks: u64| (ticks as f64 * self.period_s * 1e9) as u64;
+        if self.health.packets == 1 {
+            self.t0_ns = arrival_ns.saturating_sub(offset(self.ticks));
+        }
+        let t = self.t0_ns + offset(self.ticks);
+        if t.abs_diff(arrival_ns) > REANCHOR_NS {
+            self.t0_ns = arrival_ns.saturating_sub(offset(self.ticks));
+            return arrival_ns;
+        }
+        t
+    }
+
+    fn track_rate(&mut self, arrival_ns: u64) {
+        // A leaky packet counter with a 1 s time constant: r ← r·(1 − Δt) + 1 settles at
+        // 1/Δt for evenly spaced packets and reads bursts as bursts.
+        match self.last_arrival_ns {
+            None => self.health.rate_hz = 1.0 / self.period_s,
+            Some(last) => {
+                let gap = (arrival_ns.saturating_sub(last) as f64 * 1e-9).min(1.0);
+                self.health.rate_hz = self.health.rate_hz * (1.0 - gap) + 1.0;
+            }
+        }
+        self.last_arrival_ns = Some(arrival_ns);
+    }
+}

@@ -1,0 +1,108 @@
+//! The suit configuration: the documented example parses, refusals name file, key and reason.
+
+use std::path::Path;
+
+use tier2_daemon::config::{ConfigError, FilterChoice, SuitConfig};
+
+fn parse(text: &str) -> Result<SuitConfig, ConfigError> {
+    SuitConfig::parse(text, Path::new("test-suit.toml"))
+}
+
+#[test]
+fn the_example_suit_toml_is_the_default_garment() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../suit.toml");
+    let config = SuitConfig::load(&path).expect("suit.toml parses");
+    let default = SuitConfig::default();
+    assert_eq!(config.sensors, default.sensors);
+    assert_eq!(config.body, default.body);
+    assert_eq!(config.filter, default.filter);
+    assert_eq!(config.recording, default.recording);
+    assert_eq!(config.sample_rate_hz, 60.0);
+}
+
+#[test]
+fn unknown_keys_are_refused_with_their_path() {
+    let e = parse("[garment]\nsample_rate = 60\n").unwrap_err();
+    let msg = e.to_string();
+    assert!(msg.starts_with("test-suit.toml: "), "{msg}");
+    assert!(msg.contains("sample_rate"), "{msg}");
+
+    // Keys of our own tables are refused by the parser, with line and column.
+    let msg = parse("[body]\nneck = 0.1\n").unwrap_err().to_string();
+    assert!(msg.contains("unknown field `neck`") && msg.contains("line 2"), "{msg}");
+
+    let e = parse("[[calibration.sensor]]\nid = 1\nfudge = 2\n").unwrap_err();
+    assert!(
+        matches!(&e, ConfigError::UnknownKey { key, .. } if key.ends_with("fudge")),
+        "{e}"
+    );
+}
+
+#[test]
+fn bad_values_name_the_key_and_the_reason() {
+    let cases = [
+        ("[[sensor]]\nid = 16\nsegment = \"torso\"\n", "sensor[0].id", "not 0..=15"),
+        (
+            "[[sensor]]\nid = 1\nsegment = \"left_arm\"\n",
+            "sensor[0].segment",
+            "unknown segment",
+        ),
+        (
+            "[[sensor]]\nid = 1\nsegment = \"torso\"\n[[sensor]]\nid = 1\nsegment = \"left_shin\"\n",
+            "sensor[1].id",
+            "listed twice",
+        ),
+        (
+            "[[sensor]]\nid = 1\nsegment = \"torso\"\n[[sensor]]\nid = 2\nsegment = \"torso\"\n",
+            "sensor[1].segment",
+            "already carries sensor 1",
+        ),
+        ("[body]\nthigh = -0.4\n", "body.thigh", "not a length"),
+        ("[garment]\nsample_rate_hz = 0.0\n", "garment.sample_rate_hz", "not a rate"),
+        ("[filter]\nname = \"magic\"\n", "filter.name", "unknown filter"),
+        ("[filter]\nmapping = \"xyz\"\n", "filter.mapping", "unknown mapping"),
+        ("[filter]\nkalman_r = 0.0\n", "filter.kalman_q", "R > 0"),
+    ];
+    for (text, key, reason) in cases {
+        let e = parse(text).unwrap_err();
+        match &e {
+            ConfigError::BadValue { file, key: k, reason: r } => {
+                assert_eq!(file, Path::new("test-suit.toml"));
+                assert_eq!(k, key, "{text}");
+                assert!(r.contains(reason), "{text}: {r}");
+            }
+            other => panic!("{text}: expected a bad value, got {other}"),
+        }
+    }
+}
+
+#[test]
+fn wrong_types_are_refused_with_the_position() {
+    let e = parse("[garment]\nsample_rate_hz = \"fast\"\n").unwrap_err();
+    let msg = e.to_string();
+    assert!(matches!(e, ConfigError::Parse { .. }), "{msg}");
+    assert!(msg.contains("line 2") || msg.contains("sample_rate_hz"), "{msg}");
+}
+
+#[test]
+fn settings_are_taken() {
+    let c = parse(
+        "[garment]\nsample_rate_hz = 30\n\
+         [[sensor]]\nid = 4\nsegment = \"right_forearm\"\nmounting = { yaw_deg = 180.0 }\n\
+         [filter]\nmapping = \"exact_zyx\"\nkalman = false\n\
+         [[calibration.sensor]]\nid = 4\naccel = { sensitivity_mg = [3.8, 3.9, 4.0], offset_mg = [1.0, 2.0, 3.0] }\n",
+    )
+    .unwrap();
+    assert_eq!(c.sample_rate_hz, 30.0);
+    assert_eq!(c.sensors.len(), 1);
+    let s = c.sensors[0];
+    assert_eq!(s.id.get(), 4);
+    // yaw 180°: board x points back along the segment's −x.
+    let x = s.board_to_segment * nalgebra::Vector3::x();
+    assert!((x.x + 1.0).abs() < 1e-6);
+    let FilterChoice::Thesis(t) = c.filter;
+    assert_eq!(t.mapping, fusion::GyroMapping::ExactZyx);
+    assert!(t.kalman.is_none());
+    let cal = c.calibration.get(s.id).unwrap();
+    assert_eq!(cal.accel.sensitivity_mg, [3.8, 3.9, 4.0]);
+}
