@@ -122,7 +122,8 @@ pub struct NodeConfig {
     /// A full packet (with compass) every this many packets; the compass rate
     /// `sample_rate / compass_every` must not exceed [`MAX_COMPASS_HZ`].
     pub compass_every: u8,
-    /// An announce every this many data packets (0: only at boot).
+    /// An announce every this many data packets (0: only at boot); see
+    /// [`NodeConfig::announce_phase`] for which ones.
     pub announce_every: u16,
     /// 7-bit address of the I²C-to-serial bridge on the Tier-2 link.
     pub bridge_address: u8,
@@ -174,6 +175,19 @@ impl NodeConfig {
                 frame_time_us: 2_500,
             },
         }
+    }
+
+    /// The periodic announce goes before data packet `n` when `n % announce_every` equals
+    /// this (and `n > 0`; packet 0 has the boot announce). It is spread by sensor id over the
+    /// interval so the garment's nine announces do not reach the bridge's FIFO in the same
+    /// tick: 9 × 30 extra bytes on top of a compass tick's 9 × 23 overflow a 256-byte FIFO
+    /// draining at 115 200 baud (found on the simulated garment).
+    pub const fn announce_phase(&self) -> u32 {
+        let every = self.announce_every as u32;
+        if every == 0 {
+            return 0;
+        }
+        (1 + self.sensor.get() as u32 * every / protocol::MAX_SENSORS as u32) % every
     }
 
     /// Refuse settings the node cannot keep.
@@ -477,7 +491,10 @@ where
         let announce_every = u32::from(self.config.announce_every);
         let announce = if boot_announce.is_some() {
             boot_announce
-        } else if announce_every != 0 && self.count % announce_every == 0 && self.count != 0 {
+        } else if announce_every != 0
+            && self.count % announce_every == self.config.announce_phase()
+            && self.count != 0
+        {
             Some(self.send_announce())
         } else {
             None

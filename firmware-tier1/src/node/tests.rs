@@ -246,8 +246,10 @@ fn boot_announces_then_twelve_ticks_follow_the_full_half_pattern() {
 
 #[test]
 fn periodic_announce_precedes_its_data_packet() {
-    let mut config = NodeConfig::garment(id(1));
+    // Sensor 8 of 16 with an announce every 4: phase (1 + 8·4/16) % 4 = 3.
+    let mut config = NodeConfig::garment(id(8));
     config.announce_every = 4;
+    assert_eq!(config.announce_phase(), 3);
     let mut accel = accel_init();
     let mut compass = compass_init();
     for t in 0..9 {
@@ -260,16 +262,28 @@ fn periodic_announce_precedes_its_data_packet() {
     let announced: Vec<bool> = (0..9).map(|_| n.tick().announce.is_some()).collect();
     assert_eq!(
         announced,
-        [true, false, false, false, true, false, false, false, true]
+        [true, false, false, true, false, false, false, true, false]
     );
     let kinds: Vec<_> = decoded(&n)
         .iter()
         .map(|p| (p.kind(), p.header().seq))
         .collect();
-    assert_eq!(kinds[5], (PacketKind::Announce, 4));
-    assert_eq!(kinds[6], (PacketKind::Half, 4));
+    // boot announce, 0, 1, 2, announce, 3 …: the announce names the packet after it.
+    assert_eq!(kinds[4], (PacketKind::Announce, 3));
+    assert_eq!(kinds[5], (PacketKind::Half, 3));
     assert_eq!(n.stats().announces, 3);
     finish(n);
+}
+
+#[test]
+fn the_garments_announces_fall_on_different_ticks() {
+    let phases: Vec<u32> = (0..9)
+        .map(|i| NodeConfig::garment(id(i)).announce_phase())
+        .collect();
+    assert_eq!(phases, [1, 38, 76, 113, 151, 188, 226, 263, 301]);
+    let mut c = NodeConfig::garment(id(3));
+    c.announce_every = 0;
+    assert_eq!(c.announce_phase(), 0);
 }
 
 #[test]
