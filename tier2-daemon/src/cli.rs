@@ -28,6 +28,28 @@ pub enum Command {
     Replay(ReplayArgs),
     /// Print the frames of a raw capture (or stdin) and the decoder's counters.
     Decode(DecodeArgs),
+    /// Offline orientation for any IMU log (CSV in, quaternion CSV out).
+    Fuse(FuseArgs),
+}
+
+/// `tier2 fuse`.
+#[derive(Debug, Clone, PartialEq, Args)]
+pub struct FuseArgs {
+    /// IMU log (`t,gx,gy,gz,ax,ay,az,mx,my,mz`), or `-` for stdin.
+    #[arg(long)]
+    pub imu: String,
+    /// Output CSV (`t,qw,qx,qy,qz`), or `-` for stdout.
+    #[arg(long)]
+    pub out: String,
+    /// Sample rate of the log, Hz.
+    #[arg(long)]
+    pub rate: f64,
+    /// Orientation filter.
+    #[arg(long, default_value = "thesis")]
+    pub filter: String,
+    /// Rate of the emulated compass for filters that need compass words, Hz.
+    #[arg(long, default_value_t = 10.0)]
+    pub compass_rate: f64,
 }
 
 /// `tier2 simulate`.

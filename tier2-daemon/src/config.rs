@@ -234,9 +234,7 @@ impl FilterChoice {
     /// A fresh estimator.
     pub fn build(&self) -> Box<dyn fusion::OrientationEstimator + Send> {
         match self {
-            FilterChoice::Thesis(c) => {
-                Box::new(fusion::ThesisFilter::new(*c).unwrap_or_default())
-            }
+            FilterChoice::Thesis(c) => Box::new(fusion::ThesisFilter::new(*c).unwrap_or_default()),
         }
     }
 }
@@ -359,17 +357,27 @@ impl SuitConfig {
                     let names: Vec<&str> = SEGMENT_NAMES.iter().map(|(n, _)| *n).collect();
                     bad(
                         format!("sensor[{i}].segment"),
-                        format!("unknown segment {:?}; expected one of {}", s.segment, names.join(", ")),
+                        format!(
+                            "unknown segment {:?}; expected one of {}",
+                            s.segment,
+                            names.join(", ")
+                        ),
                     )
                 })?;
-            if let Some(other) = sensors.iter().find(|p: &&SensorPlacement| p.segment == segment) {
+            if let Some(other) = sensors
+                .iter()
+                .find(|p: &&SensorPlacement| p.segment == segment)
+            {
                 return Err(bad(
                     format!("sensor[{i}].segment"),
                     format!("{} already carries sensor {}", s.segment, other.id.get()),
                 ));
             }
             let m = s.mounting;
-            if ![m.roll_deg, m.pitch_deg, m.yaw_deg].iter().all(|a| a.is_finite()) {
+            if ![m.roll_deg, m.pitch_deg, m.yaw_deg]
+                .iter()
+                .all(|a| a.is_finite())
+            {
                 return Err(bad(
                     format!("sensor[{i}].mounting"),
                     "angles must be finite numbers of degrees".into(),
@@ -411,7 +419,10 @@ impl SuitConfig {
             ("shin", body.shin),
         ] {
             if !(v.is_finite() && v > 0.0 && v < 3.0) {
-                return Err(bad(format!("body.{key}"), format!("{v} m is not a length in (0, 3) m")));
+                return Err(bad(
+                    format!("body.{key}"),
+                    format!("{v} m is not a length in (0, 3) m"),
+                ));
             }
         }
 
@@ -436,7 +447,10 @@ impl SuitConfig {
                 if f.kalman && !kalman.is_valid() {
                     return Err(bad(
                         "filter.kalman_q".into(),
-                        format!("Q = {}, R = {}: need finite Q >= 0 and R > 0", f.kalman_q, f.kalman_r),
+                        format!(
+                            "Q = {}, R = {}: need finite Q >= 0 and R > 0",
+                            f.kalman_q, f.kalman_r
+                        ),
                     ));
                 }
                 FilterChoice::Thesis(ThesisConfig {
@@ -447,7 +461,10 @@ impl SuitConfig {
             other => {
                 return Err(bad(
                     "filter.name".into(),
-                    format!("unknown filter {other:?}; expected one of {}", FilterChoice::NAMES.join(", ")),
+                    format!(
+                        "unknown filter {other:?}; expected one of {}",
+                        FilterChoice::NAMES.join(", ")
+                    ),
                 ))
             }
         };
@@ -456,7 +473,10 @@ impl SuitConfig {
         if let Some(cal_file) = &raw.calibration.file {
             let cal_path = file.parent().map_or(cal_file.clone(), |d| d.join(cal_file));
             let text = std::fs::read_to_string(&cal_path).map_err(|e| {
-                bad("calibration.file".into(), format!("cannot read {}: {e}", cal_path.display()))
+                bad(
+                    "calibration.file".into(),
+                    format!("cannot read {}: {e}", cal_path.display()),
+                )
             })?;
             calibration = toml::from_str(&text).map_err(|e| ConfigError::Parse {
                 file: cal_path.clone(),

@@ -5,6 +5,7 @@
 //! drive it with bytes from `sim-bus` and never need a real port.
 
 pub mod cli;
+pub mod commands;
 pub mod config;
 pub mod messages;
 pub mod pipeline;
@@ -13,7 +14,6 @@ pub mod schemas;
 pub mod source;
 pub mod status;
 pub mod tracker;
-pub mod commands;
 
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
@@ -62,6 +62,24 @@ pub fn run(cli: Cli) -> Result<()> {
                 s.counters.decode_errors
             );
             Ok(())
+        }
+        Command::Fuse(args) => {
+            let filter = config::FilterChoice::by_name(&args.filter).with_context(|| {
+                format!(
+                    "unknown filter {:?}; expected one of {}",
+                    args.filter,
+                    config::FilterChoice::NAMES.join(", ")
+                )
+            })?;
+            commands::fuse::fuse_command(
+                &args.imu,
+                &args.out,
+                &commands::fuse::FuseOptions {
+                    rate_hz: args.rate,
+                    filter,
+                    compass_rate_hz: args.compass_rate,
+                },
+            )
         }
         Command::Simulate(args) => commands::simulate::simulate_command(&args),
     }

@@ -273,13 +273,13 @@ impl Pipeline {
 /// The stick figure for these segment orientations (see [`Pipeline::body_frame`]).
 pub fn body_frame(body: &Body, segments: &[Option<UnitQuaternion<f32>>; 9]) -> BodyFrame {
     // Standing, facing north: torso x up, y east (the wearer's right), z north.
-    let standing = UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(
-        nalgebra::Matrix3::from_columns(&[
+    let standing = UnitQuaternion::from_rotation_matrix(
+        &nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(&[
             nalgebra::Vector3::z(),
             nalgebra::Vector3::x(),
             nalgebra::Vector3::y(),
-        ]),
-    ));
+        ])),
+    );
     let torso = segments[0].unwrap_or(standing);
     let mut limbs = [[0.0, 0.0, -1.0]; 8];
     for (i, q) in segments[1..].iter().enumerate() {
@@ -293,7 +293,11 @@ pub fn body_frame(body: &Body, segments: &[Option<UnitQuaternion<f32>>; 9]) -> B
     let limb_names: [(Segment, Joint, Joint); 8] = [
         (Segment::LeftUpperArm, Joint::LeftShoulder, Joint::LeftElbow),
         (Segment::LeftForearm, Joint::LeftElbow, Joint::LeftWrist),
-        (Segment::RightUpperArm, Joint::RightShoulder, Joint::RightElbow),
+        (
+            Segment::RightUpperArm,
+            Joint::RightShoulder,
+            Joint::RightElbow,
+        ),
         (Segment::RightForearm, Joint::RightElbow, Joint::RightWrist),
         (Segment::LeftThigh, Joint::LeftHip, Joint::LeftKnee),
         (Segment::LeftShin, Joint::LeftKnee, Joint::LeftAnkle),

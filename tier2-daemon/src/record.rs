@@ -235,8 +235,8 @@ impl Recorder {
     /// Close the open chunk if it has been open for [`CHUNK_INTERVAL`] of wall-clock or of
     /// recorded time.
     pub fn maybe_flush(&mut self, t_ns: u64) -> Result<()> {
-        let data_due = t_ns.saturating_sub(self.last_flush_data_ns)
-            >= CHUNK_INTERVAL.as_nanos() as u64;
+        let data_due =
+            t_ns.saturating_sub(self.last_flush_data_ns) >= CHUNK_INTERVAL.as_nanos() as u64;
         if data_due || self.last_flush_wall.elapsed() >= CHUNK_INTERVAL {
             self.flush()?;
             self.last_flush_data_ns = t_ns;

@@ -74,8 +74,8 @@ mod tests {
             ORIENTATION,
             DIAGNOSTICS,
         ] {
-            let v: serde_json::Value = serde_json::from_str(&schema(name))
-                .unwrap_or_else(|e| panic!("{name}: {e}"));
+            let v: serde_json::Value =
+                serde_json::from_str(&schema(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
             assert_eq!(v["title"], name);
             assert_eq!(v["type"], "object");
         }

@@ -29,7 +29,10 @@ fn unknown_keys_are_refused_with_their_path() {
 
     // Keys of our own tables are refused by the parser, with line and column.
     let msg = parse("[body]\nneck = 0.1\n").unwrap_err().to_string();
-    assert!(msg.contains("unknown field `neck`") && msg.contains("line 2"), "{msg}");
+    assert!(
+        msg.contains("unknown field `neck`") && msg.contains("line 2"),
+        "{msg}"
+    );
 
     let e = parse("[[calibration.sensor]]\nid = 1\nfudge = 2\n").unwrap_err();
     assert!(
@@ -66,7 +69,11 @@ fn bad_values_name_the_key_and_the_reason() {
     for (text, key, reason) in cases {
         let e = parse(text).unwrap_err();
         match &e {
-            ConfigError::BadValue { file, key: k, reason: r } => {
+            ConfigError::BadValue {
+                file,
+                key: k,
+                reason: r,
+            } => {
                 assert_eq!(file, Path::new("test-suit.toml"));
                 assert_eq!(k, key, "{text}");
                 assert!(r.contains(reason), "{text}: {r}");
@@ -81,7 +88,10 @@ fn wrong_types_are_refused_with_the_position() {
     let e = parse("[garment]\nsample_rate_hz = \"fast\"\n").unwrap_err();
     let msg = e.to_string();
     assert!(matches!(e, ConfigError::Parse { .. }), "{msg}");
-    assert!(msg.contains("line 2") || msg.contains("sample_rate_hz"), "{msg}");
+    assert!(
+        msg.contains("line 2") || msg.contains("sample_rate_hz"),
+        "{msg}"
+    );
 }
 
 #[test]

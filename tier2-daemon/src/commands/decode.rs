@@ -33,7 +33,8 @@ pub fn decode(input: &mut dyn Read, out: &mut dyn Write, json: bool) -> Result<(
                 }
                 Err(e) => {
                     if json {
-                        let line = serde_json::json!({"error": e.error.to_string(), "offset": e.offset});
+                        let line =
+                            serde_json::json!({"error": e.error.to_string(), "offset": e.offset});
                         writeln!(out, "{line}")?;
                     } else {
                         writeln!(out, "error: {e}")?;

@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 pub mod decode;
+pub mod fuse;
 pub mod replay;
 pub mod run;
 pub mod simulate;

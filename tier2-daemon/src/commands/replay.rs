@@ -37,8 +37,8 @@ pub fn mcap_raw_chunks(bytes: &[u8]) -> Result<Vec<Chunk>> {
     }
     let mut out = Vec::new();
     let options = enumset_options();
-    for item in mcap::MessageStream::new_with_options(bytes, options)
-        .context("not a readable MCAP file")?
+    for item in
+        mcap::MessageStream::new_with_options(bytes, options).context("not a readable MCAP file")?
     {
         let msg = match item {
             Ok(m) => m,
@@ -51,12 +51,10 @@ pub fn mcap_raw_chunks(bytes: &[u8]) -> Result<Vec<Chunk>> {
         if msg.channel.topic != topics::RAW {
             continue;
         }
-        let raw: Raw = serde_json::from_slice(&msg.data).with_context(|| {
-            format!("raw message {} is not an etextile.RawChunk", msg.sequence)
-        })?;
-        let data = unbase64(&raw.data).with_context(|| {
-            format!("raw message {} has invalid base64 data", msg.sequence)
-        })?;
+        let raw: Raw = serde_json::from_slice(&msg.data)
+            .with_context(|| format!("raw message {} is not an etextile.RawChunk", msg.sequence))?;
+        let data = unbase64(&raw.data)
+            .with_context(|| format!("raw message {} has invalid base64 data", msg.sequence))?;
         out.push(Chunk {
             source: raw.source,
             t_host_ns: msg.log_time,
@@ -87,7 +85,10 @@ pub fn replay(args: &ReplayArgs) -> Result<ReplaySummary> {
     };
     if let Some(name) = &args.filter {
         config.filter = FilterChoice::by_name(name).with_context(|| {
-            format!("unknown filter {name:?}; expected one of {}", FilterChoice::NAMES.join(", "))
+            format!(
+                "unknown filter {name:?}; expected one of {}",
+                FilterChoice::NAMES.join(", ")
+            )
         })?;
     }
     let bytes = std::fs::read(&args.input)

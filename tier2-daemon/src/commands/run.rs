@@ -37,7 +37,10 @@ pub fn run(args: &RunArgs, shutdown: Arc<AtomicBool>) -> Result<RunSummary> {
         Some(path) => SuitConfig::load(path)?,
         None => SuitConfig::default(),
     };
-    let out = args.out.clone().unwrap_or_else(|| config.recording.out.clone());
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| config.recording.out.clone());
     let recorder = Recorder::create(&out)?;
     info!(out = %out.display(), ports = args.ports.len(), "recording");
     let mut pipeline = Pipeline::new(config, args.ports.len(), Some(recorder));
@@ -62,11 +65,14 @@ pub fn run(args: &RunArgs, shutdown: Arc<AtomicBool>) -> Result<RunSummary> {
         .collect();
     drop(tx);
 
-    let deadline = args.duration.map(|s| epoch + Duration::from_secs_f64(s.max(0.0)));
+    let deadline = args
+        .duration
+        .map(|s| epoch + Duration::from_secs_f64(s.max(0.0)));
     let mut status = StatusLine::new();
     let mut on_estimate = |_: &crate::tracker::Estimate| {};
     loop {
-        let stop = shutdown.load(Ordering::Relaxed) || deadline.is_some_and(|d| Instant::now() >= d);
+        let stop =
+            shutdown.load(Ordering::Relaxed) || deadline.is_some_and(|d| Instant::now() >= d);
         if stop {
             break;
         }
