@@ -26,7 +26,9 @@ use sim_bus::i2c::SensorBus;
 use sim_bus::link::CountingSink;
 use sim_bus::lpr530al::{GyroAdc, GyroChannel};
 use sim_bus::math::{Hpr, Mat3, Vec3};
-use sim_bus::motions::{BikeWheelRig, HingedJointRig, RigStep, Yardstick, YardstickTest};
+use sim_bus::motions::{
+    BikeWheelRig, HingedJointRig, OverTheTop, RigStep, Yardstick, YardstickTest,
+};
 use sim_bus::truth::{BodyState, Motion, Mount};
 use sim_bus::{adxl345, hmc6343, Garment, GarmentConfig, NodeHandles, SimNode};
 
@@ -51,11 +53,12 @@ struct Probe<'a> {
     ticks: u32,
     initialised: bool,
     frame: CompassFrame,
+    switch_frames: bool,
     records: Vec<Record>,
 }
 
 impl<'a> Probe<'a> {
-    fn new(h: NodeHandles<'a>) -> Probe<'a> {
+    fn new(h: NodeHandles<'a>, switch_frames: bool) -> Probe<'a> {
         Probe {
             bus: h.sensor_bus,
             adc: h.gyro_adc,
@@ -64,6 +67,7 @@ impl<'a> Probe<'a> {
             ticks: 0,
             initialised: false,
             frame: CompassFrame::Level,
+            switch_frames,
             records: Vec::new(),
         }
     }
@@ -112,7 +116,7 @@ impl<'a> Probe<'a> {
             _ if board_pitch > 60.0 => CompassFrame::UprightFront,
             f => f,
         };
-        if next != self.frame {
+        if self.switch_frames && next != self.frame {
             let cmd = match next {
                 CompassFrame::UprightFront => hmc6343::cmd::UPRIGHT_FRONT,
                 _ => hmc6343::cmd::LEVEL,
@@ -166,12 +170,23 @@ impl SimNode for Probe<'_> {
 
 /// Run `motion` for its whole duration with a probe on each of the first `N` boards.
 fn record<M: Motion, const N: usize>(motion: M, seed: u64) -> (Garment<M, N>, [Vec<Record>; N]) {
+    record_with(motion, seed, true)
+}
+
+/// As [`record`], choosing whether the probes switch compass frames.
+fn record_with<M: Motion, const N: usize>(
+    motion: M,
+    seed: u64,
+    switch_frames: bool,
+) -> (Garment<M, N>, [Vec<Record>; N]) {
     let mut cfg = GarmentConfig::<N>::new(seed);
     cfg.tick_hz = TICK_HZ;
     let end = ((motion.duration() + 0.5) * 1e9) as u64;
     let g = Garment::new(motion, cfg);
     let records = {
-        let mut probes: Vec<Probe> = (0..N).map(|i| Probe::new(g.node(i).unwrap())).collect();
+        let mut probes: Vec<Probe> = (0..N)
+            .map(|i| Probe::new(g.node(i).unwrap(), switch_frames))
+            .collect();
         let mut nodes: Vec<&mut dyn SimNode> =
             probes.iter_mut().map(|p| p as &mut dyn SimNode).collect();
         g.run_until(end, &mut nodes, &mut CountingSink::default());
@@ -601,5 +616,63 @@ fn table_5_4_accelerometer_calibration_methods() {
         spread(&stats[1]),
         spread(&stats[2]),
         spread(&stats[3])
+    );
+}
+
+/// Beyond the thesis' tables: a board swung over the top (pitch through +90° and −90°), with the
+/// compass switching to upright front above |pitch| 60° (sec. 4.4) and, for comparison, left in
+/// the level frame. Printed both ways; asserted: with switching the error stays bounded and
+/// both compass frames were used.
+#[test]
+fn over_the_top_frame_switching() {
+    println!("\nOver the top (sim): limb error angle vs truth [deg]");
+    println!(
+        "  compass frames         RMS     max  | total orientation RMS | readings in upright front"
+    );
+    let mut rms_by_mode = Vec::new();
+    for switch in [true, false] {
+        let (g, [rec]) = record_with::<_, 1>(OverTheTop::default(), 55, switch);
+        let gyro = gyro_calibration(&rec, 0.6, 1.0);
+        let est = run_filter(&rec, gyro, ThesisConfig::default());
+        let upright = rec
+            .iter()
+            .filter_map(|r| r.compass)
+            .filter(|c| c.frame == CompassFrame::UprightFront)
+            .count();
+        let (mut sq, mut max, mut n, mut tot) = (0.0, 0.0f64, 0.0, 0.0);
+        for e in est.iter().filter(|e| e.t_ns > 1_000_000_000) {
+            let truth = g.truth(0, e.t_ns).unwrap();
+            let x = truth.rotation.col(0);
+            let err = deg(error_angle(e.limb, [x.x as f32, x.y as f32, x.z as f32]));
+            let total = orientation_error(&e.q, &quat(&truth.rotation))
+                .unwrap()
+                .total
+                .to_degrees();
+            tot += total * total;
+            sq += err * err;
+            max = max.max(err);
+            n += 1.0;
+        }
+        let rms = (sq / n).sqrt();
+        let total_rms = (tot / n).sqrt();
+        let mode = if switch {
+            "level + upright front"
+        } else {
+            "level only"
+        };
+        println!("  {mode:<22} {rms:6.2} {max:7.2}  | {total_rms:21.2} | {upright}");
+        assert!(rms.is_finite() && total_rms.is_finite() && max >= rms);
+        if switch {
+            assert!(upright > 10, "the compass never switched frames");
+            assert!(rms < 10.0, "RMS {rms:.2}° with frame switching");
+        } else {
+            assert_eq!(upright, 0);
+        }
+        rms_by_mode.push((rms, total_rms));
+    }
+    println!(
+        "  frame switching changes limb RMS by {:+.1} %, total orientation RMS by {:+.1} %",
+        100.0 * (rms_by_mode[0].0 / rms_by_mode[1].0 - 1.0),
+        100.0 * (rms_by_mode[0].1 / rms_by_mode[1].1 - 1.0)
     );
 }
