@@ -22,7 +22,7 @@ pub use gyro::{
     GyroCalibration, GyroError, ADC_COUNTS_PER_VOLT, SENSITIVITY_1X_V_PER_RAD_S,
     SENSITIVITY_4X_V_PER_RAD_S, ZERO_RATE_V,
 };
-pub use sensor::{PacketError, SensorCalibration};
+pub use sensor::{InvalidCalibration, PacketError, SensorCalibration};
 #[cfg(feature = "std")]
 pub use set::CalibrationSet;
 

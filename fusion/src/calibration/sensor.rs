@@ -32,7 +32,71 @@ pub enum PacketError {
     Gyro(GyroError),
 }
 
+/// Why a calibration entry is unusable.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InvalidCalibration {
+    /// The id does not fit the header's four bits (possible after deserialising).
+    SensorId(u8),
+    /// An accelerometer sensitivity is not finite and positive, or a term is not finite.
+    Accel,
+    /// A gyro sensitivity is zero or a value is not finite.
+    Gyro,
+    /// A compass offset is not finite.
+    Compass,
+}
+
+impl core::fmt::Display for InvalidCalibration {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            InvalidCalibration::SensorId(id) => write!(f, "sensor id {id} is above 15"),
+            InvalidCalibration::Accel => {
+                f.write_str("accel: sensitivities must be finite and > 0, other terms finite")
+            }
+            InvalidCalibration::Gyro => {
+                f.write_str("gyro: values must be finite, sensitivities non-zero")
+            }
+            InvalidCalibration::Compass => f.write_str("compass: offsets must be finite"),
+        }
+    }
+}
+
+#[cfg(feature = "std")]
+impl std::error::Error for InvalidCalibration {}
+
 impl SensorCalibration {
+    /// Check the entry (the daemon should call this on every loaded calibration).
+    pub fn validate(&self) -> Result<(), InvalidCalibration> {
+        if SensorId::new(self.id.get()).is_none() {
+            return Err(InvalidCalibration::SensorId(self.id.get()));
+        }
+        let a = &self.accel;
+        if !a.sensitivity_mg.iter().all(|s| s.is_finite() && *s > 0.0)
+            || !a
+                .offset_mg
+                .iter()
+                .chain(a.cross_mg.iter())
+                .all(|v| v.is_finite())
+        {
+            return Err(InvalidCalibration::Accel);
+        }
+        let g = &self.gyro;
+        let finite = g
+            .zero_4x
+            .iter()
+            .chain(&g.zero_1x)
+            .chain(&g.sens_4x)
+            .chain(&g.sens_1x)
+            .all(|v| v.is_finite());
+        let nonzero = g.sens_4x.iter().chain(&g.sens_1x).all(|v| *v != 0.0);
+        if !(finite && nonzero) {
+            return Err(InvalidCalibration::Gyro);
+        }
+        if !(self.compass.pitch.is_finite() && self.compass.roll.is_finite()) {
+            return Err(InvalidCalibration::Compass);
+        }
+        Ok(())
+    }
+
     /// Datasheet values (calibration method A) for board `id`.
     pub fn datasheet(id: SensorId) -> SensorCalibration {
         SensorCalibration {
@@ -159,5 +223,20 @@ mod tests {
             cal.imu_sample(&bad, 0.1),
             Err(PacketError::Gyro(GyroError::ChipAFaulty))
         );
+    }
+
+    #[test]
+    fn validation() {
+        let good = SensorCalibration::datasheet(SensorId::new(2).unwrap());
+        assert_eq!(good.validate(), Ok(()));
+        let mut bad = good;
+        bad.accel.sensitivity_mg[1] = -3.9;
+        assert_eq!(bad.validate(), Err(InvalidCalibration::Accel));
+        let mut bad = good;
+        bad.gyro.sens_1x[2] = 0.0;
+        assert_eq!(bad.validate(), Err(InvalidCalibration::Gyro));
+        let mut bad = good;
+        bad.compass.roll = f32::NAN;
+        assert_eq!(bad.validate(), Err(InvalidCalibration::Compass));
     }
 }

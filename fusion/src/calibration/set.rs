@@ -9,13 +9,17 @@
 //! let text = toml::to_string(&set).unwrap();
 //! let back: CalibrationSet = toml::from_str(&text).unwrap();
 //! assert_eq!(back, set);
+//! assert!(back.validate().is_ok());
+//! // An id beyond the header's four bits is caught after loading.
+//! let bad: CalibrationSet = toml::from_str("[[sensor]]\nid = 16\n").unwrap();
+//! assert!(bad.validate().is_err());
 //! ```
 
 use protocol::SensorId;
 use serde::{Deserialize, Serialize};
 use std::vec::Vec;
 
-use super::SensorCalibration;
+use super::{InvalidCalibration, SensorCalibration};
 
 /// Calibrations of a garment's boards. Serialises as an array of tables (`[[sensor]]` in TOML),
 /// kept sorted by id.
@@ -37,6 +41,17 @@ impl CalibrationSet {
         self.get(id)
             .copied()
             .unwrap_or_else(|| SensorCalibration::datasheet(id))
+    }
+
+    /// Check every entry and that no id appears twice; the first problem found.
+    pub fn validate(&self) -> Result<(), (usize, InvalidCalibration)> {
+        for (i, s) in self.sensor.iter().enumerate() {
+            s.validate().map_err(|e| (i, e))?;
+            if self.sensor[..i].iter().any(|o| o.id == s.id) {
+                return Err((i, InvalidCalibration::SensorId(s.id.get())));
+            }
+        }
+        Ok(())
     }
 
     /// Add or replace an entry.
