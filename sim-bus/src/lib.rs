@@ -66,6 +66,7 @@ pub mod math;
 pub mod motions;
 pub mod rng;
 pub mod skeleton;
+pub mod tier1;
 pub mod truth;
 
 pub use garment::{
