@@ -247,9 +247,11 @@ impl Adxl345 {
             self.regs[reg::DATAX0 as usize + 2 * i] = lo;
             self.regs[reg::DATAX0 as usize + 2 * i + 1] = hi;
         }
-        // Overrun: the previously latched sample was never read.
+        // Overrun: a sample was replaced unread (the latched one, or ones skipped entirely).
+        let skipped = self.latched.is_some_and(|l| k > l + 1);
+        let unread = self.latched.is_some() && self.latched != self.read_index;
         let src = &mut self.regs[reg::INT_SOURCE as usize];
-        if self.latched.is_some() && self.latched != self.read_index {
+        if skipped || unread {
             *src |= 0x01;
         }
         *src |= 0x80;

@@ -52,7 +52,7 @@ pub struct FrameEmitter<S, A, L, D> {
 
 impl<S: I2c, A: GyroAdc, L: I2c, D: DelayNs> FrameEmitter<S, A, L, D> {
     /// Attempts per frame before it is dropped.
-    pub const MAX_ATTEMPTS: u32 = 4;
+    pub const MAX_ATTEMPTS: u32 = 8;
 
     /// An emitter with board id `id`, writing to `bridge`, reading the compass every
     /// `compass_every` ticks (6 at 60 Hz gives the compass's 10 Hz).

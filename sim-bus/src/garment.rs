@@ -193,6 +193,7 @@ pub struct Board {
     next_tick: Cell<u64>,
     ticks: Cell<u64>,
     overruns: Cell<u64>,
+    skipped: Cell<u64>,
     cache: Cell<Option<(u64, BoardInputs)>>,
 }
 
@@ -263,6 +264,7 @@ impl Board {
             next_tick: Cell::new(phase),
             ticks: Cell::new(0),
             overruns: Cell::new(0),
+            skipped: Cell::new(0),
             cache: Cell::new(None),
         }
     }
@@ -286,6 +288,11 @@ impl Board {
     /// Ticks that started late because the previous one ran past the tick time.
     pub fn overruns(&self) -> u64 {
         self.overruns.get()
+    }
+
+    /// Tick times lost because a tick ran over more than one period (see [`Garment::run_until`]).
+    pub fn skipped(&self) -> u64 {
+        self.skipped.get()
     }
 
     /// Truth inputs at `t` (memoised for the most recent instant).
@@ -350,6 +357,8 @@ pub struct RunStats {
     pub ticks: u64,
     /// Ticks that started late (their board was still busy with the previous one).
     pub overruns: u64,
+    /// Tick times skipped because a tick ran over more than one period.
+    pub skipped: u64,
 }
 
 /// A simulated garment of `N` boards on motion `M`. Statically sized (no heap): a nine-board
@@ -451,6 +460,10 @@ impl<M: Motion, const N: usize> Garment<M, N> {
     /// board index), so a run is a pure function of the seed, the motion and the nodes. Before
     /// each tick, the link is settled up to the earliest pending tick and bridge output goes to
     /// `sink`; at the end it is settled up to `t_end_ns`. Call again to continue.
+    ///
+    /// A tick that runs past the next tick time makes that tick start late (an overrun); one
+    /// that runs past several loses all but the last of them, as a periodic timer interrupt
+    /// does (its pending flag is a single bit).
     pub fn run_until(
         &self,
         t_end_ns: u64,
@@ -482,8 +495,18 @@ impl<M: Motion, const N: usize> Garment<M, N> {
             }
             nodes[i].tick();
             b.ticks.set(b.ticks.get() + 1);
-            b.next_tick.set(t + b.period_ns);
             stats.ticks += 1;
+            // A periodic timer's interrupt flag is one bit: if the tick ran past several tick
+            // times, one late tick follows at once and the rest are lost.
+            let mut nt = t + b.period_ns;
+            let now = b.clock.now_ns();
+            if now > nt + b.period_ns {
+                let missed = (now - nt) / b.period_ns;
+                nt += missed * b.period_ns;
+                b.skipped.set(b.skipped.get() + missed);
+                stats.skipped += missed;
+            }
+            b.next_tick.set(nt);
         }
         self.link.settle(t_end_ns, sink);
         self.now.set(self.now.get().max(t_end_ns));

@@ -26,7 +26,8 @@
 //!   EEPROM access). Reset (`0x82`) returns to run, level orientation, rate from the EEPROM.
 //! - User calibration (`0x71` … `0x7E`): while in calibration mode every measurement updates
 //!   the min/max of each magnetometer axis; exit stores the midpoints as the hard-iron offsets
-//!   in EEPROM 0x0E–0x13 (signed 16-bit, 0.1 µT) and subtracts them from then on.
+//!   in EEPROM 0x0E–0x13 (signed 16-bit, 0.1 µT) and subtracts them from then on. Axes swept
+//!   by less than [`CAL_MIN_SPAN_UT`] (z, when the turns were level) keep their old offset.
 //! - The EEPROM deviation and variation words (0x0A–0x0D, tenths of a degree) are added to the
 //!   heading, as on the part. The IIR filter (OP mode 1 bit 5) is not modelled.
 //! - Accel words are mg, mag words 0.1 µT (1 mG), both in the current orientation frame's axes;
@@ -113,11 +114,14 @@ pub mod timing {
     pub const RESET_NS: u64 = 500_000_000;
 }
 
+/// Smallest min-to-max sweep (µT) of an axis for the user calibration to set its offset.
+pub const CAL_MIN_SPAN_UT: f64 = 10.0;
+
 /// Distribution of per-unit errors of the compass's internal sensors.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Hmc6343ErrorSpec {
-    /// Internal accelerometer bias, 1σ per axis, g: 0.01 (≈ 0.6° of tilt; sized with the next
-    /// two to give the datasheet's typical ±1° pitch/roll accuracy for small tilt).
+    /// Internal accelerometer bias, 1σ per axis, g: 0.008 (≈ 0.5° of tilt; sized with the next
+    /// two and the misalignment to give the datasheet's typical 1° pitch/roll accuracy).
     pub accel_bias_sd_g: f64,
     /// Internal accelerometer noise per measurement, 1σ per axis, g: 0.006.
     pub accel_noise_sd_g: f64,
@@ -129,7 +133,7 @@ pub struct Hmc6343ErrorSpec {
     /// Uncalibrated hard-iron offset (the board's own magnetised parts), 1σ per axis, µT: 0.7
     /// (assumption; thesis sec. 3.4.3 — removed by the user calibration).
     pub hard_iron_sd_ut: f64,
-    /// Tilt of the compass breakout relative to the board, 1σ per axis, degrees: 0.7 (thesis
+    /// Tilt of the compass breakout relative to the board, 1σ per axis, degrees: 0.5 (thesis
     /// sec. 3.4.1; an assumption).
     pub misalignment_sd_deg: f64,
 }
@@ -137,12 +141,12 @@ pub struct Hmc6343ErrorSpec {
 impl Default for Hmc6343ErrorSpec {
     fn default() -> Self {
         Hmc6343ErrorSpec {
-            accel_bias_sd_g: 0.01,
+            accel_bias_sd_g: 0.008,
             accel_noise_sd_g: 0.006,
             accel_scale_sd: 0.01,
             mag_noise_sd_ut: 0.3,
             hard_iron_sd_ut: 0.7,
-            misalignment_sd_deg: 0.7,
+            misalignment_sd_deg: 0.5,
         }
     }
 }
@@ -518,6 +522,11 @@ impl Hmc6343 {
             cmd::EXIT_CAL => {
                 if self.calibrating && self.cal_min[0].is_finite() {
                     for i in 0..3 {
+                        // An axis the turns did not sweep (z, for level turns) has no usable
+                        // midpoint: keep its stored offset.
+                        if self.cal_max[i] - self.cal_min[i] < CAL_MIN_SPAN_UT {
+                            continue;
+                        }
                         let mid = 0.5 * (self.cal_min[i] + self.cal_max[i]);
                         let v = libm::round(mid * 10.0).clamp(-32768.0, 32767.0) as i16;
                         let [lo, hi] = v.to_le_bytes();

@@ -60,7 +60,8 @@ pub struct LinkConfig {
     pub arbitration_window_ns: u64,
     /// Bridge's 7-bit address.
     pub bridge_address: u8,
-    /// FIFO size, bytes (clamped to [`FIFO_MAX`]); default 256.
+    /// FIFO size, bytes (clamped to [`FIFO_MAX`]); default 512 (the thesis does not give the
+    /// converter's; 512 rides out the bursts of nine boards' compass ticks at 115 200 baud).
     pub fifo_capacity: usize,
     /// UART baud rate: 115 200 (SENSORS.md).
     pub baud: u32,
@@ -81,7 +82,7 @@ impl LinkConfig {
             bitrate_hz: hz,
             arbitration_window_ns: 1_000_000_000 / hz.max(1) as u64,
             bridge_address: DEFAULT_BRIDGE_ADDRESS,
-            fifo_capacity: 256,
+            fifo_capacity: 512,
             baud: 115_200,
             uart_bits_per_byte: 10,
         }
