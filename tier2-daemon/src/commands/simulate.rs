@@ -1,9 +1,436 @@
-//! `tier2 simulate` (being written).
-use anyhow::Result;
+//! `tier2 simulate`: the whole garment simulated — sim-bus boards running the real
+//! `firmware-tier1` nodes on the shared link, the bridge's UART bytes through the same pipeline
+//! as a live port (decoder → trackers → body → MCAP), the ground truth recorded beside the
+//! estimates, and a per-segment accuracy table (RMS and worst error angle between estimated and
+//! true limb vectors, as the thesis reports them in ch. 5).
+
+use std::collections::BTreeMap;
+
+use anyhow::{bail, Context, Result};
+use fusion::body::{Body, Segment};
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
+use serde::Serialize;
+use sim_bus::motions::{
+    FastSequence, FullBodySequence, OverTheTop, StillPose, Yardstick, YardstickTest,
+};
+use sim_bus::truth::Motion;
+use sim_bus::{Garment, GarmentConfig, SimNode};
 
 use crate::cli::SimulateArgs;
+use crate::config::{segment_name, FilterChoice, SensorPlacement, SuitConfig};
+use crate::messages::{frame_name, OrientationMsg, Quat, Time, Vec3};
+use crate::pipeline::{body_frame, Pipeline, PipelineCounters};
+use crate::record::{topics, Recorder};
+use crate::source::Chunk;
 
-/// Run `tier2 simulate`.
-pub fn simulate_command(_args: &SimulateArgs) -> Result<()> {
-    anyhow::bail!("simulate is not built yet")
+/// Motions `--motion` accepts, with what they are.
+pub const MOTIONS: [(&str, &str); 6] = [
+    (
+        "natural",
+        "64 s whole body: stand, walk with arm swing, arm raises, squat (9 sensors)",
+    ),
+    (
+        "fast",
+        "12 s throws, twists and kicks, segment rates up to ~860 °/s (9 sensors)",
+    ),
+    ("still", "standing still (9 sensors)"),
+    (
+        "over-the-top",
+        "one sensor swung through straight up, over and back (1 sensor)",
+    ),
+    (
+        "yardstick",
+        "thesis sec. 5.2.2 pitch test on a yardstick (1 sensor)",
+    ),
+    (
+        "heading-sweeps",
+        "thesis sec. 5.2.3 repeated heading sweeps, held level (1 sensor)",
+    ),
+];
+
+/// Estimates before this time (boot plus the first compass readings) are not scored.
+pub const SCORE_FROM_NS: u64 = sim_bus::tier1::BOOT_NS + 200_000_000;
+
+/// Bytes closer together than this arrive as one read, as from a serial port.
+const READ_GAP_NS: u64 = 1_000_000;
+
+/// Simulated time per scheduler step.
+const STEP_NS: u64 = 50_000_000;
+
+/// One segment's accuracy.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct SegmentAccuracy {
+    /// Sensor id.
+    pub sensor: u8,
+    /// Segment name.
+    pub segment: &'static str,
+    /// Estimates scored.
+    pub samples: u64,
+    /// RMS error angle between estimated and true limb vector, degrees.
+    pub rms_deg: f64,
+    /// Worst error angle, degrees.
+    pub max_deg: f64,
+}
+
+/// Link and decoder counters of the run.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct SimPackets {
+    /// Bytes out of the bridge's UART.
+    pub bytes: u64,
+    /// Frames decoded.
+    pub frames_accepted: u64,
+    /// Frames rejected.
+    pub frames_rejected: u64,
+    /// CRC errors.
+    pub crc_errors: u64,
+    /// Packets lost per sequence numbers.
+    pub lost: u64,
+    /// Data packets per sensor.
+    pub per_sensor: BTreeMap<u8, u64>,
+    /// Bytes the bridge's FIFO dropped.
+    pub bridge_overflow_bytes: u64,
+    /// Pipeline counters.
+    pub pipeline: PipelineCounters,
+}
+
+/// What a simulation run reports (`--json` prints exactly this).
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct SimSummary {
+    /// Motion name.
+    pub motion: String,
+    /// Seed.
+    pub seed: u64,
+    /// Filter name.
+    pub filter: &'static str,
+    /// Simulated seconds.
+    pub duration_s: f64,
+    /// Per segment.
+    pub segments: Vec<SegmentAccuracy>,
+    /// Counters.
+    pub packets: SimPackets,
+    /// The recording.
+    pub out: String,
+}
+
+/// A motion chosen by name.
+pub fn motion_by_name(name: &str) -> Option<Box<dyn Motion>> {
+    Some(match name {
+        "natural" => Box::new(FullBodySequence::default()),
+        "fast" => Box::new(FastSequence::default()),
+        "still" => Box::new(StillPose::default()),
+        "over-the-top" => Box::new(OverTheTop::default()),
+        "yardstick" => Box::new(Yardstick::new(YardstickTest::PitchSweep)),
+        "heading-sweeps" => Box::new(Yardstick::new(YardstickTest::HeadingSweeps)),
+        _ => return None,
+    })
+}
+
+fn to_quaternion(m: &sim_bus::math::Mat3) -> UnitQuaternion<f32> {
+    let r = Matrix3::from_fn(|i, j| m.m[i][j] as f32);
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r))
+}
+
+/// Sensor placements for a motion: the nine segments for a whole body, else the first limbs.
+fn placements<M: Motion, const N: usize>(g: &Garment<M, N>, bodies: usize) -> Vec<SensorPlacement> {
+    let nine = SuitConfig::default().sensors;
+    let single = [Segment::LeftUpperArm, Segment::LeftForearm];
+    (0..bodies)
+        .map(|i| {
+            let segment = if bodies == 9 {
+                nine[i].segment
+            } else {
+                single[i.min(1)]
+            };
+            let mount = g.board(i).map(|b| b.mount.rotation).unwrap_or_default();
+            SensorPlacement {
+                id: protocol::SensorId::from_nibble(i as u8),
+                segment,
+                board_to_segment: to_quaternion(&mount),
+            }
+        })
+        .collect()
+}
+
+/// Run a simulation through the pipeline into `recorder`.
+pub fn simulate(
+    motion_name: &str,
+    seed: u64,
+    duration_s: f64,
+    config: Option<SuitConfig>,
+    filter: Option<FilterChoice>,
+    recorder: Option<Recorder>,
+) -> Result<SimSummary> {
+    let motion = motion_by_name(motion_name).with_context(|| {
+        let names: Vec<&str> = MOTIONS.iter().map(|(n, _)| *n).collect();
+        format!(
+            "unknown motion {motion_name:?}; expected one of {}",
+            names.join(", ")
+        )
+    })?;
+    if !(duration_s.is_finite() && duration_s > 0.0 && duration_s <= 24.0 * 3600.0) {
+        bail!("--duration must be a positive number of seconds up to a day, got {duration_s}");
+    }
+    let bodies = motion.body_count().min(9);
+    let mut gc = sim_bus::tier1::after_boot(GarmentConfig::<9>::new(seed));
+    for (i, b) in gc.boards.iter_mut().enumerate() {
+        b.body = i.min(bodies - 1);
+    }
+    let g = Garment::new(&*motion, gc);
+
+    let mut config = config.unwrap_or_default();
+    config.sensors = placements(&g, bodies);
+    if let Some(f) = filter {
+        config.filter = f;
+    }
+    let filter_name = config.filter.name();
+    let out = recorder
+        .as_ref()
+        .map(|r| r.path().display().to_string())
+        .unwrap_or_default();
+    let body = Body::new(config.body);
+    let placed = config.sensors.clone();
+    let mut pipeline = Pipeline::new(config, 1, recorder);
+
+    let mut nodes = Vec::with_capacity(bodies);
+    for i in 0..bodies {
+        let node = sim_bus::tier1::boot_node(&g, i, sim_bus::tier1::garment_node_config(i))
+            .map_err(|e| anyhow::anyhow!("board {i} failed to boot: {e:?}"))?;
+        nodes.push(node);
+    }
+    let mut ticking: Vec<_> = nodes
+        .iter_mut()
+        .map(|n| {
+            move || {
+                n.tick();
+            }
+        })
+        .collect();
+
+    let end_ns = (duration_s * 1e9) as u64 + sim_bus::tier1::BOOT_NS;
+    let mut scores: Vec<(f64, f64, u64)> = vec![(0.0, 0.0, 0); bodies];
+    let mut truth_segments: [Option<UnitQuaternion<f32>>; 9] = [None; 9];
+    let mut bytes_total = 0u64;
+    let mut t = 0u64;
+    while t < end_ns {
+        t = (t + STEP_NS).min(end_ns);
+        let mut uart: Vec<(u64, u8)> = Vec::new();
+        {
+            let mut refs: Vec<&mut dyn SimNode> =
+                ticking.iter_mut().map(|n| n as &mut dyn SimNode).collect();
+            g.run_until(t, &mut refs, &mut |ts: u64, b: u8| uart.push((ts, b)));
+        }
+        bytes_total += uart.len() as u64;
+        for chunk in serial_reads(&uart) {
+            let mut estimates = Vec::new();
+            pipeline.feed(&chunk, &mut |e| estimates.push(*e))?;
+            for e in estimates {
+                let i = e.sensor.index();
+                if i >= bodies {
+                    continue;
+                }
+                let truth = g.motion().body(i, e.t_ns as f64 * 1e-9);
+                let q = to_quaternion(&truth.rotation);
+                let true_limb = q * Vector3::x();
+                if e.t_ns >= SCORE_FROM_NS {
+                    if let Some(err) = fusion::metrics::error_angle(
+                        e.limb,
+                        [true_limb.x, true_limb.y, true_limb.z],
+                    ) {
+                        let d = f64::from(err.to_degrees());
+                        let s = &mut scores[i];
+                        s.0 += d * d;
+                        s.1 = s.1.max(d);
+                        s.2 += 1;
+                    }
+                }
+                record_truth(
+                    &mut pipeline,
+                    &placed[i],
+                    e.t_ns,
+                    q,
+                    &mut truth_segments,
+                    &body,
+                )?;
+            }
+        }
+    }
+    // Let the bridge drain what is still queued.
+    let mut tail: Vec<(u64, u8)> = Vec::new();
+    g.run_until(end_ns + 100_000_000, &mut [], &mut |ts: u64, b: u8| {
+        tail.push((ts, b))
+    });
+    bytes_total += tail.len() as u64;
+    for chunk in serial_reads(&tail) {
+        pipeline.feed(&chunk, &mut |_| {})?;
+    }
+
+    let stats = *pipeline
+        .decoder_stats(0)
+        .context("pipeline has one source")?;
+    let counters = *pipeline.counters();
+    let link = g.link().stats();
+    pipeline.finish()?;
+    let segments = placed
+        .iter()
+        .zip(&scores)
+        .map(|(p, &(sq, max, n))| SegmentAccuracy {
+            sensor: p.id.get(),
+            segment: segment_name(p.segment),
+            samples: n,
+            rms_deg: if n > 0 {
+                (sq / n as f64).sqrt()
+            } else {
+                f64::NAN
+            },
+            max_deg: max,
+        })
+        .collect();
+    Ok(SimSummary {
+        motion: motion_name.to_string(),
+        seed,
+        filter: filter_name,
+        duration_s,
+        segments,
+        packets: SimPackets {
+            bytes: bytes_total,
+            frames_accepted: stats.frames_accepted,
+            frames_rejected: stats.frames_rejected(),
+            crc_errors: stats.crc_errors,
+            lost: stats.lost_packets(),
+            per_sensor: (0..bodies)
+                .map(|i| (i as u8, stats.sensors[i].packets))
+                .collect(),
+            bridge_overflow_bytes: link.fifo_overflow_bytes,
+            pipeline: counters,
+        },
+        out,
+    })
+}
+
+/// Group timestamped UART bytes into reads: a new read starts after a gap of
+/// [`READ_GAP_NS`]; a read is stamped with its last byte's time.
+fn serial_reads(bytes: &[(u64, u8)]) -> Vec<Chunk> {
+    let mut out: Vec<Chunk> = Vec::new();
+    let mut last_t = None;
+    for &(t, b) in bytes {
+        match (out.last_mut(), last_t) {
+            (Some(c), Some(lt)) if t.saturating_sub(lt) < READ_GAP_NS && c.bytes.len() < 4096 => {
+                c.bytes.push(b);
+                c.t_host_ns = t;
+            }
+            _ => out.push(Chunk {
+                source: 0,
+                t_host_ns: t,
+                bytes: vec![b],
+            }),
+        }
+        last_t = Some(t);
+    }
+    out
+}
+
+fn record_truth(
+    pipeline: &mut Pipeline,
+    placement: &SensorPlacement,
+    t_ns: u64,
+    segment_q: UnitQuaternion<f32>,
+    truth_segments: &mut [Option<UnitQuaternion<f32>>; 9],
+    body: &Body,
+) -> Result<()> {
+    let Some(r) = pipeline.recorder_mut() else {
+        return Ok(());
+    };
+    let board_q = segment_q * placement.board_to_segment;
+    let hpr = fusion::angles::quaternion_to_hpr(&board_q);
+    let limb = segment_q * Vector3::x();
+    let id = placement.id.get();
+    r.orientation(
+        &topics::truth_orientation(id),
+        &OrientationMsg {
+            timestamp: Time::from_ns(t_ns),
+            sensor: id,
+            segment: segment_name(placement.segment),
+            filter: "truth",
+            orientation: Quat::from(board_q),
+            heading_deg: f64::from(hpr.heading.to_degrees()),
+            pitch_deg: f64::from(hpr.pitch.to_degrees()),
+            roll_deg: f64::from(hpr.roll.to_degrees()),
+            frame: frame_name(protocol::CompassFrame::Level),
+            limb: Vec3::from([limb.x, limb.y, limb.z]),
+        },
+    )?;
+    truth_segments[placement.segment.index()] = Some(segment_q);
+    if placement.segment == Segment::Torso || placement.id.get() == 0 {
+        let frame = body_frame(body, truth_segments);
+        r.body(
+            t_ns,
+            &frame,
+            topics::TRUTH_SCENE,
+            topics::TRUTH_TF,
+            "truth/",
+            [0.2, 0.9, 0.3, 0.6],
+        )?;
+    }
+    Ok(())
+}
+
+/// `tier2 simulate` from the command line: run, then print the table (or the JSON).
+pub fn simulate_command(args: &SimulateArgs) -> Result<()> {
+    if args.motion == "list" {
+        for (name, what) in MOTIONS {
+            println!("{name:<14} {what}");
+        }
+        return Ok(());
+    }
+    let config = match &args.config {
+        Some(p) => Some(SuitConfig::load(p)?),
+        None => None,
+    };
+    let filter = match &args.filter {
+        Some(name) => Some(FilterChoice::by_name(name).with_context(|| {
+            format!(
+                "unknown filter {name:?}; expected one of {}",
+                FilterChoice::NAMES.join(", ")
+            )
+        })?),
+        None => None,
+    };
+    let recorder = Recorder::create(&args.out)?;
+    let s = simulate(
+        &args.motion,
+        args.seed,
+        args.duration,
+        config,
+        filter,
+        Some(recorder),
+    )?;
+    if args.json {
+        println!("{}", serde_json::to_string(&s)?);
+        return Ok(());
+    }
+    println!(
+        "{} s of `{}` (seed {}), filter `{}`, recorded to {}",
+        s.duration_s, s.motion, s.seed, s.filter, s.out
+    );
+    println!(
+        "{:<3} {:<16} {:>8} {:>9} {:>9}",
+        "id", "segment", "samples", "rms (°)", "max (°)"
+    );
+    for seg in &s.segments {
+        println!(
+            "{:<3} {:<16} {:>8} {:>9.2} {:>9.2}",
+            seg.sensor, seg.segment, seg.samples, seg.rms_deg, seg.max_deg
+        );
+    }
+    let p = &s.packets;
+    println!(
+        "link: {} bytes, {} frames decoded, {} rejected ({} CRC), {} lost, bridge overflow {} B",
+        p.bytes,
+        p.frames_accepted,
+        p.frames_rejected,
+        p.crc_errors,
+        p.lost,
+        p.bridge_overflow_bytes
+    );
+    Ok(())
 }
