@@ -351,3 +351,82 @@ fn nacking_devices_are_flagged_within_a_tick_and_cleared_after_recovery() {
         .collect();
     assert_eq!(on_wire, reported);
 }
+
+#[test]
+fn fast_motion_sends_the_1x_output_of_saturated_axes() {
+    use sim_bus::motions::FastSequence;
+    let g = garment(FastSequence::default(), 11);
+    let mut nodes = boot(&g);
+    let (mut uart, mut log) = (Vec::new(), Log::new());
+    let t_end = BOOT_NS + 12 * NS_PER_S;
+    run(&g, &mut nodes, t_end, &mut uart, &mut log);
+    drain(&g, t_end + NS_PER_S, &mut uart);
+    let (data, _, stats) = decode(&uart);
+    assert_eq!(stats.lost_packets(), 0);
+
+    // 1× sensitivity in counts per °/s on the 3.3 V, 10-bit ADC (SENSORS.md).
+    let counts_per_dps_1x = 0.83e-3 / (3.3 / 1024.0);
+    let (mut flagged, mut checked) = (0, 0);
+    for (i, packets) in data.iter().enumerate().take(BOARDS) {
+        let ticks: Vec<u64> = log
+            .iter()
+            .filter(|(b, _, _)| *b == i)
+            .map(|(_, t, _)| *t)
+            .collect();
+        let mut vref = [None, None];
+        for (p, &t) in packets.iter().zip(&ticks) {
+            let (gyro, sat) = match p {
+                Packet::Half(h) => (h.gyro, h.header.saturation),
+                Packet::Full(f) => {
+                    vref[f.vref.chip as usize] = Some(f.vref.counts);
+                    (f.gyro, f.header.saturation)
+                }
+                Packet::Announce(_) => unreachable!(),
+            };
+            // The conversions follow the accelerometer read: about 0.5 ms into the tick.
+            let s = g.truth(i, t + 500_000).unwrap();
+            let w = s.rotation.tmul_vec(s.omega);
+            let board_dps = [w.x.to_degrees(), w.y.to_degrees(), w.z.to_degrees()];
+            // (axis flag, count sent, board axis, chip)
+            for (flag, count, axis, chip) in [
+                (sat.a_x, gyro.a_x, 0, 0),
+                (sat.a_z, gyro.a_z, 2, 0),
+                (sat.b_y, gyro.b_y, 1, 1),
+                (sat.b_z, gyro.b_z, 2, 1),
+            ] {
+                let rate = board_dps[axis].abs();
+                // The node switches at the 4× full scale, 300 °/s less its 3-count guard; the
+                // margins cover the chips' sensitivity and zero-rate spread.
+                if rate > 330.0 {
+                    assert!(
+                        flag,
+                        "board {i} at {t} ns: |rate| {rate:.0}°/s on axis {axis} not flagged"
+                    );
+                } else if rate < 260.0 {
+                    assert!(
+                        !flag,
+                        "board {i} at {t} ns: |rate| {rate:.0}°/s on axis {axis} flagged"
+                    );
+                }
+                if flag {
+                    flagged += 1;
+                    // The slot holds the 1× count: read back at 1× sensitivity it is the rate.
+                    if let Some(v) = vref[chip] {
+                        let sent = (f64::from(count) - f64::from(v)).abs() / counts_per_dps_1x;
+                        assert!(
+                            (sent - rate).abs() < 0.1 * rate + 20.0,
+                            "board {i} at {t} ns: axis {axis} sent {sent:.0}°/s, true {rate:.0}°/s"
+                        );
+                        checked += 1;
+                    }
+                }
+            }
+        }
+    }
+    eprintln!("{flagged} saturated samples, {checked} read back");
+    // The throws and kicks go well past 300 °/s (FastSequence: 430–860 °/s peaks).
+    assert!(
+        flagged > 100 && checked > 100,
+        "{flagged} saturated samples, {checked} checked"
+    );
+}
