@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use fusion::body::{BodyDimensions, Segment};
 use fusion::calibration::{CalibrationSet, SensorCalibration};
-use fusion::{GyroMapping, KalmanConfig, ThesisConfig};
+use fusion::{GyroMapping, KalmanConfig, QuaternionConfig, ThesisConfig};
 use nalgebra::UnitQuaternion;
 use protocol::SensorId;
 use serde::Deserialize;
@@ -210,16 +210,20 @@ pub struct SensorPlacement {
 pub enum FilterChoice {
     /// The thesis' filter (ch. 4).
     Thesis(ThesisConfig),
+    /// The quaternion filter (accelerometer inclination, magnetic-disturbance rejection, gyro
+    /// bias estimation).
+    Quaternion(QuaternionConfig),
 }
 
 impl FilterChoice {
     /// Names accepted by `--filter` and `filter.name`.
-    pub const NAMES: [&'static str; 1] = ["thesis"];
+    pub const NAMES: [&'static str; 2] = ["thesis", "quaternion"];
 
     /// The filter called `name`, with default parameters.
     pub fn by_name(name: &str) -> Option<FilterChoice> {
         match name {
             "thesis" => Some(FilterChoice::Thesis(ThesisConfig::default())),
+            "quaternion" => Some(FilterChoice::Quaternion(QuaternionConfig::default())),
             _ => None,
         }
     }
@@ -228,6 +232,7 @@ impl FilterChoice {
     pub fn name(&self) -> &'static str {
         match self {
             FilterChoice::Thesis(_) => "thesis",
+            FilterChoice::Quaternion(_) => "quaternion",
         }
     }
 
@@ -235,6 +240,9 @@ impl FilterChoice {
     pub fn build(&self) -> Box<dyn fusion::OrientationEstimator + Send> {
         match self {
             FilterChoice::Thesis(c) => Box::new(fusion::ThesisFilter::new(*c).unwrap_or_default()),
+            FilterChoice::Quaternion(c) => {
+                Box::new(fusion::QuaternionFilter::new(*c).unwrap_or_default())
+            }
         }
     }
 }
@@ -458,6 +466,7 @@ impl SuitConfig {
                     kalman: f.kalman.then_some(kalman),
                 })
             }
+            "quaternion" => FilterChoice::Quaternion(QuaternionConfig::default()),
             other => {
                 return Err(bad(
                     "filter.name".into(),

@@ -178,6 +178,10 @@ pub fn fuse_estimator(options: &FuseOptions) -> Box<dyn OrientationEstimator + S
                 ..CompassEmulatorConfig::default()
             },
         )),
+        // Takes the magnetometer directly (no compass emulation); without one it runs 6-axis.
+        FilterChoice::Quaternion(c) => {
+            Box::new(fusion::QuaternionFilter::new(c).unwrap_or_default())
+        }
     }
 }
 
@@ -185,6 +189,7 @@ pub fn fuse_estimator(options: &FuseOptions) -> Box<dyn OrientationEstimator + S
 pub fn supports_six_axis(filter: &FilterChoice) -> bool {
     match filter {
         FilterChoice::Thesis(_) => false,
+        FilterChoice::Quaternion(_) => true,
     }
 }
 

@@ -151,46 +151,46 @@ fn placements<M: Motion, const N: usize>(g: &Garment<M, N>, bodies: usize) -> Ve
         .collect()
 }
 
-/// Run a simulation through the pipeline into `recorder`.
-pub fn simulate(
-    motion_name: &str,
+/// Noise injected on the serial line between the bridge and the daemon (for tests of a damaged
+/// link): each byte is flipped in one bit with probability `flip_fraction`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LineNoise {
+    /// Probability per byte, 0..=1.
+    pub flip_fraction: f64,
+    /// Seed of the noise.
+    pub seed: u64,
+}
+
+/// What the simulated garment run produced besides its bytes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct GarmentRun {
+    /// Bytes out of the bridge's UART.
+    pub bytes: u64,
+    /// Bytes the bridge's FIFO dropped.
+    pub bridge_overflow_bytes: u64,
+    /// Boards simulated.
+    pub boards: usize,
+}
+
+/// The simulated garment as a byte source: boots one real firmware node per body of `motion`
+/// (at most nine), runs `duration_s` of ticks after boot, and hands the bridge's UART output to
+/// `on_chunk` as serial-port-sized reads, in time order, with the garment for truth queries.
+pub fn run_garment(
+    motion: &dyn Motion,
     seed: u64,
     duration_s: f64,
-    config: Option<SuitConfig>,
-    filter: Option<FilterChoice>,
-    recorder: Option<Recorder>,
-) -> Result<SimSummary> {
-    let motion = motion_by_name(motion_name).with_context(|| {
-        let names: Vec<&str> = MOTIONS.iter().map(|(n, _)| *n).collect();
-        format!(
-            "unknown motion {motion_name:?}; expected one of {}",
-            names.join(", ")
-        )
-    })?;
+    noise: Option<LineNoise>,
+    on_chunk: &mut dyn FnMut(&Chunk, &Garment<&dyn Motion, 9>) -> Result<()>,
+) -> Result<GarmentRun> {
     if !(duration_s.is_finite() && duration_s > 0.0 && duration_s <= 24.0 * 3600.0) {
         bail!("--duration must be a positive number of seconds up to a day, got {duration_s}");
     }
-    let bodies = motion.body_count().min(9);
+    let bodies = motion.body_count().clamp(1, 9);
     let mut gc = sim_bus::tier1::after_boot(GarmentConfig::<9>::new(seed));
     for (i, b) in gc.boards.iter_mut().enumerate() {
         b.body = i.min(bodies - 1);
     }
-    let g = Garment::new(&*motion, gc);
-
-    let mut config = config.unwrap_or_default();
-    config.sensors = placements(&g, bodies);
-    if let Some(f) = filter {
-        config.filter = f;
-    }
-    let filter_name = config.filter.name();
-    let out = recorder
-        .as_ref()
-        .map(|r| r.path().display().to_string())
-        .unwrap_or_default();
-    let body = Body::new(config.body);
-    let placed = config.sensors.clone();
-    let mut pipeline = Pipeline::new(config, 1, recorder);
-
+    let g = Garment::new(motion, gc);
     let mut nodes = Vec::with_capacity(bodies);
     for i in 0..bodies {
         let node = sim_bus::tier1::boot_node(&g, i, sim_bus::tier1::garment_node_config(i))
@@ -205,25 +205,107 @@ pub fn simulate(
             }
         })
         .collect();
-
+    let mut rng = noise.map(|n| (n, sim_bus::rng::Rng::new(n.seed)));
+    let mut flip = |uart: &mut Vec<(u64, u8)>| {
+        if let Some((n, rng)) = rng.as_mut() {
+            for (_, b) in uart.iter_mut() {
+                if rng.uniform() < n.flip_fraction {
+                    *b ^= 1 << (rng.next_u64() % 8);
+                }
+            }
+        }
+    };
     let end_ns = (duration_s * 1e9) as u64 + sim_bus::tier1::BOOT_NS;
-    let mut scores: Vec<(f64, f64, u64)> = vec![(0.0, 0.0, 0); bodies];
-    let mut truth_segments: [Option<UnitQuaternion<f32>>; 9] = [None; 9];
-    let mut bytes_total = 0u64;
+    let mut bytes = 0u64;
     let mut t = 0u64;
-    while t < end_ns {
-        t = (t + STEP_NS).min(end_ns);
+    // The last step lets the bridge drain what is still queued, with no board ticking.
+    while t < end_ns + DRAIN_NS {
+        let draining = t >= end_ns;
+        t = if draining {
+            end_ns + DRAIN_NS
+        } else {
+            (t + STEP_NS).min(end_ns)
+        };
         let mut uart: Vec<(u64, u8)> = Vec::new();
         {
-            let mut refs: Vec<&mut dyn SimNode> =
-                ticking.iter_mut().map(|n| n as &mut dyn SimNode).collect();
+            let mut refs: Vec<&mut dyn SimNode> = if draining {
+                Vec::new()
+            } else {
+                ticking.iter_mut().map(|n| n as &mut dyn SimNode).collect()
+            };
             g.run_until(t, &mut refs, &mut |ts: u64, b: u8| uart.push((ts, b)));
         }
-        bytes_total += uart.len() as u64;
+        bytes += uart.len() as u64;
+        flip(&mut uart);
         for chunk in serial_reads(&uart) {
-            let mut estimates = Vec::new();
-            pipeline.feed(&chunk, &mut |e| estimates.push(*e))?;
-            for e in estimates {
+            on_chunk(&chunk, &g)?;
+        }
+    }
+    Ok(GarmentRun {
+        bytes,
+        bridge_overflow_bytes: g.link().stats().fifo_overflow_bytes,
+        boards: bodies,
+    })
+}
+
+/// Simulated time given to the bridge to drain after the last tick.
+const DRAIN_NS: u64 = 100_000_000;
+
+/// Options of a simulation run.
+#[derive(Debug, Clone, Default)]
+pub struct SimOptions {
+    /// Suit configuration (sensor placements are replaced by the simulated garment's).
+    pub config: Option<SuitConfig>,
+    /// Filter, overriding the configuration's.
+    pub filter: Option<FilterChoice>,
+    /// Noise on the serial line.
+    pub noise: Option<LineNoise>,
+}
+
+/// Run a simulation through the pipeline into `recorder`.
+pub fn simulate(
+    motion_name: &str,
+    seed: u64,
+    duration_s: f64,
+    options: SimOptions,
+    recorder: Option<Recorder>,
+) -> Result<SimSummary> {
+    let motion = motion_by_name(motion_name).with_context(|| {
+        let names: Vec<&str> = MOTIONS.iter().map(|(n, _)| *n).collect();
+        format!(
+            "unknown motion {motion_name:?}; expected one of {}",
+            names.join(", ")
+        )
+    })?;
+    let bodies = motion.body_count().clamp(1, 9);
+    // Placements follow the simulated mounts exactly, so segment truth and estimate compare.
+    let probe = Garment::new(&*motion, GarmentConfig::<9>::new(seed));
+    let mut config = options.config.unwrap_or_default();
+    config.sensors = placements(&probe, bodies);
+    if let Some(f) = options.filter {
+        config.filter = f;
+    }
+    let filter_name = config.filter.name();
+    let out = recorder
+        .as_ref()
+        .map(|r| r.path().display().to_string())
+        .unwrap_or_default();
+    let body = Body::new(config.body);
+    let placed = config.sensors.clone();
+    let mut pipeline = Pipeline::new(config, 1, recorder);
+
+    let mut scores: Vec<(f64, f64, u64)> = vec![(0.0, 0.0, 0); bodies];
+    let mut truth_segments: [Option<UnitQuaternion<f32>>; 9] = [None; 9];
+    let mut estimates = Vec::new();
+    let run = run_garment(
+        &*motion,
+        seed,
+        duration_s,
+        options.noise,
+        &mut |chunk, g| {
+            estimates.clear();
+            pipeline.feed(chunk, &mut |e| estimates.push(*e))?;
+            for e in &estimates {
                 let i = e.sensor.index();
                 if i >= bodies {
                     continue;
@@ -252,23 +334,14 @@ pub fn simulate(
                     &body,
                 )?;
             }
-        }
-    }
-    // Let the bridge drain what is still queued.
-    let mut tail: Vec<(u64, u8)> = Vec::new();
-    g.run_until(end_ns + 100_000_000, &mut [], &mut |ts: u64, b: u8| {
-        tail.push((ts, b))
-    });
-    bytes_total += tail.len() as u64;
-    for chunk in serial_reads(&tail) {
-        pipeline.feed(&chunk, &mut |_| {})?;
-    }
+            Ok(())
+        },
+    )?;
 
     let stats = *pipeline
         .decoder_stats(0)
         .context("pipeline has one source")?;
     let counters = *pipeline.counters();
-    let link = g.link().stats();
     pipeline.finish()?;
     let segments = placed
         .iter()
@@ -292,7 +365,7 @@ pub fn simulate(
         duration_s,
         segments,
         packets: SimPackets {
-            bytes: bytes_total,
+            bytes: run.bytes,
             frames_accepted: stats.frames_accepted,
             frames_rejected: stats.frames_rejected(),
             crc_errors: stats.crc_errors,
@@ -300,7 +373,7 @@ pub fn simulate(
             per_sensor: (0..bodies)
                 .map(|i| (i as u8, stats.sensors[i].packets))
                 .collect(),
-            bridge_overflow_bytes: link.fifo_overflow_bytes,
+            bridge_overflow_bytes: run.bridge_overflow_bytes,
             pipeline: counters,
         },
         out,
@@ -396,12 +469,16 @@ pub fn simulate_command(args: &SimulateArgs) -> Result<()> {
         None => None,
     };
     let recorder = Recorder::create(&args.out)?;
+    let options = SimOptions {
+        config,
+        filter,
+        noise: None,
+    };
     let s = simulate(
         &args.motion,
         args.seed,
         args.duration,
-        config,
-        filter,
+        options,
         Some(recorder),
     )?;
     if args.json {
