@@ -1,19 +1,22 @@
-//! The nine-board garment at 60 Hz on the full-body sequence, with stand-in nodes reading every
+//! The nine-board garment at 60 Hz on the full-body sequence, every board's node reading every
 //! part and writing frames over the Tier-2 link: how much faster than real time it simulates.
-//! Figures: sim-bus/README.md.
+//! Two node kinds: the stand-in `emitter::FrameEmitter`, and the real `firmware-tier1` node
+//! booted through `sim_bus::tier1`. Figures: sim-bus/README.md.
 #![allow(missing_docs)] // criterion_group! generates undocumented functions
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use sim_bus::emitter::FrameEmitter;
 use sim_bus::link::CountingSink;
 use sim_bus::motions::FullBodySequence;
+use sim_bus::tier1::{after_boot, boot_node, garment_node_config, BOOT_NS};
 use sim_bus::{Garment, GarmentConfig, SimNode};
 use std::time::Duration;
 
 /// Simulated seconds per iteration.
 const SIM_S: u64 = 10;
 
-fn run_garment(seed: u64) -> u64 {
+/// Stand-in nodes; 10 s including their 0.51 s compass set-up on the first tick.
+fn run_emitters(seed: u64) -> u64 {
     let g = Garment::new(FullBodySequence::default(), GarmentConfig::<9>::new(seed));
     let bridge = g.link().config().bridge_address;
     let mut nodes = core::array::from_fn::<_, 9, _>(|i| {
@@ -30,9 +33,50 @@ fn run_garment(seed: u64) -> u64 {
     });
     let mut refs: [&mut dyn SimNode; 9] = nodes.each_mut().map(|n| n as &mut dyn SimNode);
     let mut out = CountingSink::default();
-    // Start after the emitters' 0.5 s compass reset so the measured span is steady state.
     g.run_until(SIM_S * 1_000_000_000, &mut refs, &mut out);
     out.bytes
+}
+
+/// The real firmware node on every board: boot, then 10 s of ticks.
+fn run_firmware(seed: u64) -> u64 {
+    let g = Garment::new(
+        FullBodySequence::default(),
+        after_boot(GarmentConfig::<9>::new(seed)),
+    );
+    let mut nodes: Vec<_> = (0..9)
+        .map(|i| boot_node(&g, i, garment_node_config(i)).unwrap())
+        .collect();
+    let mut ticking: Vec<_> = nodes
+        .iter_mut()
+        .map(|n| {
+            move || {
+                let _ = n.tick();
+            }
+        })
+        .collect();
+    let mut refs: Vec<&mut dyn SimNode> =
+        ticking.iter_mut().map(|n| n as &mut dyn SimNode).collect();
+    let mut out = CountingSink::default();
+    g.run_until(BOOT_NS + SIM_S * 1_000_000_000, &mut refs, &mut out);
+    out.bytes
+}
+
+/// The real-time factor directly: median of five timed runs.
+fn report(name: &str, run: fn(u64) -> u64) {
+    let mut times: Vec<f64> = (0..5)
+        .map(|k| {
+            let t = std::time::Instant::now();
+            std::hint::black_box(run(100 + k));
+            t.elapsed().as_secs_f64()
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    let dt = times[2];
+    println!(
+        "{name}: {SIM_S} s simulated in {:.1} ms wall (median of 5) = {:.0}x real time",
+        dt * 1e3,
+        SIM_S as f64 / dt
+    );
 }
 
 fn bench(c: &mut Criterion) {
@@ -40,19 +84,15 @@ fn bench(c: &mut Criterion) {
     group
         .sample_size(10)
         .measurement_time(Duration::from_secs(8));
-    group.bench_function("nine_boards_60hz_10s_full_body", |b| {
-        b.iter(|| run_garment(1))
+    group.bench_function("nine_boards_60hz_10s_emitters", |b| {
+        b.iter(|| run_emitters(1))
+    });
+    group.bench_function("nine_boards_60hz_10s_firmware", |b| {
+        b.iter(|| run_firmware(1))
     });
     group.finish();
-    // Report the real-time factor directly too (one timed run, after criterion's warm-up).
-    let t = std::time::Instant::now();
-    let bytes = run_garment(2);
-    let dt = t.elapsed().as_secs_f64();
-    println!(
-        "garment: {SIM_S} s simulated in {:.3} s wall = {:.0}x real time ({bytes} bridge bytes)",
-        dt,
-        SIM_S as f64 / dt
-    );
+    report("emitter nodes", run_emitters);
+    report("firmware nodes", run_firmware);
 }
 
 criterion_group!(benches, bench);

@@ -320,6 +320,15 @@ impl Hmc6343 {
         self.latest
     }
 
+    /// When the latest measurement (the one posts report) was taken, ns; `None` before the
+    /// first one after power-up, reset, wake or an orientation change. Truth comparisons
+    /// should use this instant, not the time of the read: the words are up to one update
+    /// period (100 ms at 10 Hz) old.
+    pub fn latest_update_ns(&self) -> Option<u64> {
+        let period = 1_000_000_000 / self.rate_hz() as u64;
+        self.latest_index.map(|k| self.run_since + k * period)
+    }
+
     /// Whether the part acknowledges its address at `now` (not processing a command).
     pub fn ready(&self, now: u64) -> bool {
         now >= self.busy_until

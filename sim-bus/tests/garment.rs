@@ -124,3 +124,11 @@ fn handles_out_of_range_are_none_and_truth_is_exposed() {
     // Torso board upright: its x axis points up.
     assert!((t.rotation.col(0).z - 1.0).abs() < 1e-12);
 }
+
+#[test]
+fn a_nine_board_garment_fits_a_small_mcu_ram() {
+    // The QEMU board (4 MiB, no heap) holds the whole garment statically.
+    let size = core::mem::size_of::<Garment<FullBodySequence, 9>>();
+    println!("Garment<FullBodySequence, 9>: {size} bytes");
+    assert!(size < 256 * 1024, "{size} bytes");
+}

@@ -407,3 +407,64 @@ fn sensor_bus_routing_faults_and_hostile_input() {
         }
     }
 }
+
+/// 3-D attitude error (degrees) of the compass words against truth on a garment board, in the
+/// upright-front frame (the thesis' choice for limbs pointing down), over `[t0, t1)`.
+fn garment_compass_error(seg: sim_bus::skeleton::Segment, t0: f64, t1: f64) -> f64 {
+    use sim_bus::motions::FullBodySequence;
+    let g = Garment::new(FullBodySequence::default(), GarmentConfig::<9>::new(31));
+    let h = g.node(seg.index()).unwrap();
+    let mut bus = h.sensor_bus;
+    // 10 Hz, upright front.
+    bus.write(ADDRESS, &[cmd::EEPROM_WRITE, ee::OP_MODE2, 2])
+        .unwrap();
+    h.clock.advance_ns(10 * MS);
+    bus.write(ADDRESS, &[cmd::RESET]).unwrap();
+    h.clock.advance_ns(timing::RESET_NS);
+    bus.write(ADDRESS, &[cmd::UPRIGHT_FRONT]).unwrap();
+    // Virtual board → board: columns forward +z, left +y, up −x (docs/frames.md).
+    let c = Mat3::from_cols(Vec3::Z, Vec3::Y, -Vec3::X);
+    let (mut sum, mut n) = (0.0, 0.0);
+    let mut t = (t0 * 1e9) as u64;
+    while t < (t1 * 1e9) as u64 {
+        h.clock.set_ns(t);
+        bus.write(ADDRESS, &[cmd::POST_HEADING]).unwrap();
+        h.clock.advance_ns(MS);
+        let mut b = [0u8; 6];
+        bus.read(ADDRESS, &mut b).unwrap();
+        let w = |i: usize| i16::from_be_bytes([b[2 * i], b[2 * i + 1]]) as f64 / 10.0;
+        let meas = Mat3::from_hpr(w(0).to_radians(), w(1).to_radians(), w(2).to_radians());
+        // The part measured at its last 10 Hz update: compare with the truth then.
+        let update = g
+            .board(seg.index())
+            .unwrap()
+            .compass
+            .borrow()
+            .latest_update_ns()
+            .unwrap();
+        assert!(update <= t && t - update < 100 * MS);
+        let truth = g.truth(seg.index(), update).unwrap().rotation.mul_mat(&c);
+        let e = meas.to_quat().angle_to(truth.to_quat()).to_degrees();
+        sum += e * e;
+        n += 1.0;
+        t += 100 * MS;
+    }
+    (sum / n).sqrt()
+}
+
+#[test]
+fn garment_compass_is_worse_while_walking_than_standing() {
+    use sim_bus::skeleton::Segment;
+    let mut rows = Vec::new();
+    for seg in [Segment::LeftForearm, Segment::RightShin, Segment::LeftThigh] {
+        let still = garment_compass_error(seg, 58.0, 64.0);
+        let walking = garment_compass_error(seg, 8.0, 30.0);
+        rows.push((seg, still, walking));
+        assert!(still < 4.0, "{seg:?} still {still}°");
+        assert!(
+            walking > 2.0 * still,
+            "{seg:?}: walking {walking}° vs still {still}°"
+        );
+    }
+    println!("compass 3-D attitude error rms, upright front, 10 Hz (segment, still, walking): {rows:.2?}");
+}
