@@ -13,6 +13,8 @@
 //! - INT_SOURCE (0x30) reports DATA_READY (bit 7: a sample not yet read) and Overrun (bit 0: a
 //!   sample was replaced unread); reading any DATA register clears both, as in bypass mode.
 //! - FIFO_CTL is stored; only bypass mode is modelled, so FIFO_STATUS reports 0 entries.
+//!   Tap, activity and free-fall thresholds (0x1D, 0x21–0x2A) are stored and read back, but
+//!   those events are never raised; self-test (DATA_FORMAT bit 7) does not move the output.
 //! - Reserved registers 0x01–0x1C and anything above 0x39 read 0x00 and ignore writes (the
 //!   datasheet leaves them undefined); read-only registers ignore writes.
 //!
