@@ -1,2 +1,19 @@
-//! Workspace integration tests: they live in `tests/tests/` and reach across crates
-//! (sim → bytes → decoder → fusion, and the QEMU firmware end to end).
+//! Workspace integration tests live in `tests/tests/`; they reach across crates (sim → bytes →
+//! decoder → fusion → MCAP, the QEMU firmware end to end). This library half holds what several
+//! of them share: a real pseudo-terminal pair and the simulated garment's byte stream.
+
+pub mod pty;
+
+use tier2_daemon::commands::simulate::{motion_by_name, run_garment};
+use tier2_daemon::source::Chunk;
+
+/// The bridge output of `seconds` of the simulated garment (`motion`, `seed`), as timed reads.
+pub fn garment_reads(motion: &str, seed: u64, seconds: f64) -> anyhow::Result<Vec<Chunk>> {
+    let motion = motion_by_name(motion).ok_or_else(|| anyhow::anyhow!("no motion {motion}"))?;
+    let mut reads = Vec::new();
+    run_garment(&*motion, seed, seconds, None, &mut |c, _| {
+        reads.push(c.clone());
+        Ok(())
+    })?;
+    Ok(reads)
+}

@@ -1,0 +1,115 @@
+//! Process-level behaviour of `tier2 run`: signals, exit codes, the recording on disk.
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("tier2-process-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+/// Start `tier2 run` on a fresh pty, feed it `seconds` of the simulated garment, return the
+/// child (still running) and the pty (kept open so the port stays).
+fn daemon_fed(out: &Path, seconds: f64) -> (std::process::Child, tests::pty::Pty) {
+    let reads = tests::garment_reads("natural", 5, seconds).unwrap();
+    let mut pty = tests::pty::Pty::open().unwrap();
+    let child = Command::new(env!("CARGO_BIN_EXE_tier2"))
+        .args(["run", "--port"])
+        .arg(&pty.path)
+        .arg("--out")
+        .arg(out)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(500));
+    pty.play(&reads).unwrap();
+    // Past one chunk interval, so at least one chunk is closed on disk.
+    std::thread::sleep(Duration::from_millis(1500));
+    (child, pty)
+}
+
+fn signal(child: &std::process::Child, sig: libc::c_int) {
+    // SAFETY: kill with a pid we spawned and a valid signal number.
+    #[allow(unsafe_code)]
+    let rc = unsafe { libc::kill(child.id() as libc::pid_t, sig) };
+    assert_eq!(rc, 0);
+}
+
+fn packet_messages(bytes: &[u8], options: enumset::EnumSet<mcap::read::Options>) -> (u64, bool) {
+    let mut n = 0;
+    let mut clean = true;
+    for m in mcap::MessageStream::new_with_options(bytes, options).unwrap() {
+        match m {
+            Ok(m) if m.channel.topic.ends_with("/packet") => n += 1,
+            Ok(_) => {}
+            Err(_) => {
+                clean = false;
+                break;
+            }
+        }
+    }
+    (n, clean)
+}
+
+#[test]
+fn sigterm_finishes_the_recording_and_exits_zero() {
+    let out = tmp("term.mcap");
+    let (mut child, _pty) = daemon_fed(&out, 3.0);
+    signal(&child, libc::SIGTERM);
+    let status = child.wait().unwrap();
+    assert!(status.success(), "exit status {status:?}");
+    let bytes = std::fs::read(&out).unwrap();
+    // A complete file: a standard reader with no leniency reads every message and the summary.
+    let (n, clean) = packet_messages(&bytes, enumset::EnumSet::empty());
+    assert!(clean);
+    assert!(n > 1500, "{n} packets");
+    let summary = mcap::Summary::read(&bytes)
+        .unwrap()
+        .expect("summary section");
+    assert!(summary.stats.unwrap().message_count > n);
+}
+
+#[test]
+fn sigkill_leaves_every_closed_chunk_readable() {
+    let out = tmp("kill.mcap");
+    let (mut child, _pty) = daemon_fed(&out, 3.0);
+    signal(&child, libc::SIGKILL);
+    let _ = child.wait();
+    let bytes = std::fs::read(&out).unwrap();
+    // No footer: a standard reader told not to insist on the end magic reads what was flushed.
+    let (n, _) = packet_messages(&bytes, mcap::read::Options::IgnoreEndMagic.into());
+    // 3 s of nine sensors at 60 Hz were fed; chunks close every second, so all but the last
+    // second's packets must be there.
+    assert!(
+        n >= 2 * 9 * 60 - 60,
+        "only {n} packets readable after SIGKILL"
+    );
+}
+
+#[test]
+fn bad_arguments_and_config_exit_nonzero_with_the_reason() {
+    let cfg = tmp("bad.toml");
+    std::fs::write(&cfg, "[garment]\nsample_rate_hz = -1\n").unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_tier2"))
+        .args(["run", "--port", "/dev/null", "--config"])
+        .arg(&cfg)
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("bad.toml") && err.contains("garment.sample_rate_hz"),
+        "{err}"
+    );
+
+    let o = Command::new(env!("CARGO_BIN_EXE_tier2"))
+        .args(["simulate", "--motion", "moonwalk"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("unknown motion \"moonwalk\""));
+}
