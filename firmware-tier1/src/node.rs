@@ -444,6 +444,10 @@ where
         }
         if self.faults.compass {
             self.stats.device_faults += 1;
+        } else {
+            // Pick the frame before the first full packet: a limb hanging down (|pitch| ≈ 90°)
+            // would otherwise send its first words from the level frame at gimbal lock.
+            self.choose_frame_at_boot();
         }
         self.read_gyros();
         // Boot has no tick to stay inside: the announce gets a budget of its own.
@@ -627,6 +631,30 @@ where
         let wanted = next_orientation(current, &heading);
         if wanted != current {
             if self.compass.set_orientation(wanted, delay).is_ok() {
+                self.stats.frame_switches += 1;
+            } else {
+                self.stats.device_faults += 1;
+                self.faults.compass = true;
+            }
+        }
+    }
+
+    fn choose_frame_at_boot(&mut self) {
+        let heading = match self.compass.read_heading(&mut self.delay) {
+            Ok(h) => h,
+            Err(_) => {
+                self.stats.device_faults += 1;
+                self.faults.compass = true;
+                return;
+            }
+        };
+        let wanted = next_orientation(self.compass.orientation(), &heading);
+        if wanted != self.compass.orientation() {
+            if self
+                .compass
+                .set_orientation(wanted, &mut self.delay)
+                .is_ok()
+            {
                 self.stats.frame_switches += 1;
             } else {
                 self.stats.device_faults += 1;

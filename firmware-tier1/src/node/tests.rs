@@ -105,6 +105,7 @@ fn accel_read(x: i16, y: i16, z: i16) -> T {
     T::write_read(ACC, vec![0x32], vec![x[0], x[1], y[0], y[1], z[0], z[1]])
 }
 
+/// Boot: presence, rate (already 10 Hz), level, then one heading to pick the frame (level).
 fn compass_init() -> Vec<T> {
     vec![
         T::write(CMP, vec![0xE1, 0x00]),
@@ -112,6 +113,8 @@ fn compass_init() -> Vec<T> {
         T::write(CMP, vec![0xE1, 0x05]),
         T::read(CMP, vec![0x12]),
         T::write(CMP, vec![0x72]),
+        T::write(CMP, vec![0x50]),
+        T::read(CMP, vec![0x00, 0x00, 0x00, 0x00, 0x00, 0x00]),
     ]
 }
 
@@ -238,8 +241,9 @@ fn boot_announces_then_twelve_ticks_follow_the_full_half_pattern() {
             Packet::Announce(_) => panic!("unexpected announce at {i}"),
         }
     }
-    // Boot: 10 ms + 10 ms EEPROM reads, 1 ms orientation; each compass tick 1 ms post.
-    assert_eq!(n.delay.total_ns, 21_000_000 + 2 * 1_000_000);
+    // Boot: 10 ms + 10 ms EEPROM reads, 1 ms orientation, 1 ms frame-choosing heading; each
+    // compass tick 1 ms post.
+    assert_eq!(n.delay.total_ns, 22_000_000 + 2 * 1_000_000);
     assert!(n.stats().max_busy_us < SampleRate::Hz60.period_us());
     finish(n);
 }
@@ -402,10 +406,14 @@ fn a_lost_compass_is_recovered_on_a_later_compass_tick() {
     let mut accel = accel_init();
     accel.extend((0..7).map(|_| accel_read(0, 0, 256)));
     let compass = vec![
-        // boot without rate check
+        // boot without rate check; the frame-choosing heading says a limb hanging down, so
+        // the part goes to upright front before the first tick
         T::write(CMP, vec![0xE1, 0x00]),
         T::read(CMP, vec![0x32]),
         T::write(CMP, vec![0x72]),
+        T::write(CMP, vec![0x50]),
+        T::read(CMP, vec![0x00, 0x00, 0xFC, 0x7C, 0x00, 0x00]),
+        T::write(CMP, vec![0x74]),
         // tick 0: NACK on the post
         T::write(CMP, vec![0x50]).with_error(NACK),
         // tick 3: recovery (presence + level) and a reading
