@@ -48,6 +48,8 @@ use crate::time::Clock;
 pub const UPRIGHT_ABOVE_DECIDEG: i16 = 600;
 /// Switch back to level below this board |pitch|, tenths of a degree (see the module docs).
 pub const LEVEL_BELOW_DECIDEG: i16 = 500;
+/// Largest [`Backoff::max_exponent`]: 2^16 slots is already far beyond any tick.
+pub const MAX_BACKOFF_EXPONENT: u8 = 16;
 /// Highest compass rate the HMC6343 gives, Hz (SENSORS.md).
 pub const MAX_COMPASS_HZ: u16 = 10;
 /// The firmware release this crate is.
@@ -202,7 +204,8 @@ impl NodeConfig {
         if self.bridge_address > 0x7F || self.accel_address > 0x7F {
             return Err(ConfigError::BadAddress);
         }
-        if self.backoff.max_attempts == 0 || self.backoff.budget_percent > 100 {
+        let b = &self.backoff;
+        if b.max_attempts == 0 || b.budget_percent > 100 || b.max_exponent > MAX_BACKOFF_EXPONENT {
             return Err(ConfigError::BadBackoff);
         }
         Ok(())
@@ -221,7 +224,8 @@ pub enum ConfigError {
     },
     /// An I²C address does not fit 7 bits.
     BadAddress,
-    /// No attempts allowed, or a budget over 100 %.
+    /// No attempts allowed, a budget over 100 %, or a window exponent over
+    /// [`MAX_BACKOFF_EXPONENT`].
     BadBackoff,
 }
 
@@ -749,7 +753,7 @@ where
                 Err(e) if e.kind() == ErrorKind::ArbitrationLoss => {
                     let exponent = u32::from(attempts.min(backoff.max_exponent));
                     let slots = 1 + self.jitter.next() % (1u32 << exponent);
-                    let wait = slots * backoff.slot_us;
+                    let wait = slots.saturating_mul(backoff.slot_us);
                     let finish = self
                         .elapsed_us()
                         .saturating_add(wait)

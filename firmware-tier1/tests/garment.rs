@@ -430,3 +430,43 @@ fn fast_motion_sends_the_1x_output_of_saturated_axes() {
         "{flagged} saturated samples, {checked} checked"
     );
 }
+
+#[test]
+fn corrupted_device_bytes_never_stop_a_board() {
+    // A marginal sensor bus on every board: each byte or count read flips a bit with 2 %
+    // probability. Readings are wrong, some compass words out of range (flagged), but every
+    // tick still sends a well-formed packet.
+    let mut config = after_boot(GarmentConfig::<BOARDS>::new(99));
+    let noisy = FaultKnobs {
+        corrupt_byte_rate: 0.02,
+        ..FaultKnobs::default()
+    };
+    for b in config.boards.iter_mut() {
+        b.faults.accel = noisy;
+        b.faults.compass = noisy;
+        b.faults.gyro_a = noisy;
+        b.faults.gyro_b = noisy;
+    }
+    let g = Garment::new(FullBodySequence::default(), config);
+    let mut nodes: Vec<_> = (0..BOARDS)
+        .map(|i| boot_node(&g, i, garment_node_config(i)).unwrap())
+        .collect();
+    let (mut uart, mut log) = (Vec::new(), Log::new());
+    let t_end = BOOT_NS + 10 * NS_PER_S;
+    run(&g, &mut nodes, t_end, &mut uart, &mut log);
+    drain(&g, t_end + NS_PER_S, &mut uart);
+    let (data, _, stats) = decode(&uart);
+    assert_eq!(stats.lost_packets(), 0);
+    for (i, packets) in data.iter().enumerate().take(BOARDS) {
+        assert_eq!(
+            packets.len() as u64,
+            g.board(i).unwrap().ticks(),
+            "board {i}"
+        );
+    }
+    let compass_faults = log.iter().filter(|(_, _, r)| r.faults.compass).count();
+    assert!(
+        compass_faults > 0,
+        "2 % bit flips never produced an impossible compass word"
+    );
+}

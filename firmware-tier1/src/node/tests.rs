@@ -562,6 +562,12 @@ fn config_refuses_a_compass_faster_than_10_hz() {
     let mut c = NodeConfig::garment(id(0));
     c.bridge_address = 0x80;
     assert_eq!(c.validate(), Err(ConfigError::BadAddress));
+    let mut c = NodeConfig::garment(id(0));
+    c.backoff.max_exponent = 17;
+    assert_eq!(c.validate(), Err(ConfigError::BadBackoff));
+    c.backoff.max_exponent = 16;
+    c.backoff.max_attempts = 0;
+    assert_eq!(c.validate(), Err(ConfigError::BadBackoff));
 }
 
 #[test]
