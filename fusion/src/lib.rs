@@ -16,6 +16,8 @@
 //! # Module map
 //! - [`estimator`]: [`ImuSample`], [`OrientationEstimator`] — what the daemon drives.
 //! - [`thesis`]: [`ThesisFilter`], the thesis' algorithm (ch. 4).
+//! - [`quaternion`]: [`QuaternionFilter`], a quaternion filter with accelerometer inclination,
+//!   magnetic-disturbance rejection and gyro bias estimation.
 //! - [`kinematics`]: eq. 4.6 and the exact ZYX Euler rates.
 //! - [`kalman`]: the (corrected) Kalman filter of sec. 2.2/4.6.
 //! - [`compass`]: the HMC6343's tilt compensation, frame maps, compass words.
@@ -44,6 +46,7 @@ pub mod estimator;
 pub mod kalman;
 pub mod kinematics;
 pub mod metrics;
+pub mod quaternion;
 pub mod thesis;
 
 pub use compass::HeadingPitchRoll;
@@ -53,4 +56,5 @@ pub use estimator::{
 };
 pub use kalman::KalmanConfig;
 pub use kinematics::GyroMapping;
+pub use quaternion::{InvalidQuaternionConfig, QuaternionConfig, QuaternionFilter};
 pub use thesis::{InvalidConfig, ThesisConfig, ThesisFilter};

@@ -1,0 +1,901 @@
+//! A quaternion orientation filter (the thesis' future work, sec. 6.1): gyro strapdown
+//! integration, inclination from the accelerometer low-pass filtered in an almost-inertial frame,
+//! heading from the magnetometer (or the HMC6343's heading words) with magnetic-disturbance
+//! rejection, and gyro bias estimation at rest and in motion. `no_std`, `f32`, no allocation.
+//!
+//! ```
+//! use fusion::{ImuSample, OrientationEstimator, QuaternionFilter};
+//!
+//! let mut f = QuaternionFilter::default();
+//! // A board lying still, face up, with board x pointing east (field: north and down).
+//! let mut s = ImuSample::gyro_only(0.01, [0.0; 3]);
+//! s.mag = Some([0.0, -20.0, -40.0]);
+//! for _ in 0..100 {
+//!     f.update(&s).unwrap();
+//! }
+//! let x = f.orientation() * nalgebra::Vector3::x();
+//! assert!(x.x > 0.999); // board x in ENU: east
+//! ```
+//!
+//! # Design (ideas from the literature, our own code)
+//! The estimate is a product of three rotations, board → ENU:
+//! `q = q_δ ⊗ q_inc ⊗ q_gyr`.
+//! - `q_gyr`, board → an *almost-inertial* frame I: strapdown integration of the bias-corrected
+//!   gyro rate (quaternion kinematics `q̇ = ½ q ⊗ ω`, second-order exact step).
+//! - `q_inc`, I → a frame E' that is ENU up to heading: the accelerometer, rotated into I, is
+//!   low-pass filtered there (two first-order stages); `q_inc` is turned each sample by the
+//!   shortest arc that makes the filtered specific force point up. Linear acceleration of a body
+//!   that does not travel far integrates to a bounded velocity change, so it averages out in I
+//!   while gravity does not: the filter rejects strong linear acceleration without thresholds
+//!   (Laidig & Seel, "VQF: Highly accurate IMU orientation estimation with bias estimation and
+//!   magnetic disturbance rejection", Information Fusion 91, 2023, sec. 3.1 — the idea, not the
+//!   code).
+//! - `q_δ`, a rotation about the vertical: the heading offset, a first-order complementary filter
+//!   (Mahony et al., IEEE TAC 53(5), 2008) towards the horizontal magnetic field seen in E', so a
+//!   magnetic error can only ever move heading, never inclination (the decoupling of the VQF
+//!   paper, sec. 3.2). Magnetic disturbances are detected by comparing the field norm and dip
+//!   angle with learned reference values; disturbed samples are not used; a disturbance lasting
+//!   longer than [`QuaternionConfig::mag_max_rejection_time`] is used again at a slower rate, and
+//!   a new field that is homogeneous (norm and dip constant while the board turns) for
+//!   [`QuaternionConfig::mag_new_time`] becomes the new reference.
+//! - Gyro bias `b` (board axes): a three-state Kalman filter. In motion its measurement is the
+//!   rate at which the accelerometer has to turn `q_inc`: a residual bias `e` turns I against the
+//!   earth at `−R e`, of which the two horizontal components are observed (`C` = the first two
+//!   rows of the rotation board → E'); at rest (gyro and accelerometer close to their low-pass
+//!   values for [`QuaternionConfig::rest_min_time`], Fusion's/VQF's rest detection idea) the
+//!   low-pass filtered gyro measures all three components directly. Updates are accumulated over
+//!   [`QuaternionConfig::bias_update_period`] and applied together, which keeps the per-sample
+//!   cost low.
+//! - Start-up: the first sample sets the filtered acceleration (inclination exact at once), and
+//!   the heading gain starts at `1/n` (the mean of the first n heading errors) until it falls to
+//!   the time constant's gain, so any initial pose converges within a second or two.
+//!
+//! Without a magnetometer and without compass words the filter runs in 6-axis mode: `q_δ`
+//! stays where it is and heading drifts only with the unobservable vertical bias.
+//!
+//! Compass words (the garment's HMC6343): a reading's orientation gives the north direction in
+//! board axes, which is used like a unit magnetic field; readings whose tilt disagrees with ours by
+//! more than [`QuaternionConfig::compass_max_tilt_deg`] were tilt-compensated with a corrupted
+//! (accelerated) gravity vector and are skipped. Norm and dip are not available from words.
+
+// Index loops over the 3-vectors and 3×3 matrices read like the maths they implement.
+#![allow(clippy::needless_range_loop)]
+
+use core::f32::consts::PI;
+
+use nalgebra::{Quaternion, UnitQuaternion};
+
+use crate::angles::board_orientation;
+use crate::compass::from_words;
+use crate::estimator::{CompassReading, ImuSample, OrientationEstimator, SampleError};
+
+type Quat = [f32; 4];
+type Vec3 = [f32; 3];
+
+const IDENTITY: Quat = [1.0, 0.0, 0.0, 0.0];
+const DEG: f32 = PI / 180.0;
+
+/// Parameters of [`QuaternionFilter`]. Defaults are one set tuned on the six BROAD trials
+/// (fusion/README.md) and used for every sensor.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "std", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "std", serde(default))]
+pub struct QuaternionConfig {
+    /// Time constant of the accelerometer low-pass filter in the almost-inertial frame, s
+    /// (each of the two first-order stages has half of it). Longer rejects more linear
+    /// acceleration; shorter corrects gyro drift faster. Default 3 s.
+    pub tau_acc: f32,
+    /// Time constant of the heading correction from the magnetometer or compass, s. Default 9 s.
+    pub tau_mag: f32,
+    /// Estimate the gyro bias while moving (from the inclination corrections). Default true.
+    pub motion_bias: bool,
+    /// Estimate the gyro bias at rest. Default true.
+    pub rest_bias: bool,
+    /// Initial (and largest) standard deviation of the bias estimate, °/s. Default 0.5.
+    pub bias_sigma_init_dps: f32,
+    /// Time in which the bias variance grows back from 0 to its initial value without
+    /// measurements, s (the bias random walk). Default 100 s.
+    pub bias_forgetting_time: f32,
+    /// Standard deviation of the in-motion bias measurement (the mean inclination correction
+    /// rate over one update period, at rest-like rates), °/s. Default 1.
+    pub bias_sigma_motion_dps: f32,
+    /// Turn rate at which the in-motion measurement's standard deviation has doubled, °/s:
+    /// fast turns excite gyro scale-factor and misalignment errors that look like bias.
+    /// Default 30.
+    pub bias_motion_rate_ref_dps: f32,
+    /// Standard deviation of the at-rest bias measurement, °/s. Default 0.03.
+    pub bias_sigma_rest_dps: f32,
+    /// Bias estimates are clipped to ±this per axis, °/s; rest is only detected while the
+    /// low-pass filtered rate is below it. Default 2.
+    pub bias_max_dps: f32,
+    /// Bias measurements are averaged over this period and applied together, s. Default 0.05.
+    pub bias_update_period: f32,
+    /// Rest: largest deviation of the gyro from its low-pass value, °/s. Default 2.
+    pub rest_th_gyro_dps: f32,
+    /// Rest: largest deviation of the accelerometer from its low-pass value, m/s². Default 0.5.
+    pub rest_th_acc: f32,
+    /// Rest: how long the thresholds must hold, s. Default 1.5.
+    pub rest_min_time: f32,
+    /// Time constant of the rest detector's low-pass filters, s. Default 0.5.
+    pub rest_tau: f32,
+    /// Disturbance: largest relative deviation of the field norm from the reference. Default 0.1.
+    pub mag_th_norm: f32,
+    /// Disturbance: largest deviation of the dip angle from the reference, °. Default 10.
+    pub mag_th_dip_deg: f32,
+    /// Time constant of the low-pass filter on norm and dip before the checks, s. Default 0.05.
+    pub mag_tau_detect: f32,
+    /// Time constant with which the reference norm and dip follow an undisturbed field, s.
+    /// Default 30.
+    pub mag_tau_ref: f32,
+    /// A different field that keeps its norm and dip this long, while the board turns, becomes
+    /// the new reference, s. Default 20.
+    pub mag_new_time: f32,
+    /// Mean turn rate required while a new field is watched, °/s. Default 20.
+    pub mag_new_min_gyro_dps: f32,
+    /// After this long disturbed, the field is used again (at `tau_mag · mag_rejection_factor`),
+    /// s. Default 60.
+    pub mag_max_rejection_time: f32,
+    /// Slow-down of the heading correction with a field used after the rejection time. Default 2.
+    pub mag_rejection_factor: f32,
+    /// Compass readings whose up vector differs from ours by more than this are skipped, °.
+    /// Default 5.
+    pub compass_max_tilt_deg: f32,
+}
+
+impl QuaternionConfig {
+    /// The defaults, as a constant.
+    pub const DEFAULT: QuaternionConfig = QuaternionConfig {
+        tau_acc: 3.0,
+        tau_mag: 9.0,
+        motion_bias: true,
+        rest_bias: true,
+        bias_sigma_init_dps: 0.5,
+        bias_forgetting_time: 100.0,
+        bias_sigma_motion_dps: 1.0,
+        bias_motion_rate_ref_dps: 30.0,
+        bias_sigma_rest_dps: 0.03,
+        bias_max_dps: 2.0,
+        bias_update_period: 0.05,
+        rest_th_gyro_dps: 2.0,
+        rest_th_acc: 0.5,
+        rest_min_time: 1.5,
+        rest_tau: 0.5,
+        mag_th_norm: 0.1,
+        mag_th_dip_deg: 10.0,
+        mag_tau_detect: 0.05,
+        mag_tau_ref: 30.0,
+        mag_new_time: 20.0,
+        mag_new_min_gyro_dps: 20.0,
+        mag_max_rejection_time: 60.0,
+        mag_rejection_factor: 2.0,
+        compass_max_tilt_deg: 5.0,
+    };
+
+    /// Whether every parameter is usable: time constants, thresholds and standard deviations
+    /// finite and positive (the rejection factor ≥ 1).
+    pub fn is_valid(&self) -> bool {
+        let pos = |v: f32| v.is_finite() && v > 0.0;
+        [
+            self.tau_acc,
+            self.tau_mag,
+            self.bias_sigma_init_dps,
+            self.bias_forgetting_time,
+            self.bias_sigma_motion_dps,
+            self.bias_motion_rate_ref_dps,
+            self.bias_sigma_rest_dps,
+            self.bias_max_dps,
+            self.bias_update_period,
+            self.rest_th_gyro_dps,
+            self.rest_th_acc,
+            self.rest_min_time,
+            self.rest_tau,
+            self.mag_th_norm,
+            self.mag_th_dip_deg,
+            self.mag_tau_detect,
+            self.mag_tau_ref,
+            self.mag_new_time,
+            self.mag_new_min_gyro_dps,
+            self.mag_max_rejection_time,
+            self.compass_max_tilt_deg,
+        ]
+        .iter()
+        .all(|v| pos(*v))
+            && self.mag_rejection_factor.is_finite()
+            && self.mag_rejection_factor >= 1.0
+    }
+}
+
+impl Default for QuaternionConfig {
+    fn default() -> Self {
+        QuaternionConfig::DEFAULT
+    }
+}
+
+/// A [`QuaternionConfig`] with an unusable parameter (see [`QuaternionConfig::is_valid`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct InvalidQuaternionConfig;
+
+impl core::fmt::Display for InvalidQuaternionConfig {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(
+            "quaternion filter: time constants, thresholds and sigmas must be finite and > 0, \
+             the rejection factor >= 1",
+        )
+    }
+}
+
+#[cfg(feature = "std")]
+impl std::error::Error for InvalidQuaternionConfig {}
+
+/// Per-dt filter coefficients (recomputed only when dt changes).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Gains {
+    dt: f32,
+    acc: f32,
+    rest: f32,
+    mag: f32,
+    mag_detect: f32,
+    mag_ref: f32,
+}
+
+impl Gains {
+    fn new(c: &QuaternionConfig, dt: f32) -> Gains {
+        let k = |tau: f32| 1.0 - libm::expf(-dt / tau);
+        Gains {
+            dt,
+            acc: k(0.5 * c.tau_acc),
+            rest: k(c.rest_tau),
+            mag: k(c.tau_mag),
+            mag_detect: k(c.mag_tau_detect),
+            mag_ref: k(c.mag_tau_ref),
+        }
+    }
+}
+
+/// State of the magnetic-disturbance detector.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct MagState {
+    /// A reference norm and dip exist.
+    have_ref: bool,
+    ref_norm: f32,
+    ref_dip: f32,
+    /// Low-pass filtered norm and dip of the current field.
+    norm_lp: f32,
+    dip_lp: f32,
+    /// Heading updates since the last (re)start of the heading estimate (for the 1/n gain).
+    count: u32,
+    /// How long the field has been disturbed, s.
+    disturbed_time: f32,
+    /// Candidate for a new reference: norm, dip, how long it held, rotation seen meanwhile.
+    cand_norm: f32,
+    cand_dip: f32,
+    cand_time: f32,
+    cand_rotation: f32,
+    /// The latest sample was judged disturbed.
+    disturbed: bool,
+}
+
+/// Accumulated bias measurements of one update period.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct BiasAccumulator {
+    /// Time accumulated, s.
+    time: f32,
+    /// Motion: Σ C (rows 0 and 1 of board → E'), Σ z (= −correction rate, E' x and y), count.
+    c: [Vec3; 2],
+    z: [f32; 2],
+    /// Σ |ω| over the motion samples, rad/s.
+    rate: f32,
+    motion_n: u32,
+    /// Rest: Σ low-pass gyro, count.
+    gyro: Vec3,
+    rest_n: u32,
+}
+
+/// The quaternion filter. See the module documentation for the design.
+#[derive(Debug, Clone)]
+pub struct QuaternionFilter {
+    config: QuaternionConfig,
+    gains: Gains,
+    /// Board → almost-inertial frame I.
+    q_gyr: Quat,
+    /// I → E' (ENU up to heading).
+    q_inc: Quat,
+    /// Heading offset about the vertical, E' → ENU.
+    q_delta: Quat,
+    /// The two low-pass stages of the specific force in I.
+    acc_lp: [Vec3; 2],
+    initialised: bool,
+    /// Gyro bias estimate (board axes, rad/s) and its covariance ((rad/s)²).
+    bias: Vec3,
+    bias_p: [[f32; 3]; 3],
+    acc_bias: BiasAccumulator,
+    /// Two low-pass stages of the rows x, y of board → E'.
+    c_lp: [[Vec3; 2]; 2],
+    c_started: bool,
+    /// Rest detector: low-pass gyro and accel (board), time the thresholds have held.
+    rest_gyro_lp: Vec3,
+    rest_acc_lp: Vec3,
+    rest_time: f32,
+    rest: bool,
+    rest_started: bool,
+    mag: MagState,
+    /// Time since the last compass heading update, s.
+    compass_dt: f32,
+}
+
+impl Default for QuaternionFilter {
+    fn default() -> Self {
+        QuaternionFilter::with_valid_config(QuaternionConfig::DEFAULT)
+    }
+}
+
+#[inline]
+fn qmul(a: Quat, b: Quat) -> Quat {
+    [
+        a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
+        a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
+        a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
+        a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0],
+    ]
+}
+
+#[inline]
+fn cross(a: Vec3, b: Vec3) -> Vec3 {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+#[inline]
+fn dot(a: Vec3, b: Vec3) -> f32 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// `q v q⁻¹` for a unit quaternion.
+#[inline]
+fn qrot(q: Quat, v: Vec3) -> Vec3 {
+    let u = [q[1], q[2], q[3]];
+    let t = cross(u, v);
+    let t = [2.0 * t[0], 2.0 * t[1], 2.0 * t[2]];
+    let ut = cross(u, t);
+    [
+        v[0] + q[0] * t[0] + ut[0],
+        v[1] + q[0] * t[1] + ut[1],
+        v[2] + q[0] * t[2] + ut[2],
+    ]
+}
+
+#[inline]
+fn conj(q: Quat) -> Quat {
+    [q[0], -q[1], -q[2], -q[3]]
+}
+
+/// Normalise; a degenerate quaternion (cannot happen with checked inputs) becomes the identity.
+#[inline]
+fn qnormalise(q: Quat) -> Quat {
+    let n2 = q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3];
+    if !(n2 > 1e-20 && n2.is_finite()) {
+        return IDENTITY;
+    }
+    let s = 1.0 / libm::sqrtf(n2);
+    [q[0] * s, q[1] * s, q[2] * s, q[3] * s]
+}
+
+/// The unit quaternion of rotation vector `r` (rad); exact to fourth order for small angles.
+#[inline]
+fn rotvec_quat(r: Vec3) -> Quat {
+    let a2 = dot(r, r);
+    if a2 < 0.25 {
+        // cos(a/2) and sin(a/2)/a by their series: no trigonometry per sample.
+        let c = 1.0 - a2 / 8.0 + a2 * a2 / 384.0;
+        let s = 0.5 - a2 / 48.0;
+        [c, r[0] * s, r[1] * s, r[2] * s]
+    } else {
+        let a = libm::sqrtf(a2);
+        let s = libm::sinf(0.5 * a) / a;
+        [libm::cosf(0.5 * a), r[0] * s, r[1] * s, r[2] * s]
+    }
+}
+
+/// A rotation about the vertical by `angle`.
+#[inline]
+fn z_rotation(angle: f32) -> Quat {
+    rotvec_quat([0.0, 0.0, angle])
+}
+
+#[inline]
+fn wrap_pi(a: f32) -> f32 {
+    crate::angles::wrap_pi(a)
+}
+
+impl QuaternionFilter {
+    /// A filter at the identity orientation; the first sample sets its inclination, the first
+    /// field sample its heading.
+    pub fn new(config: QuaternionConfig) -> Result<QuaternionFilter, InvalidQuaternionConfig> {
+        if config.is_valid() {
+            Ok(QuaternionFilter::with_valid_config(config))
+        } else {
+            Err(InvalidQuaternionConfig)
+        }
+    }
+
+    fn with_valid_config(config: QuaternionConfig) -> QuaternionFilter {
+        let var0 = (config.bias_sigma_init_dps * DEG) * (config.bias_sigma_init_dps * DEG);
+        QuaternionFilter {
+            config,
+            gains: Gains::new(&config, 0.01),
+            q_gyr: IDENTITY,
+            q_inc: IDENTITY,
+            q_delta: IDENTITY,
+            acc_lp: [[0.0; 3]; 2],
+            initialised: false,
+            bias: [0.0; 3],
+            bias_p: [[var0, 0.0, 0.0], [0.0, var0, 0.0], [0.0, 0.0, var0]],
+            acc_bias: BiasAccumulator::default(),
+            c_lp: [[[0.0; 3]; 2]; 2],
+            c_started: false,
+            rest_gyro_lp: [0.0; 3],
+            rest_acc_lp: [0.0; 3],
+            rest_time: 0.0,
+            rest: false,
+            rest_started: false,
+            mag: MagState::default(),
+            compass_dt: 0.0,
+        }
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> QuaternionConfig {
+        self.config
+    }
+
+    /// The gyro bias estimate, rad/s, board axes.
+    pub fn bias(&self) -> [f32; 3] {
+        self.bias
+    }
+
+    /// Standard deviation of the bias estimate per axis, rad/s.
+    pub fn bias_sigma(&self) -> [f32; 3] {
+        let p = &self.bias_p;
+        [
+            libm::sqrtf(p[0][0].max(0.0)),
+            libm::sqrtf(p[1][1].max(0.0)),
+            libm::sqrtf(p[2][2].max(0.0)),
+        ]
+    }
+
+    /// Whether the rest detector currently sees the board at rest.
+    pub fn at_rest(&self) -> bool {
+        self.rest
+    }
+
+    /// Whether the latest field sample was judged magnetically disturbed (and not used).
+    pub fn mag_disturbed(&self) -> bool {
+        self.mag.disturbed
+    }
+
+    /// The 6-axis estimate (heading arbitrary but continuous), board → E'.
+    pub fn orientation_six_axis(&self) -> UnitQuaternion<f32> {
+        to_unit(qmul(self.q_inc, self.q_gyr))
+    }
+
+    fn check(sample: &ImuSample) -> Result<(), SampleError> {
+        sample.check_common()?;
+        if !sample.accel.iter().all(|a| a.is_finite()) {
+            return Err(SampleError::NonFiniteAccel);
+        }
+        if let Some(m) = sample.mag {
+            if !m.iter().all(|v| v.is_finite()) {
+                return Err(SampleError::NonFiniteMag);
+            }
+        }
+        Ok(())
+    }
+
+    fn gyro_step(&mut self, gyro: Vec3, dt: f32) {
+        let w = [
+            gyro[0] - self.bias[0],
+            gyro[1] - self.bias[1],
+            gyro[2] - self.bias[2],
+        ];
+        let d = rotvec_quat([w[0] * dt, w[1] * dt, w[2] * dt]);
+        self.q_gyr = qnormalise(qmul(self.q_gyr, d));
+    }
+
+    /// Low-pass the specific force in I and turn `q_inc` so that it points up. Returns the
+    /// correction as a rotation vector in E' (x, y), rad.
+    fn accel_step(&mut self, accel: Vec3) -> Option<[f32; 2]> {
+        if dot(accel, accel) < 1e-6 {
+            return None;
+        }
+        let a_i = qrot(self.q_gyr, accel);
+        if !self.initialised {
+            self.acc_lp = [a_i, a_i];
+            self.initialised = true;
+        } else {
+            let k = self.gains.acc;
+            for j in 0..3 {
+                self.acc_lp[0][j] += k * (a_i[j] - self.acc_lp[0][j]);
+                self.acc_lp[1][j] += k * (self.acc_lp[0][j] - self.acc_lp[1][j]);
+            }
+        }
+        let a_e = qrot(self.q_inc, self.acc_lp[1]);
+        let n2 = dot(a_e, a_e);
+        if n2 < 1e-6 {
+            return None;
+        }
+        let inv = 1.0 / libm::sqrtf(n2);
+        let (ax, ay, az) = (a_e[0] * inv, a_e[1] * inv, a_e[2] * inv);
+        // Shortest arc from a to +z: q ∝ [1 + a·z, a × z] (a × z = (a_y, −a_x, 0)).
+        let w = 1.0 + az;
+        if w < 1e-6 {
+            // Filtered gravity exactly down (only possible at start-up): turn about x by π.
+            self.q_inc = qnormalise(qmul([0.0, 1.0, 0.0, 0.0], self.q_inc));
+            return None;
+        }
+        let corr = qnormalise([w, ay, -ax, 0.0]);
+        self.q_inc = qnormalise(qmul(corr, self.q_inc));
+        // Rotation vector ≈ 2·(x, y)/w for the small corrections of steady operation.
+        Some([2.0 * corr[1] / corr[0], 2.0 * corr[2] / corr[0]])
+    }
+
+    /// Low-pass the rows x and y of the rotation board → E' (the bias measurement model).
+    fn model_step(&mut self) {
+        let q = qmul(self.q_inc, self.q_gyr);
+        let (w, x, y, z) = (q[0], q[1], q[2], q[3]);
+        let rows = [
+            [
+                1.0 - 2.0 * (y * y + z * z),
+                2.0 * (x * y - w * z),
+                2.0 * (x * z + w * y),
+            ],
+            [
+                2.0 * (x * y + w * z),
+                1.0 - 2.0 * (x * x + z * z),
+                2.0 * (y * z - w * x),
+            ],
+        ];
+        if !self.c_started {
+            self.c_started = true;
+            self.c_lp = [rows, rows];
+            return;
+        }
+        let k = self.gains.acc;
+        for i in 0..2 {
+            for j in 0..3 {
+                self.c_lp[0][i][j] += k * (rows[i][j] - self.c_lp[0][i][j]);
+                self.c_lp[1][i][j] += k * (self.c_lp[0][i][j] - self.c_lp[1][i][j]);
+            }
+        }
+    }
+
+    fn rest_step(&mut self, gyro: Vec3, accel: Vec3, dt: f32) {
+        let c = &self.config;
+        let k = self.gains.rest;
+        if !self.rest_started {
+            self.rest_started = true;
+            self.rest_gyro_lp = gyro;
+            self.rest_acc_lp = accel;
+        }
+        let mut dg = 0.0;
+        let mut da = 0.0;
+        let mut glp = 0.0;
+        for j in 0..3 {
+            self.rest_gyro_lp[j] += k * (gyro[j] - self.rest_gyro_lp[j]);
+            self.rest_acc_lp[j] += k * (accel[j] - self.rest_acc_lp[j]);
+            dg += (gyro[j] - self.rest_gyro_lp[j]) * (gyro[j] - self.rest_gyro_lp[j]);
+            da += (accel[j] - self.rest_acc_lp[j]) * (accel[j] - self.rest_acc_lp[j]);
+            glp += self.rest_gyro_lp[j] * self.rest_gyro_lp[j];
+        }
+        let thg = c.rest_th_gyro_dps * DEG;
+        let bmax = c.bias_max_dps * DEG;
+        if dg < thg * thg && da < c.rest_th_acc * c.rest_th_acc && glp < bmax * bmax {
+            self.rest_time += dt;
+            self.rest = self.rest_time >= c.rest_min_time;
+        } else {
+            self.rest_time = 0.0;
+            self.rest = false;
+        }
+    }
+
+    /// Collect this sample's bias measurement; apply the period's when it is complete.
+    fn bias_collect(&mut self, correction: Option<[f32; 2]>, gyro: Vec3, dt: f32) {
+        let acc = &mut self.acc_bias;
+        acc.time += dt;
+        if self.rest && self.config.rest_bias {
+            for j in 0..3 {
+                acc.gyro[j] += self.rest_gyro_lp[j];
+            }
+            acc.rest_n += 1;
+        } else if let (Some(r), true) = (correction, self.config.motion_bias) {
+            // The correction rate is the low-passed drift −R e: model it with R through the same
+            // low-pass filter, so measurement and model share the filter's delay.
+            let c = &self.c_lp[1];
+            for j in 0..3 {
+                acc.c[0][j] += c[0][j];
+                acc.c[1][j] += c[1][j];
+            }
+            // z = −(correction rate): a residual bias e turns I at −R e.
+            acc.z[0] -= r[0] / dt;
+            acc.z[1] -= r[1] / dt;
+            acc.rate += libm::sqrtf(dot(gyro, gyro));
+            acc.motion_n += 1;
+        }
+        if acc.time >= self.config.bias_update_period {
+            let a = *acc;
+            self.acc_bias = BiasAccumulator::default();
+            self.bias_apply(&a);
+        }
+    }
+
+    fn bias_apply(&mut self, a: &BiasAccumulator) {
+        let c = self.config;
+        let var0 = (c.bias_sigma_init_dps * DEG) * (c.bias_sigma_init_dps * DEG);
+        // Prediction: random walk, variance bounded by the initial one.
+        let grow = var0 * a.time / c.bias_forgetting_time;
+        for j in 0..3 {
+            self.bias_p[j][j] = (self.bias_p[j][j] + grow).min(var0);
+        }
+        if a.rest_n > 0 {
+            let n = a.rest_n as f32;
+            let r = (c.bias_sigma_rest_dps * DEG) * (c.bias_sigma_rest_dps * DEG);
+            // Direct measurement of b: K = P (P + R I)⁻¹.
+            let m = [a.gyro[0] / n, a.gyro[1] / n, a.gyro[2] / n];
+            let innov = [
+                m[0] - self.bias[0],
+                m[1] - self.bias[1],
+                m[2] - self.bias[2],
+            ];
+            let mut s = self.bias_p;
+            for (j, row) in s.iter_mut().enumerate() {
+                row[j] += r;
+            }
+            if let Some(si) = inv3(&s) {
+                let k = mat3_mul(&self.bias_p, &si);
+                let db = mat3_vec(&k, innov);
+                let kp = mat3_mul(&k, &self.bias_p);
+                for j in 0..3 {
+                    self.bias[j] += db[j];
+                    for l in 0..3 {
+                        self.bias_p[j][l] -= kp[j][l];
+                    }
+                }
+            }
+        }
+        if a.motion_n > 0 {
+            let n = a.motion_n as f32;
+            let cm = [
+                [a.c[0][0] / n, a.c[0][1] / n, a.c[0][2] / n],
+                [a.c[1][0] / n, a.c[1][1] / n, a.c[1][2] / n],
+            ];
+            let z = [a.z[0] / n, a.z[1] / n];
+            let bmax = c.bias_max_dps * DEG;
+            if z[0].abs() < 4.0 * bmax && z[1].abs() < 4.0 * bmax {
+                let sigma = c.bias_sigma_motion_dps
+                    * DEG
+                    * (1.0 + a.rate / n / (c.bias_motion_rate_ref_dps * DEG));
+                let r = sigma * sigma;
+                // PCᵀ (3×2), S = C P Cᵀ + R (2×2).
+                let p = &self.bias_p;
+                let mut pct = [[0.0f32; 2]; 3];
+                for (j, row) in pct.iter_mut().enumerate() {
+                    for (i, v) in row.iter_mut().enumerate() {
+                        *v = dot(p[j], cm[i]);
+                    }
+                }
+                let s00 = dot(cm[0], [pct[0][0], pct[1][0], pct[2][0]]) + r;
+                let s01 = dot(cm[0], [pct[0][1], pct[1][1], pct[2][1]]);
+                let s10 = dot(cm[1], [pct[0][0], pct[1][0], pct[2][0]]);
+                let s11 = dot(cm[1], [pct[0][1], pct[1][1], pct[2][1]]) + r;
+                let det = s00 * s11 - s01 * s10;
+                if det.is_finite() && det.abs() > 1e-30 {
+                    let si = [[s11 / det, -s01 / det], [-s10 / det, s00 / det]];
+                    let mut k = [[0.0f32; 2]; 3];
+                    for j in 0..3 {
+                        for i in 0..2 {
+                            k[j][i] = pct[j][0] * si[0][i] + pct[j][1] * si[1][i];
+                        }
+                    }
+                    // Innovation: z itself (the prediction of a residual-free bias is 0).
+                    let mut newp = self.bias_p;
+                    for j in 0..3 {
+                        self.bias[j] += k[j][0] * z[0] + k[j][1] * z[1];
+                        for l in 0..3 {
+                            // P −= K C P = K (P Cᵀ)ᵀ.
+                            newp[j][l] -= k[j][0] * pct[l][0] + k[j][1] * pct[l][1];
+                        }
+                    }
+                    self.bias_p = newp;
+                }
+            }
+        }
+        for b in self.bias.iter_mut() {
+            *b = b.clamp(-c.bias_max_dps * DEG, c.bias_max_dps * DEG);
+        }
+        // Keep P symmetric against rounding.
+        for j in 0..3 {
+            for l in (j + 1)..3 {
+                let m = 0.5 * (self.bias_p[j][l] + self.bias_p[l][j]);
+                self.bias_p[j][l] = m;
+                self.bias_p[l][j] = m;
+            }
+        }
+    }
+
+    /// Heading correction towards the horizontal direction of `field_e` (a field or north
+    /// vector in E'), with gain `k` (or the start-up `1/n` if larger).
+    fn heading_step(&mut self, field_e: Vec3, k: f32) {
+        let qd = self.q_delta;
+        // Rotate the horizontal part by q_δ: cos δ = w² − z², sin δ = 2wz.
+        let (cd, sd) = (qd[0] * qd[0] - qd[3] * qd[3], 2.0 * qd[0] * qd[3]);
+        let mx = cd * field_e[0] - sd * field_e[1];
+        let my = sd * field_e[0] + cd * field_e[1];
+        if mx * mx + my * my < 1e-12 {
+            return;
+        }
+        // The turn about up that brings the field's horizontal part onto north (+y).
+        let err = libm::atan2f(mx, my);
+        self.mag.count = self.mag.count.saturating_add(1);
+        let k = k.max(1.0 / self.mag.count as f32);
+        self.q_delta = qnormalise(qmul(z_rotation(k * wrap_pi(err)), self.q_delta));
+    }
+
+    fn mag_step(&mut self, mag: Vec3, gyro: Vec3, dt: f32) {
+        let norm = libm::sqrtf(dot(mag, mag));
+        if norm <= 1e-6 {
+            return;
+        }
+        let m_e = qrot(qmul(self.q_inc, self.q_gyr), mag);
+        let dip = libm::atan2f(-m_e[2], libm::sqrtf(m_e[0] * m_e[0] + m_e[1] * m_e[1]));
+        let c = self.config;
+        let g = self.gains;
+        let s = &mut self.mag;
+        if !s.have_ref {
+            s.have_ref = true;
+            s.ref_norm = norm;
+            s.ref_dip = dip;
+            s.norm_lp = norm;
+            s.dip_lp = dip;
+            s.cand_norm = norm;
+            s.cand_dip = dip;
+        } else {
+            s.norm_lp += g.mag_detect * (norm - s.norm_lp);
+            s.dip_lp += g.mag_detect * (dip - s.dip_lp);
+        }
+        let th_dip = c.mag_th_dip_deg * DEG;
+        let ok = (s.norm_lp - s.ref_norm).abs() < c.mag_th_norm * s.ref_norm
+            && (s.dip_lp - s.ref_dip).abs() < th_dip;
+        let mut gain = g.mag;
+        if ok {
+            s.disturbed = false;
+            s.disturbed_time = 0.0;
+            s.ref_norm += g.mag_ref * (s.norm_lp - s.ref_norm);
+            s.ref_dip += g.mag_ref * (s.dip_lp - s.ref_dip);
+            s.cand_norm = s.norm_lp;
+            s.cand_dip = s.dip_lp;
+            s.cand_time = 0.0;
+            s.cand_rotation = 0.0;
+        } else {
+            s.disturbed = true;
+            s.disturbed_time += dt;
+            // Watch the new field: homogeneous if its norm and dip hold while the board turns.
+            if (s.norm_lp - s.cand_norm).abs() < c.mag_th_norm * s.cand_norm
+                && (s.dip_lp - s.cand_dip).abs() < th_dip
+            {
+                s.cand_time += dt;
+                s.cand_rotation += libm::sqrtf(dot(gyro, gyro)) * dt;
+                s.cand_norm += g.mag_ref * (s.norm_lp - s.cand_norm);
+                s.cand_dip += g.mag_ref * (s.dip_lp - s.cand_dip);
+            } else {
+                s.cand_norm = s.norm_lp;
+                s.cand_dip = s.dip_lp;
+                s.cand_time = 0.0;
+                s.cand_rotation = 0.0;
+            }
+            if s.cand_time >= c.mag_new_time
+                && s.cand_rotation >= c.mag_new_min_gyro_dps * DEG * s.cand_time
+            {
+                s.ref_norm = s.cand_norm;
+                s.ref_dip = s.cand_dip;
+                s.disturbed = false;
+                s.disturbed_time = 0.0;
+            } else if s.disturbed_time >= c.mag_max_rejection_time {
+                gain /= c.mag_rejection_factor;
+            } else {
+                return;
+            }
+        }
+        self.heading_step(m_e, gain);
+    }
+
+    fn compass_step(&mut self, reading: CompassReading) {
+        let dt = self.compass_dt;
+        self.compass_dt = 0.0;
+        let qc = board_orientation(from_words(reading.words), reading.frame);
+        let qc = [qc.w, qc.i, qc.j, qc.k];
+        // Board axes: the compass' up and north; our up.
+        let up_c = qrot(conj(qc), [0.0, 0.0, 1.0]);
+        let q6 = qmul(self.q_inc, self.q_gyr);
+        let up = qrot(conj(q6), [0.0, 0.0, 1.0]);
+        let cos_max = libm::cosf(self.config.compass_max_tilt_deg * DEG);
+        if dot(up_c, up) < cos_max {
+            return;
+        }
+        let north = qrot(conj(qc), [0.0, 1.0, 0.0]);
+        let k = dt / (self.config.tau_mag + dt);
+        self.heading_step(qrot(q6, north), k);
+    }
+}
+
+fn to_unit(q: Quat) -> UnitQuaternion<f32> {
+    UnitQuaternion::new_unchecked(Quaternion::new(q[0], q[1], q[2], q[3]))
+}
+
+fn mat3_mul(a: &[[f32; 3]; 3], b: &[[f32; 3]; 3]) -> [[f32; 3]; 3] {
+    let mut m = [[0.0; 3]; 3];
+    for (i, row) in m.iter_mut().enumerate() {
+        for (j, v) in row.iter_mut().enumerate() {
+            *v = a[i][0] * b[0][j] + a[i][1] * b[1][j] + a[i][2] * b[2][j];
+        }
+    }
+    m
+}
+
+fn mat3_vec(a: &[[f32; 3]; 3], v: Vec3) -> Vec3 {
+    [dot(a[0], v), dot(a[1], v), dot(a[2], v)]
+}
+
+fn inv3(m: &[[f32; 3]; 3]) -> Option<[[f32; 3]; 3]> {
+    let c0 = cross(m[1], m[2]);
+    let det = dot(m[0], c0);
+    if !(det.is_finite() && det.abs() > 1e-36) {
+        return None;
+    }
+    let c1 = cross(m[2], m[0]);
+    let c2 = cross(m[0], m[1]);
+    let d = 1.0 / det;
+    // The inverse's columns are the cofactor rows.
+    Some([
+        [c0[0] * d, c1[0] * d, c2[0] * d],
+        [c0[1] * d, c1[1] * d, c2[1] * d],
+        [c0[2] * d, c1[2] * d, c2[2] * d],
+    ])
+}
+
+impl OrientationEstimator for QuaternionFilter {
+    fn update(&mut self, sample: &ImuSample) -> Result<(), SampleError> {
+        Self::check(sample)?;
+        let dt = sample.dt;
+        if dt != self.gains.dt {
+            self.gains = Gains::new(&self.config, dt);
+        }
+        self.gyro_step(sample.gyro, dt);
+        let corr = self.accel_step(sample.accel);
+        self.rest_step(sample.gyro, sample.accel, dt);
+        if self.config.motion_bias {
+            self.model_step();
+        }
+        self.bias_collect(corr, sample.gyro, dt);
+        self.compass_dt += dt;
+        if let Some(m) = sample.mag {
+            self.mag_step(m, sample.gyro, dt);
+        } else if let Some(c) = sample.compass {
+            self.compass_step(c);
+        }
+        Ok(())
+    }
+
+    fn orientation(&self) -> UnitQuaternion<f32> {
+        to_unit(qnormalise(qmul(self.q_delta, qmul(self.q_inc, self.q_gyr))))
+    }
+
+    fn reset(&mut self) {
+        *self = QuaternionFilter::with_valid_config(self.config);
+    }
+
+    fn name(&self) -> &'static str {
+        "quaternion"
+    }
+}
