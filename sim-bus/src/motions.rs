@@ -35,12 +35,12 @@ pub struct RigStep {
     pub expected: [Hpr; 2],
 }
 
-fn hold_keys<const K: usize>(values: [f64; K], hold: f64, step: f64) -> [(f64, f64); K] {
+/// Keyframes `(i·step, values[i])`: each value is reached at the start of its hold.
+fn hold_keys<const K: usize>(values: [f64; K], step: f64) -> [(f64, f64); K] {
     let mut keys = [(0.0, 0.0); K];
     for (i, v) in values.iter().enumerate() {
         keys[i] = (i as f64 * step, *v);
     }
-    let _ = hold;
     keys
 }
 
@@ -105,11 +105,7 @@ impl BikeWheelRig {
         &self.steps
     }
     fn pitch(&self, t: f64) -> Ang {
-        let keys = hold_keys(
-            TABLE_5_1_PITCH_STEPS_DEG,
-            self.hold_s,
-            self.hold_s + self.move_s,
-        );
+        let keys = hold_keys(TABLE_5_1_PITCH_STEPS_DEG, self.hold_s + self.move_s);
         Ang::keyframes(t, &keys, self.move_s).deg()
     }
 }
@@ -390,8 +386,8 @@ impl Default for OverTheTop {
 }
 
 impl OverTheTop {
-    /// The rotation angle about the axle (rad): 0 → 360° over 2–7 s, back over 9–14 s... with
-    /// holds at the ends.
+    /// The rotation angle about the axle (rad): held at 0 for 1 s, 0 → 360° over 1–6 s, held
+    /// 6–8 s, back to 0 over 8–13 s, held to the end.
     pub fn swing(&self, t: f64) -> Ang {
         Ang::keyframes(
             t,
