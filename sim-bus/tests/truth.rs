@@ -49,14 +49,15 @@ fn integrated_angular_velocity_reproduces_orientation_over_60_s() {
     assert!(m.duration() >= 60.0);
     for seg in Segment::ALL {
         let b = seg.index();
-        let q = integrate(&m, b, 0.0, 60.0, 1e-3);
+        let q = integrate(&m, b, 0.0, 60.0, 2e-3);
         let err = q.angle_to(board(&m, b, 60.0).quat()).to_degrees();
+        println!("{seg:?}: {err:.2e}°");
         assert!(err < 0.01, "{seg:?}: {err}° after 60 s");
     }
     // The rigs and the fast sequence too (shorter scripts, faster rates).
     let fast = FastSequence::default();
     for b in [2usize, 3, 4, 7, 8] {
-        let err = integrate(&fast, b, 0.0, 12.0, 5e-4)
+        let err = integrate(&fast, b, 0.0, 12.0, 1e-3)
             .angle_to(board(&fast, b, 12.0).quat())
             .to_degrees();
         assert!(err < 0.01, "fast body {b}: {err}°");
