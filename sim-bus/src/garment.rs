@@ -396,7 +396,7 @@ impl<M: Motion, const N: usize> Garment<M, N> {
                 env: config.env,
             },
             boards,
-            link: Tier2Link::new(config.link),
+            link: Tier2Link::with_seed(config.link, config.seed),
             seed: config.seed,
             now: Cell::new(0),
         }

@@ -67,6 +67,9 @@ pub struct LinkConfig {
     pub baud: u32,
     /// Bits per UART byte: 10 (8N1).
     pub uart_bits_per_byte: u32,
+    /// Fault knob: probability (0..=1) that a UART byte arrives with one bit flipped (line
+    /// noise on the serial cable), drawn from the garment's seed. Default 0.
+    pub uart_corrupt_byte_rate: f64,
 }
 
 impl Default for LinkConfig {
@@ -85,6 +88,7 @@ impl LinkConfig {
             fifo_capacity: 512,
             baud: 115_200,
             uart_bits_per_byte: 10,
+            uart_corrupt_byte_rate: 0.0,
         }
     }
     /// Bus-free time between STOP and the next START (I²C spec t_BUF), ns.
@@ -124,6 +128,8 @@ pub struct LinkStats {
     pub staging_overflow_bytes: u64,
     /// Bytes the UART has sent.
     pub uart_bytes: u64,
+    /// UART bytes corrupted by [`LinkConfig::uart_corrupt_byte_rate`].
+    pub uart_corrupted_bytes: u64,
     /// Largest FIFO fill seen, bytes.
     pub fifo_high_water: u64,
 }
@@ -180,6 +186,7 @@ struct LinkState {
     fifo_len: usize,
     tx_free_at: u64,
     stats: LinkStats,
+    noise_key: u64,
 }
 
 /// The shared bus, the bridge and its UART.
@@ -198,8 +205,13 @@ impl core::fmt::Debug for Tier2Link {
 }
 
 impl Tier2Link {
-    /// An idle link.
-    pub fn new(mut config: LinkConfig) -> Tier2Link {
+    /// An idle link (line-noise stream seeded with 0; see [`Tier2Link::with_seed`]).
+    pub fn new(config: LinkConfig) -> Tier2Link {
+        Tier2Link::with_seed(config, 0)
+    }
+
+    /// An idle link whose fault draws come from `seed`.
+    pub fn with_seed(mut config: LinkConfig, seed: u64) -> Tier2Link {
         config.fifo_capacity = config.fifo_capacity.clamp(1, FIFO_MAX);
         Tier2Link {
             config,
@@ -213,6 +225,7 @@ impl Tier2Link {
                 fifo_len: 0,
                 tx_free_at: 0,
                 stats: LinkStats::default(),
+                noise_key: crate::rng::derive(seed, 0x11AE),
             }),
         }
     }
@@ -413,7 +426,15 @@ impl LinkState {
             self.fifo_head = (self.fifo_head + 1) % FIFO_MAX;
             self.fifo_len -= 1;
             self.tx_free_at = start + byte_ns;
+            let index = self.stats.uart_bytes;
             self.stats.uart_bytes += 1;
+            let mut b = b;
+            if cfg.uart_corrupt_byte_rate > 0.0
+                && crate::rng::uniform_at(self.noise_key, index) < cfg.uart_corrupt_byte_rate
+            {
+                b ^= 1 << (crate::rng::mix64(self.noise_key ^ index) % 8);
+                self.stats.uart_corrupted_bytes += 1;
+            }
             sink.byte(self.tx_free_at, b);
         }
     }

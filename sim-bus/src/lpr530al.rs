@@ -10,7 +10,9 @@
 //! The ADC converts `count = ⌊V / V_ref_adc · 1024⌋` clamped to 0..=1023, plus its own noise.
 //!
 //! Each conversion reads the truth at the board clock's current time and then advances the clock
-//! by [`AdcConfig::conversion_ns`].
+//! by [`AdcConfig::conversion_ns`]. The chips' power-down and self-test pins are not modelled
+//! (the garment ties them inactive); the 140 Hz output low-pass is represented only through the
+//! noise bandwidth, not as a phase lag.
 
 use crate::adxl345::small_rotation;
 use crate::fault::{FaultKnobs, FaultState};

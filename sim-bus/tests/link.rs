@@ -201,3 +201,26 @@ fn too_low_a_baud_rate_overflows_the_bridge_fifo() {
     let rate = out.bytes.len() as f64 / secs;
     assert!((rate - 960.0).abs() < 10.0, "{rate} B/s");
 }
+
+#[test]
+fn uart_line_noise_flips_single_bits_at_the_configured_rate() {
+    let mut cfg = GarmentConfig::<9>::new(8);
+    cfg.link.uart_corrupt_byte_rate = 0.01;
+    let noisy = Garment::new(StillPose::default(), cfg);
+    let clean = Garment::new(StillPose::default(), GarmentConfig::<9>::new(8));
+    let (a, _) = run(&noisy, 3);
+    let (b, _) = run(&clean, 3);
+    assert_eq!(a.times_ns, b.times_ns, "noise changes bytes, not timing");
+    let flipped: Vec<u8> = a
+        .bytes
+        .iter()
+        .zip(&b.bytes)
+        .map(|(x, y)| x ^ y)
+        .filter(|d| *d != 0)
+        .collect();
+    assert!(flipped.iter().all(|d| d.count_ones() == 1));
+    let s = noisy.link().stats();
+    assert_eq!(s.uart_corrupted_bytes, flipped.len() as u64);
+    let rate = flipped.len() as f64 / a.bytes.len() as f64;
+    assert!((0.006..0.014).contains(&rate), "{rate}");
+}
