@@ -6,8 +6,14 @@
 //! - static RAM = `.data` + `.bss` + `.uninit` (the stack is not static: it is measured at run
 //!   time, see the board READMEs).
 //!
+//! - stack: a worst-case bound computed from the machine code (`stack.rs`: prologues, call
+//!   graph from `Reset`, one exception on top), or the reason it cannot be given.
+//!
 //! For `stm32f411` the limits are those of the thesis' PIC18 class (SENSORS.md: ≤ 32 KiB flash,
-//! ≤ 4 KiB static RAM) and exceeding either exits with status 1, so CI can run it as a check.
+//! ≤ 4 KiB static RAM; the PIC's 4 KB is all its SRAM, so static RAM plus the stack bound are
+//! held to it too) and exceeding any exits with status 1, so CI can run it as a check.
+
+mod stack;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -201,6 +207,31 @@ fn run(args: Args) -> Result<bool, String> {
             None => println!("  {what:<16} {used:>8} B  ({})", kib(used)),
         }
     }
+    match stack::analyse(&data) {
+        Ok(bound) => {
+            let total = bound.total();
+            println!(
+                "  stack bound      {total:>8} B  (main {} via {}; exception {} incl. {} B frame, via {})",
+                bound.main.0,
+                bound.main.1.len(),
+                bound.exception.0,
+                stack::EXCEPTION_FRAME,
+                bound.exception.1.len()
+            );
+            println!("  deepest path     {}", demangle_path(&bound.main.1));
+            if let Some(max) = board.max_ram {
+                let used = f.ram + total;
+                let verdict = if used <= max { "ok" } else { "OVER" };
+                ok &= used <= max;
+                println!(
+                    "  RAM + stack      {used:>8} B  ({}) of {} — {verdict}",
+                    kib(used),
+                    kib(max)
+                );
+            }
+        }
+        Err(why) => println!("  stack bound      not computed: {why}"),
+    }
     if args.top > 0 {
         println!("  largest symbols:");
         for (name, size) in symbols.iter().take(args.top) {
@@ -208,6 +239,39 @@ fn run(args: Args) -> Result<bool, String> {
         }
     }
     Ok(ok)
+}
+
+/// Short names for a path of mangled symbols: the last path segment before the hash.
+fn demangle_path(names: &[String]) -> String {
+    names
+        .iter()
+        .map(|n| short_name(n))
+        .collect::<Vec<_>>()
+        .join(" → ")
+}
+
+fn short_name(mangled: &str) -> String {
+    // Legacy mangling: _ZN<len><seg>...17h<hash>E; keep the last segment before the hash.
+    let Some(body) = mangled.strip_prefix("_ZN") else {
+        return mangled.to_string();
+    };
+    let mut rest = body;
+    let mut segments = Vec::new();
+    while let Some(len_end) = rest.find(|c: char| !c.is_ascii_digit()) {
+        let Ok(len) = rest[..len_end].parse::<usize>() else {
+            break;
+        };
+        let start = len_end;
+        if len == 0 || start + len > rest.len() {
+            break;
+        }
+        segments.push(&rest[start..start + len]);
+        rest = &rest[start + len..];
+    }
+    segments.retain(|s| !(s.len() == 17 && s.starts_with('h')));
+    segments
+        .last()
+        .map_or(mangled.to_string(), |s| s.to_string())
 }
 
 fn main() -> ExitCode {
