@@ -470,3 +470,47 @@ fn corrupted_device_bytes_never_stop_a_board() {
         "2 % bit flips never produced an impossible compass word"
     );
 }
+
+#[test]
+fn thirty_hertz_with_the_compass_every_third_packet() {
+    // The thesis' other rate (sec. 4.1): 30 Hz, the compass still at 10 Hz.
+    let mut config = GarmentConfig::<BOARDS>::new(30);
+    config.tick_hz = 30.0;
+    let g = Garment::new(FullBodySequence::default(), after_boot(config));
+    let mut nodes: Vec<_> = (0..BOARDS)
+        .map(|i| {
+            let mut c = garment_node_config(i);
+            c.sample_rate = firmware_tier1::SampleRate::Hz30;
+            c.compass_every = 3;
+            c.announce_every = 300;
+            boot_node(&g, i, c).unwrap()
+        })
+        .collect();
+    let (mut uart, mut log) = (Vec::new(), Log::new());
+    let t_end = BOOT_NS + 20 * NS_PER_S;
+    run(&g, &mut nodes, t_end, &mut uart, &mut log);
+    drain(&g, t_end + NS_PER_S, &mut uart);
+    let (data, announces, stats) = decode(&uart);
+    assert_eq!(stats.lost_packets(), 0);
+    for (i, packets) in data.iter().enumerate().take(BOARDS) {
+        let ticks = g.board(i).unwrap().ticks();
+        assert!(
+            (599..=601).contains(&ticks),
+            "board {i}: {ticks} ticks in 20 s"
+        );
+        assert_eq!(packets.len() as u64, ticks, "board {i}");
+        for (k, p) in packets.iter().enumerate() {
+            let want = if k % 3 == 0 {
+                PacketKind::Full
+            } else {
+                PacketKind::Half
+            };
+            assert_eq!(p.kind(), want, "board {i} packet {k}");
+        }
+        assert_eq!(
+            announces[i], 3,
+            "board {i}: boot and two periodic announces"
+        );
+        assert_eq!(nodes[i].stats().dropped_out_of_time, 0);
+    }
+}
