@@ -30,6 +30,19 @@ pub enum Command {
     Decode(DecodeArgs),
     /// Offline orientation for any IMU log (CSV in, quaternion CSV out).
     Fuse(FuseArgs),
+    /// Measure throughput, latency and memory on this machine.
+    Bench(BenchArgs),
+}
+
+/// `tier2 bench`.
+#[derive(Debug, Clone, PartialEq, Args)]
+pub struct BenchArgs {
+    /// Print one JSON object (keys name the measurements) instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// Runs of each measurement; the median is reported.
+    #[arg(long, default_value_t = 5)]
+    pub repeats: usize,
 }
 
 /// `tier2 fuse`.

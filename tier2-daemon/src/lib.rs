@@ -81,6 +81,19 @@ pub fn run(cli: Cli) -> Result<()> {
                 },
             )
         }
+        Command::Bench(args) => {
+            let figures = commands::bench::bench(args.repeats, &mut |what| {
+                tracing::info!("bench: {what}");
+            })?;
+            if args.json {
+                println!("{}", serde_json::to_string(&figures)?);
+            } else {
+                for (k, v) in &figures {
+                    println!("{k:<32} {v:>16.1}");
+                }
+            }
+            Ok(())
+        }
         Command::Simulate(args) => commands::simulate::simulate_command(&args),
     }
 }

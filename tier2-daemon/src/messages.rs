@@ -22,23 +22,24 @@ impl Time {
     }
 }
 
-/// A 3-vector.
+/// A 3-vector. Values are f32 — the estimates are — so JSON carries their shortest form
+/// (about 9 digits) rather than a widened f64's 17.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Vec3 {
     /// x.
-    pub x: f64,
+    pub x: f32,
     /// y.
-    pub y: f64,
+    pub y: f32,
     /// z.
-    pub z: f64,
+    pub z: f32,
 }
 
 impl From<[f32; 3]> for Vec3 {
     fn from(v: [f32; 3]) -> Vec3 {
         Vec3 {
-            x: f64::from(v[0]),
-            y: f64::from(v[1]),
-            z: f64::from(v[2]),
+            x: v[0],
+            y: v[1],
+            z: v[2],
         }
     }
 }
@@ -47,22 +48,22 @@ impl From<[f32; 3]> for Vec3 {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Quat {
     /// x.
-    pub x: f64,
+    pub x: f32,
     /// y.
-    pub y: f64,
+    pub y: f32,
     /// z.
-    pub z: f64,
+    pub z: f32,
     /// w (scalar).
-    pub w: f64,
+    pub w: f32,
 }
 
 impl From<nalgebra::UnitQuaternion<f32>> for Quat {
     fn from(q: nalgebra::UnitQuaternion<f32>) -> Quat {
         Quat {
-            x: f64::from(q.i),
-            y: f64::from(q.j),
-            z: f64::from(q.k),
-            w: f64::from(q.w),
+            x: q.i,
+            y: q.j,
+            z: q.k,
+            w: q.w,
         }
     }
 }
@@ -157,9 +158,9 @@ pub struct PacketMsg {
     /// Compass frame named by the header.
     pub compass_frame: &'static str,
     /// Devices flagged as not answering.
-    pub faults: Vec<&'static str>,
+    pub faults: Flags,
     /// Gyro axes sent from the 1× output.
-    pub saturated: Vec<&'static str>,
+    pub saturated: Flags,
     /// ADXL345 counts (data packets).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub accel: Option<[i16; 3]>,
@@ -213,32 +214,54 @@ pub struct AnnounceMsg {
     pub announce_every: u16,
 }
 
+/// Up to four flag names, serialised as a JSON array (no allocation per packet).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Flags {
+    names: [&'static str; 4],
+    len: usize,
+}
+
+impl Flags {
+    /// The names whose flag is set, in order.
+    pub fn of(flags: [(bool, &'static str); 4]) -> Flags {
+        let mut f = Flags::default();
+        for (on, name) in flags {
+            if on {
+                f.names[f.len] = name;
+                f.len += 1;
+            }
+        }
+        f
+    }
+
+    /// The set names.
+    pub fn names(&self) -> &[&'static str] {
+        &self.names[..self.len]
+    }
+}
+
+impl Serialize for Flags {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_seq(self.names())
+    }
+}
+
 impl PacketMsg {
     /// The message for `packet` received at `t_ns`.
     pub fn new(t_ns: u64, packet: &Packet) -> PacketMsg {
         let h = packet.header();
-        let mut faults = Vec::new();
-        for (on, name) in [
+        let faults = Flags::of([
             (h.faults.accel, "accel"),
             (h.faults.gyro_a, "gyro_a"),
             (h.faults.gyro_b, "gyro_b"),
             (h.faults.compass, "compass"),
-        ] {
-            if on {
-                faults.push(name);
-            }
-        }
-        let mut saturated = Vec::new();
-        for (on, name) in [
+        ]);
+        let saturated = Flags::of([
             (h.saturation.a_x, "a_x"),
             (h.saturation.a_z, "a_z"),
             (h.saturation.b_y, "b_y"),
             (h.saturation.b_z, "b_z"),
-        ] {
-            if on {
-                saturated.push(name);
-            }
-        }
+        ]);
         let mut msg = PacketMsg {
             timestamp: Time::from_ns(t_ns),
             sensor: h.sensor.get(),
@@ -328,11 +351,11 @@ pub struct OrientationMsg {
     /// Board → ENU.
     pub orientation: Quat,
     /// Heading, degrees.
-    pub heading_deg: f64,
+    pub heading_deg: f32,
     /// Pitch, degrees.
-    pub pitch_deg: f64,
+    pub pitch_deg: f32,
     /// Roll, degrees.
-    pub roll_deg: f64,
+    pub roll_deg: f32,
     /// Frame of the angles.
     pub frame: &'static str,
     /// Limb unit vector, ENU.

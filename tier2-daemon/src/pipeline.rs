@@ -10,7 +10,7 @@ use serde::Serialize;
 
 use crate::config::{segment_name, SuitConfig};
 use crate::messages::{frame_name, OrientationMsg, Quat, Time, Vec3};
-use crate::record::{topics, BodyFrame, Recorder, SegmentPose};
+use crate::record::{topics, BodyFrame, Channel, Recorder, SegmentPose};
 use crate::schemas;
 use crate::source::Chunk;
 use crate::tracker::{Estimate, Tracker};
@@ -40,6 +40,10 @@ pub struct Pipeline {
     body: Body,
     segments: [Option<UnitQuaternion<f32>>; 9],
     recorder: Option<Recorder>,
+    /// Per sensor id: its packet and orientation channels, once added.
+    channels: [(Option<Channel>, Option<Channel>); MAX_SENSORS],
+    /// Packets of the chunk being processed (kept to reuse its allocation).
+    batch: Vec<Packet>,
     counters: PipelineCounters,
     last_t_ns: u64,
     last_diagnostics_ns: u64,
@@ -69,6 +73,8 @@ impl Pipeline {
             trackers,
             segments: [None; 9],
             recorder,
+            channels: [(None, None); MAX_SENSORS],
+            batch: Vec::with_capacity(64),
             counters: PipelineCounters::default(),
             last_t_ns: 0,
             last_diagnostics_ns: 0,
@@ -113,7 +119,8 @@ impl Pipeline {
         }
         let source = chunk.source.min(self.decoders.len() - 1);
         // Collect first: the decoder borrows itself while yielding.
-        let mut packets: Vec<Packet> = Vec::new();
+        let mut packets = std::mem::take(&mut self.batch);
+        packets.clear();
         for item in self.decoders[source].feed(&chunk.bytes) {
             match item {
                 Ok(p) => packets.push(p),
@@ -123,9 +130,11 @@ impl Pipeline {
                 }
             }
         }
-        for packet in &packets {
-            self.on_packet(t, packet, on_estimate)?;
-        }
+        let result = packets
+            .iter()
+            .try_for_each(|packet| self.on_packet(t, packet, on_estimate));
+        self.batch = packets;
+        result?;
         self.maybe_diagnostics(t)?;
         Ok(())
     }
@@ -137,12 +146,17 @@ impl Pipeline {
         on_estimate: &mut dyn FnMut(&Estimate),
     ) -> Result<()> {
         self.counters.packets += 1;
+        let id = packet.header().sensor;
         if self.config.recording.packets {
             if let Some(r) = self.recorder.as_mut() {
-                r.packet(t, packet)?;
+                let slot = &mut self.channels[id.index()].0;
+                let channel = match *slot {
+                    Some(c) => c,
+                    None => *slot.insert(r.channel(&topics::packet(id.get()), schemas::PACKET)?),
+                };
+                r.packet(channel, t, packet)?;
             }
         }
-        let id = packet.header().sensor;
         let Some(tracker) = self.trackers[id.index()].as_mut() else {
             self.counters.unplaced_packets += 1;
             return Ok(());
@@ -161,13 +175,20 @@ impl Pipeline {
                 segment: segment_name(est.segment),
                 filter,
                 orientation: Quat::from(est.board),
-                heading_deg: f64::from(a.heading.to_degrees()),
-                pitch_deg: f64::from(a.pitch.to_degrees()),
-                roll_deg: f64::from(a.roll.to_degrees()),
+                heading_deg: a.heading.to_degrees(),
+                pitch_deg: a.pitch.to_degrees(),
+                roll_deg: a.roll.to_degrees(),
                 frame: frame_name(est.angles.frame),
                 limb: Vec3::from(est.limb),
             };
-            r.orientation(&topics::orientation(id.get()), &msg)?;
+            let slot = &mut self.channels[id.index()].1;
+            let channel = match *slot {
+                Some(c) => c,
+                None => {
+                    *slot.insert(r.channel(&topics::orientation(id.get()), schemas::ORIENTATION)?)
+                }
+            };
+            r.orientation(channel, &msg)?;
         }
         self.segments[est.segment.index()] = Some(est.segment_orientation);
         // One figure per garment tick: when the torso (or, without one, the first placed

@@ -83,19 +83,25 @@ pub struct RecordingSummary {
     pub chunks: u64,
 }
 
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 struct ChannelRef {
+    topic: String,
     id: u16,
     seq: u32,
+    count: u64,
 }
+
+/// A channel of a [`Recorder`], for writing without looking its topic up again.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Channel(usize);
 
 /// Writes one MCAP file.
 pub struct Recorder {
     path: PathBuf,
     writer: mcap::Writer<BufWriter<File>>,
     schema_ids: BTreeMap<&'static str, u16>,
-    channels: BTreeMap<String, ChannelRef>,
-    counts: BTreeMap<String, u64>,
+    channels: Vec<ChannelRef>,
+    by_topic: std::collections::HashMap<String, usize>,
     last_flush_wall: Instant,
     last_flush_data_ns: u64,
     chunks: u64,
@@ -122,8 +128,8 @@ impl Recorder {
             path: path.to_path_buf(),
             writer,
             schema_ids: BTreeMap::new(),
-            channels: BTreeMap::new(),
-            counts: BTreeMap::new(),
+            channels: Vec::new(),
+            by_topic: std::collections::HashMap::new(),
             last_flush_wall: Instant::now(),
             last_flush_data_ns: 0,
             chunks: 0,
@@ -136,9 +142,10 @@ impl Recorder {
         &self.path
     }
 
-    fn channel(&mut self, topic: &str, schema: &'static str) -> Result<ChannelRef> {
-        if let Some(c) = self.channels.get(topic) {
-            return Ok(*c);
+    /// The channel for `topic`, added (with its schema) on first use.
+    pub fn channel(&mut self, topic: &str, schema: &'static str) -> Result<Channel> {
+        if let Some(&i) = self.by_topic.get(topic) {
+            return Ok(Channel(i));
         }
         let schema_id = match self.schema_ids.get(schema) {
             Some(&id) => id,
@@ -155,9 +162,15 @@ impl Recorder {
             .writer
             .add_channel(schema_id, topic, "json", &BTreeMap::new())
             .context("cannot add MCAP channel")?;
-        let c = ChannelRef { id, seq: 0 };
-        self.channels.insert(topic.to_string(), c);
-        Ok(c)
+        self.channels.push(ChannelRef {
+            topic: topic.to_string(),
+            id,
+            seq: 0,
+            count: 0,
+        });
+        self.by_topic
+            .insert(topic.to_string(), self.channels.len() - 1);
+        Ok(Channel(self.channels.len() - 1))
     }
 
     /// Serialise `msg` as JSON onto `topic`.
@@ -169,28 +182,25 @@ impl Recorder {
         msg: &T,
     ) -> Result<()> {
         let channel = self.channel(topic, schema)?;
+        self.write_to(channel, t_ns, msg)
+    }
+
+    /// Serialise `msg` as JSON onto a channel from [`Recorder::channel`].
+    pub fn write_to<T: Serialize>(&mut self, channel: Channel, t_ns: u64, msg: &T) -> Result<()> {
         self.scratch.clear();
         serde_json::to_writer(&mut self.scratch, msg).context("cannot serialise message")?;
+        let c = &mut self.channels[channel.0];
+        let header = mcap::records::MessageHeader {
+            channel_id: c.id,
+            sequence: c.seq,
+            log_time: t_ns,
+            publish_time: t_ns,
+        };
+        c.seq = c.seq.wrapping_add(1);
+        c.count += 1;
         self.writer
-            .write_to_known_channel(
-                &mcap::records::MessageHeader {
-                    channel_id: channel.id,
-                    sequence: channel.seq,
-                    log_time: t_ns,
-                    publish_time: t_ns,
-                },
-                &self.scratch,
-            )
+            .write_to_known_channel(&header, &self.scratch)
             .with_context(|| format!("cannot write to {}", self.path.display()))?;
-        if let Some(c) = self.channels.get_mut(topic) {
-            c.seq = c.seq.wrapping_add(1);
-        }
-        match self.counts.get_mut(topic) {
-            Some(n) => *n += 1,
-            None => {
-                self.counts.insert(topic.to_string(), 1);
-            }
-        }
         self.maybe_flush(t_ns)
     }
 
@@ -204,17 +214,15 @@ impl Recorder {
         self.write(topics::RAW, schemas::RAW_CHUNK, t_ns, &msg)
     }
 
-    /// One decoded packet.
-    pub fn packet(&mut self, t_ns: u64, packet: &protocol::Packet) -> Result<()> {
-        let msg = PacketMsg::new(t_ns, packet);
-        let topic = topics::packet(msg.sensor);
-        self.write(&topic, schemas::PACKET, t_ns, &msg)
+    /// One decoded packet, on its sensor's packet channel.
+    pub fn packet(&mut self, channel: Channel, t_ns: u64, packet: &protocol::Packet) -> Result<()> {
+        self.write_to(channel, t_ns, &PacketMsg::new(t_ns, packet))
     }
 
     /// One orientation estimate.
-    pub fn orientation(&mut self, topic: &str, msg: &OrientationMsg) -> Result<()> {
+    pub fn orientation(&mut self, channel: Channel, msg: &OrientationMsg) -> Result<()> {
         let t = u64::from(msg.timestamp.sec) * 1_000_000_000 + u64::from(msg.timestamp.nsec);
-        self.write(topic, schemas::ORIENTATION, t, msg)
+        self.write_to(channel, t, msg)
     }
 
     /// The stick figure as a scene and as a transform tree.
@@ -225,7 +233,7 @@ impl Recorder {
         scene_topic: &str,
         tf_topic: &str,
         prefix: &str,
-        color: [f64; 4],
+        color: [f32; 4],
     ) -> Result<()> {
         let (scene, tf) = foxglove_body(t_ns, body, prefix, color);
         self.write(scene_topic, schemas::SCENE_UPDATE, t_ns, &scene)?;
@@ -260,7 +268,11 @@ impl Recorder {
             .finish()
             .with_context(|| format!("cannot finish {}", self.path.display()))?;
         Ok(RecordingSummary {
-            messages: self.counts,
+            messages: self
+                .channels
+                .into_iter()
+                .map(|c| (c.topic, c.count))
+                .collect(),
             chunks: self.chunks,
         })
     }
@@ -268,10 +280,10 @@ impl Recorder {
 
 #[derive(Serialize)]
 struct Color {
-    r: f64,
-    g: f64,
-    b: f64,
-    a: f64,
+    r: f32,
+    g: f32,
+    b: f32,
+    a: f32,
 }
 
 #[derive(Serialize)]
@@ -292,7 +304,7 @@ struct Line {
     #[serde(rename = "type")]
     kind: u8,
     pose: Pose,
-    thickness: f64,
+    thickness: f32,
     scale_invariant: bool,
     points: Vec<Vec3>,
     color: Color,
@@ -360,7 +372,7 @@ fn foxglove_body(
     t_ns: u64,
     body: &BodyFrame,
     prefix: &str,
-    [r, g, b, a]: [f64; 4],
+    [r, g, b, a]: [f32; 4],
 ) -> (SceneUpdate, FrameTransforms) {
     let timestamp = Time::from_ns(t_ns);
     let color = || Color { r, g, b, a };

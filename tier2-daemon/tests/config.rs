@@ -110,7 +110,9 @@ fn settings_are_taken() {
     // yaw 180°: board x points back along the segment's −x.
     let x = s.board_to_segment * nalgebra::Vector3::x();
     assert!((x.x + 1.0).abs() < 1e-6);
-    let FilterChoice::Thesis(t) = c.filter;
+    let FilterChoice::Thesis(t) = c.filter else {
+        panic!("expected the thesis filter, got {:?}", c.filter)
+    };
     assert_eq!(t.mapping, fusion::GyroMapping::ExactZyx);
     assert!(t.kalman.is_none());
     let cal = c.calibration.get(s.id).unwrap();

@@ -417,17 +417,18 @@ fn record_truth(
     let hpr = fusion::angles::quaternion_to_hpr(&board_q);
     let limb = segment_q * Vector3::x();
     let id = placement.id.get();
+    let channel = r.channel(&topics::truth_orientation(id), crate::schemas::ORIENTATION)?;
     r.orientation(
-        &topics::truth_orientation(id),
+        channel,
         &OrientationMsg {
             timestamp: Time::from_ns(t_ns),
             sensor: id,
             segment: segment_name(placement.segment),
             filter: "truth",
             orientation: Quat::from(board_q),
-            heading_deg: f64::from(hpr.heading.to_degrees()),
-            pitch_deg: f64::from(hpr.pitch.to_degrees()),
-            roll_deg: f64::from(hpr.roll.to_degrees()),
+            heading_deg: hpr.heading.to_degrees(),
+            pitch_deg: hpr.pitch.to_degrees(),
+            roll_deg: hpr.roll.to_degrees(),
             frame: frame_name(protocol::CompassFrame::Level),
             limb: Vec3::from([limb.x, limb.y, limb.z]),
         },
