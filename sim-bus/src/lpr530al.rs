@@ -77,8 +77,12 @@ pub struct Lpr530Errors {
     pub bias_walk_dps_per_sqrt_s: f64,
     /// Sensitivity scale factor per axis (1.0 = datasheet typical).
     pub scale: [f64; 2],
-    /// White rate noise, °/s rms per conversion (density × √(π/2 · bandwidth)).
+    /// Rate noise, °/s rms (density × √(π/2 · bandwidth)).
     pub noise_dps_rms: f64,
+    /// Correlation time of the rate noise, ns: 1 / (2 · π/2 · bandwidth), the spacing at which
+    /// band-limited noise decorrelates. Conversions much closer than this (the 1× and 4×
+    /// outputs of one tick) see nearly the same rate noise, as they share the sensing element.
+    pub noise_hold_ns: u64,
     /// Chip → board rotation error.
     pub misalignment: Mat3,
 }
@@ -93,6 +97,7 @@ impl Lpr530Errors {
             bias_walk_dps_per_sqrt_s: 0.0,
             scale: [1.0; 2],
             noise_dps_rms: 0.0,
+            noise_hold_ns: 2_273_000,
             misalignment: Mat3::IDENTITY,
         }
     }
@@ -112,6 +117,7 @@ impl Lpr530Errors {
             ],
             noise_dps_rms: spec.noise_density_dps_per_sqrt_hz
                 * libm::sqrt(core::f64::consts::FRAC_PI_2 * spec.bandwidth_hz),
+            noise_hold_ns: (1e9 / (core::f64::consts::PI * spec.bandwidth_hz.max(1e-3))) as u64,
             misalignment: small_rotation(rng, spec.misalignment_sd_deg),
         }
     }
@@ -265,6 +271,7 @@ impl Lpr530Pair {
         self.conversions += 1;
         let adc = self.adc;
         let key = self.noise_key;
+        let chip_key = rng::derive(key, if is_a { 0xA } else { 0xB });
         let chip = if is_a { &mut self.a } else { &mut self.b };
         if !chip.faults.admit() {
             return Err(SimAdcError::DeviceFault);
@@ -278,10 +285,15 @@ impl Lpr530Pair {
         } else {
             board_to_chip(w, &chip_b_mount(), &chip.errors.misalignment)
         };
-        let noise = [
-            rng::normal_at(key, 2 * index) * chip.errors.noise_dps_rms,
-            rng::normal_at(key, 2 * index + 1) * chip.errors.noise_dps_rms,
-        ];
+        // Band-limited noise: independent values every hold period, interpolated between them
+        // (and rescaled to keep the variance) so nearby conversions see nearly the same noise.
+        let hold = chip.errors.noise_hold_ns.max(1);
+        let (k, f) = (now / hold, (now % hold) as f64 / hold as f64);
+        let norm = 1.0 / libm::sqrt((1.0 - f) * (1.0 - f) + f * f);
+        let noise: [f64; 2] = core::array::from_fn(|axis| {
+            let at = |j: u64| rng::normal_at(chip_key, 2 * j + axis as u64);
+            ((1.0 - f) * at(k) + f * at(k + 1)) * norm * chip.errors.noise_dps_rms
+        });
         let volts = match chip.stuck {
             Some(v) if chip.faults.knobs.stuck_output => v,
             _ => {

@@ -220,3 +220,46 @@ fn nack_after_stuck_and_corrupt() {
         .unwrap();
     assert_eq!((c ^ count(1.23)).count_ones(), 1);
 }
+
+#[test]
+fn one_and_four_x_outputs_share_the_rate_noise_within_a_tick() {
+    let e = Lpr530Errors {
+        noise_dps_rms: 20.0, // exaggerated, so the shared noise dominates quantisation
+        ..Lpr530Errors::ideal()
+    };
+    let adc = AdcConfig {
+        noise_lsb_rms: 0.0,
+        ..AdcConfig::default()
+    };
+    let mut p = Lpr530Pair::new(
+        Lpr530::new(e, FaultKnobs::default(), 1),
+        Lpr530::new(e, FaultKnobs::default(), 2),
+        adc,
+        3,
+    );
+    let still = rate_dps(0.0, 0.0, 0.0);
+    let dps = |c: u16, s: f64| ((c as f64 + 0.5) / 1024.0 * 3.3 - 1.23) / s;
+    let mut same_tick = 0.0;
+    let mut apart = 0.0;
+    for k in 0..200u64 {
+        let t = k * 16_666_667;
+        let r4 = dps(
+            p.convert(t, GyroChannel::AX4, &still).unwrap(),
+            SENSITIVITY_4X_V_PER_DPS,
+        );
+        let r1 = dps(
+            p.convert(t + 24_000, GyroChannel::AX1, &still).unwrap(),
+            SENSITIVITY_1X_V_PER_DPS,
+        );
+        let r1_late = dps(
+            p.convert(t + 8_000_000, GyroChannel::AX1, &still).unwrap(),
+            SENSITIVITY_1X_V_PER_DPS,
+        );
+        same_tick += (r4 - r1).powi(2);
+        apart += (r4 - r1_late).powi(2);
+    }
+    let (same, late) = ((same_tick / 200.0f64).sqrt(), (apart / 200.0f64).sqrt());
+    // 1× quantisation alone is ±2 °/s; independent noise would add 20·√2 ≈ 28 °/s.
+    assert!(same < 3.0, "same tick: {same} °/s rms difference");
+    assert!(late > 20.0, "8 ms apart: {late} °/s rms difference");
+}
