@@ -207,8 +207,8 @@ impl Adxl345 {
 
     /// Output data rate configured in BW_RATE, Hz: 3200 / 2^(15 − code) (datasheet table 7).
     pub fn output_rate_hz(&self) -> f64 {
-        let code = (self.regs[reg::BW_RATE as usize] & 0x0F) as i32;
-        3200.0 / libm::pow(2.0, (15 - code) as f64)
+        let code = (self.regs[reg::BW_RATE as usize] & 0x0F) as u32;
+        3200.0 / (1u32 << (15 - code)) as f64
     }
 
     fn period_ns(&self) -> u64 {

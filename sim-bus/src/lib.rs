@@ -53,7 +53,7 @@
 //! heading / pitch / roll: perfect part 0.03° / 0.03° / 0.03°; default errors, still
 //! 2.48° / 0.80° / 1.00°; with 2 m/s² of horizontal linear acceleration 18.9° / 8.1° / 9.6°.
 //! On the walking garment the swinging forearm and shin reach 51° and 88° of 3-D error.
-//! Speed: the nine-board garment at 60 Hz runs about 390× real time with stand-in nodes and
+//! Speed: the nine-board garment at 60 Hz runs about 460× real time with stand-in nodes and
 //! 190× with the real firmware node (criterion medians, 2-core machine). Details, commands
 //! and more figures: `sim-bus/README.md`.
 #![cfg_attr(not(feature = "std"), no_std)]

@@ -290,10 +290,15 @@ impl Lpr530Pair {
         let hold = chip.errors.noise_hold_ns.max(1);
         let (k, f) = (now / hold, (now % hold) as f64 / hold as f64);
         let norm = 1.0 / libm::sqrt((1.0 - f) * (1.0 - f) + f * f);
-        let noise: [f64; 2] = core::array::from_fn(|axis| {
-            let at = |j: u64| rng::normal_at(chip_key, 2 * j + axis as u64);
-            ((1.0 - f) * at(k) + f * at(k + 1)) * norm * chip.errors.noise_dps_rms
-        });
+        let (n0, n1) = (
+            rng::normal_pair_at(chip_key, k),
+            rng::normal_pair_at(chip_key, k + 1),
+        );
+        let scale = norm * chip.errors.noise_dps_rms;
+        let noise = [
+            ((1.0 - f) * n0.0 + f * n1.0) * scale,
+            ((1.0 - f) * n0.1 + f * n1.1) * scale,
+        ];
         let volts = match chip.stuck {
             Some(v) if chip.faults.knobs.stuck_output => v,
             _ => {

@@ -36,6 +36,17 @@ pub fn normal_at(key: u64, index: u64) -> f64 {
     normal_from(a, b)
 }
 
+/// Two independent standard normals for `(key, index)` from one Box–Muller pair (cheaper than
+/// two [`normal_at`] calls; a different stream from `normal_at`'s).
+pub fn normal_pair_at(key: u64, index: u64) -> (f64, f64) {
+    let a = mix64(key ^ mix64(index.wrapping_mul(2) ^ 0x5555_5555));
+    let b = mix64(key ^ mix64(index.wrapping_mul(2).wrapping_add(1) ^ 0x5555_5555));
+    let u1 = 1.0 - unit(a);
+    let r = libm::sqrt(-2.0 * libm::log(u1));
+    let (s, c) = libm::sincos(core::f64::consts::TAU * unit(b));
+    (r * c, r * s)
+}
+
 /// Counter-based uniform draw in [0, 1).
 pub fn uniform_at(key: u64, index: u64) -> f64 {
     unit(mix64(key ^ mix64(index ^ 0xA5A5_5A5A_0F0F_F0F0)))
@@ -117,5 +128,22 @@ mod tests {
         assert_ne!(normal_at(1, 5), normal_at(2, 5));
         let u = uniform_at(3, 9);
         assert!((0.0..1.0).contains(&u));
+        assert_eq!(normal_pair_at(4, 2), normal_pair_at(4, 2));
+        assert_ne!(normal_pair_at(4, 2), normal_pair_at(4, 3));
+    }
+
+    #[test]
+    fn normal_pairs_are_uncorrelated_unit_normals() {
+        let n = 20_000u64;
+        let (mut sa, mut sb, mut sab) = (0.0, 0.0, 0.0);
+        for i in 0..n {
+            let (a, b) = normal_pair_at(9, i);
+            sa += a * a;
+            sb += b * b;
+            sab += a * b;
+        }
+        let n = n as f64;
+        assert!((sa / n - 1.0).abs() < 0.05 && (sb / n - 1.0).abs() < 0.05);
+        assert!((sab / n).abs() < 0.03);
     }
 }
