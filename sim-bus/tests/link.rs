@@ -224,3 +224,66 @@ fn uart_line_noise_flips_single_bits_at_the_configured_rate() {
     let rate = flipped.len() as f64 / a.bytes.len() as f64;
     assert!((0.006..0.014).contains(&rate), "{rate}");
 }
+
+#[test]
+fn hostile_masters_never_panic_and_the_books_still_balance() {
+    use embedded_hal::i2c::Operation;
+    let link = Tier2Link::new(LinkConfig {
+        fifo_capacity: 64,
+        baud: 57_600,
+        ..LinkConfig::default()
+    });
+    let clocks = [SimClock::new(), SimClock::new(), SimClock::new()];
+    let mut r = sim_bus::rng::Rng::new(3);
+    let mut sent = 0u64;
+    let mut out = TimedBytes::default();
+    let big = vec![0x5Au8; 5000]; // longer than the staging area
+    for i in 0..3000u64 {
+        let m = (r.next_u64() % 3) as usize;
+        let c = &clocks[m];
+        // Jumps forwards, sometimes backwards (a caller breaking the scheduler's contract).
+        let jump = r.next_u64() % 2_000_000;
+        if r.next_u64() % 10 == 0 {
+            c.set_ns(c.now_ns().saturating_sub(jump));
+        } else {
+            c.advance_ns(jump);
+        }
+        let addr = if r.next_u64() % 5 == 0 {
+            (r.next_u64() % 128) as u8
+        } else {
+            BRIDGE
+        };
+        let len = (r.next_u64() % 40) as usize;
+        let data: Vec<u8> = (0..len).map(|_| r.next_u64() as u8).collect();
+        let mut rd = [0u8; 3];
+        let mut bus = link.master(c);
+        let result = match r.next_u64() % 4 {
+            0 => bus.transaction(
+                addr,
+                &mut [Operation::Write(&data), Operation::Write(&data)],
+            ),
+            1 => bus.transaction(
+                addr,
+                &mut [Operation::Write(&data), Operation::Read(&mut rd)],
+            ),
+            2 if i % 500 == 0 => bus.write(addr, &big),
+            _ => bus.write(addr, &data),
+        };
+        if result.is_ok() {
+            sent = link.stats().bytes_received;
+        }
+        if r.next_u64() % 7 == 0 {
+            let horizon = clocks.iter().map(|c| c.now_ns()).min().unwrap();
+            link.settle(horizon, &mut out);
+        }
+    }
+    link.settle(u64::MAX / 4, &mut out);
+    let s = link.stats();
+    assert!(s.bytes_received >= sent);
+    assert_eq!(
+        s.uart_bytes + s.fifo_overflow_bytes + s.staging_overflow_bytes,
+        s.bytes_received
+    );
+    assert_eq!(out.bytes.len() as u64, s.uart_bytes);
+    assert!(s.staging_overflow_bytes > 0 && s.fifo_overflow_bytes > 0 && s.nacks > 0);
+}
