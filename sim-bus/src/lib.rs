@@ -40,6 +40,17 @@
 //! The firmware's `Node` plugs in the same way, wrapped in a closure:
 //! `let mut n = || { let _ = node.tick(); };` — any `FnMut()` is a [`SimNode`].
 //!
+//! # The simulated board
+//! - Sensor I²C at 400 kHz: ADXL345 at 0x53, its axes = board axes; HMC6343 at 0x19, its level
+//!   frame = board axes; both up to a seeded solder tilt. Anything else NACKs its address.
+//! - Gyros: LPR530AL chip A gives board x and z ([`lpr530al::GyroChannel`] `AX*`, `AZ*`),
+//!   chip B (turned +90° about z) board y and z (`BY*`, `BZ*`), through a 10-bit ADC on
+//!   3.3 V; each conversion takes 12 µs of board time.
+//! - Tier-2 link at 400 kHz, bridge at [`link::DEFAULT_BRIDGE_ADDRESS`] (0x42), 512-byte FIFO,
+//!   UART 115 200 8N1.
+//! - The HMC6343 is powered before t = 0 (ready at once) at its factory 5 Hz; writing OP mode 2
+//!   takes effect after a reset (500 ms).
+//!
 //! # The scheduler contract
 //! [`Garment::run_until`] calls node `k`'s `tick` at board `k`'s tick times
 //! (`phase + j·period`, period = 1/tick_hz with the board's seeded oscillator error, phase
