@@ -161,6 +161,7 @@ fn fast_sequence_peaks_above_300_dps() {
             );
         }
     }
+    println!("fast sequence peak segment rate: {peak:.0} °/s");
     assert!(peak >= 300.0, "peak {peak} °/s");
     assert!(peak < 2000.0, "peak {peak} °/s is beyond human motion");
 }
