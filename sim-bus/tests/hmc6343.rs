@@ -181,15 +181,33 @@ fn orientation_frames_and_gimbal_lock() {
         "virtual board level: {front:?}"
     );
     assert!(front[0] <= 1 || front[0] >= 3599, "facing north: {front:?}");
-    // Near +90° pitch in the level frame, a 0.5° change of the gravity direction swings the
-    // heading and roll words by tens of degrees (thesis Table 5.1's 90° rows).
-    d.write(200 * MS, &[cmd::LEVEL], &mut |_| hang).unwrap();
-    let mut h = [0i16; 2];
-    for (i, r) in [0.0, 60.0].iter().enumerate() {
-        let x = inputs(33.0, 89.8, *r, Vec3::ZERO);
-        h[i] = post(&mut d, (400 + 300 * i as u64) * MS, cmd::POST_HEADING, x)[2];
-    }
-    assert!((h[1] - h[0]).abs() > 500, "roll words {h:?}");
+    // Near +90° pitch in the level frame heading and roll are ill-conditioned (thesis Table
+    // 5.1's 90° rows): the part's own accelerometer noise scatters them by tens of degrees,
+    // where at pitch 0 they scatter by about a degree.
+    let scatter = |pitch: f64| {
+        let mut noisy = Hmc6343::new(
+            Hmc6343Errors {
+                accel_noise_sd_g: 0.006,
+                mag_noise_sd_ut: 0.3,
+                ..Hmc6343Errors::ideal()
+            },
+            FaultKnobs::default(),
+            8,
+            0,
+        );
+        let x = inputs(33.0, pitch, 2.0, Vec3::ZERO);
+        let (mut sh, mut sr) = (0.0, 0.0);
+        for k in 0..50u64 {
+            let w = post(&mut noisy, k * 200 * MS, cmd::POST_HEADING, x);
+            sh += wrap180(w[0] as f64 / 10.0 - 33.0).powi(2);
+            sr += wrap180(w[2] as f64 / 10.0 - 2.0).powi(2);
+        }
+        ((sh / 50.0).sqrt(), (sr / 50.0).sqrt())
+    };
+    let (level_h, level_r) = scatter(0.0);
+    let (up_h, up_r) = scatter(89.8);
+    assert!(level_h < 2.0 && level_r < 1.0, "{level_h} {level_r}");
+    assert!(up_h > 20.0 && up_r > 20.0, "{up_h} {up_r}");
 }
 
 #[test]
