@@ -77,10 +77,11 @@ impl Segment {
     }
 }
 
-/// Segment dimensions, m. Defaults are rounded adult anthropometric values (about 1.75 m
-/// stature; Winter, *Biomechanics and Motor Control of Human Movement*, segment-length table:
-/// upper arm 0.186 H, forearm 0.146 H, thigh 0.245 H, shin 0.246 H, shoulder width 0.259 H,
-/// hip width 0.191 H, pelvis-to-neck about 0.29 H).
+/// Segment dimensions, m. Defaults are rounded adult anthropometric values for about 1.75 m
+/// stature H (Winter, *Biomechanics and Motor Control of Human Movement*, segment-length
+/// table: upper arm 0.186 H, forearm 0.146 H, thigh 0.245 H, shin 0.246 H, pelvis to neck
+/// about 0.29 H). The shoulder and hip widths are joint-centre spacings, narrower than Winter's
+/// outer breadths (0.259 H and 0.191 H): 0.40 m and 0.18 m.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Skeleton {
     /// Pelvis centre to the base of the neck (the shoulder line), m. Default 0.50.
