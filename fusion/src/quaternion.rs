@@ -74,6 +74,11 @@ type Vec3 = [f32; 3];
 
 const IDENTITY: Quat = [1.0, 0.0, 0.0, 0.0];
 const DEG: f32 = PI / 180.0;
+/// Larger specific forces (≈ 1000 g) or fields (200 × the earth's) are no measurement of the
+/// vertical or of north; such samples only advance the gyro state (and squaring them stays
+/// finite).
+const ACCEL_LIMIT: f32 = 1.0e4;
+const MAG_LIMIT: f32 = 1.0e4;
 
 /// Parameters of [`QuaternionFilter`]. Defaults are one set tuned on the six BROAD trials
 /// (fusion/README.md) and used for every sensor.
@@ -83,7 +88,7 @@ const DEG: f32 = PI / 180.0;
 pub struct QuaternionConfig {
     /// Time constant of the accelerometer low-pass filter in the almost-inertial frame, s
     /// (each of the two first-order stages has half of it). Longer rejects more linear
-    /// acceleration; shorter corrects gyro drift faster. Default 3 s.
+    /// acceleration; shorter corrects gyro drift faster. Default 4 s.
     pub tau_acc: f32,
     /// Time constant of the heading correction from the magnetometer or compass, s. Default 9 s.
     pub tau_mag: f32,
@@ -103,7 +108,8 @@ pub struct QuaternionConfig {
     /// fast turns excite gyro scale-factor and misalignment errors that look like bias.
     /// Default 30.
     pub bias_motion_rate_ref_dps: f32,
-    /// Standard deviation of the at-rest bias measurement, °/s. Default 0.03.
+    /// Standard deviation of the at-rest bias measurement (the mean low-passed rate over one
+    /// update period), °/s. Default 0.1.
     pub bias_sigma_rest_dps: f32,
     /// Bias estimates are clipped to ±this per axis, °/s; rest is only detected while the
     /// low-pass filtered rate is below it. Default 2.
@@ -118,9 +124,10 @@ pub struct QuaternionConfig {
     pub rest_min_time: f32,
     /// Time constant of the rest detector's low-pass filters, s. Default 0.5.
     pub rest_tau: f32,
-    /// Disturbance: largest relative deviation of the field norm from the reference. Default 0.1.
+    /// Disturbance: largest relative deviation of the field norm from the reference. Default 0.03
+    /// (tight: in fast turns the heading then rests on the bias-corrected gyro).
     pub mag_th_norm: f32,
-    /// Disturbance: largest deviation of the dip angle from the reference, °. Default 10.
+    /// Disturbance: largest deviation of the dip angle from the reference, °. Default 5.
     pub mag_th_dip_deg: f32,
     /// Time constant of the low-pass filter on norm and dip before the checks, s. Default 0.05.
     pub mag_tau_detect: f32,
@@ -133,7 +140,7 @@ pub struct QuaternionConfig {
     /// Mean turn rate required while a new field is watched, °/s. Default 20.
     pub mag_new_min_gyro_dps: f32,
     /// After this long disturbed, the field is used again (at `tau_mag · mag_rejection_factor`),
-    /// s. Default 60.
+    /// s. Default 120.
     pub mag_max_rejection_time: f32,
     /// Slow-down of the heading correction with a field used after the rejection time. Default 2.
     pub mag_rejection_factor: f32,
@@ -145,7 +152,7 @@ pub struct QuaternionConfig {
 impl QuaternionConfig {
     /// The defaults, as a constant.
     pub const DEFAULT: QuaternionConfig = QuaternionConfig {
-        tau_acc: 3.0,
+        tau_acc: 4.0,
         tau_mag: 9.0,
         motion_bias: true,
         rest_bias: true,
@@ -153,20 +160,20 @@ impl QuaternionConfig {
         bias_forgetting_time: 100.0,
         bias_sigma_motion_dps: 1.0,
         bias_motion_rate_ref_dps: 30.0,
-        bias_sigma_rest_dps: 0.03,
+        bias_sigma_rest_dps: 0.1,
         bias_max_dps: 2.0,
         bias_update_period: 0.05,
         rest_th_gyro_dps: 2.0,
         rest_th_acc: 0.5,
         rest_min_time: 1.5,
         rest_tau: 0.5,
-        mag_th_norm: 0.1,
-        mag_th_dip_deg: 10.0,
+        mag_th_norm: 0.03,
+        mag_th_dip_deg: 5.0,
         mag_tau_detect: 0.05,
         mag_tau_ref: 30.0,
         mag_new_time: 20.0,
         mag_new_min_gyro_dps: 20.0,
-        mag_max_rejection_time: 60.0,
+        mag_max_rejection_time: 120.0,
         mag_rejection_factor: 2.0,
         compass_max_tilt_deg: 5.0,
     };
@@ -302,6 +309,9 @@ pub struct QuaternionFilter {
     q_inc: Quat,
     /// Heading offset about the vertical, E' → ENU.
     q_delta: Quat,
+    /// The estimate `q_δ ⊗ q_inc ⊗ q_gyr` after the latest sample (a product of unit
+    /// quaternions: unit to rounding, ≈1e-7).
+    q_out: Quat,
     /// The two low-pass stages of the specific force in I.
     acc_lp: [Vec3; 2],
     initialised: bool,
@@ -311,6 +321,9 @@ pub struct QuaternionFilter {
     acc_bias: BiasAccumulator,
     /// Two low-pass stages of the rows x, y of board → E'.
     c_lp: [[Vec3; 2]; 2],
+    /// Two low-pass stages of R·b̂ (rows x, y): what the correction rate would show of the
+    /// bias estimate alone.
+    cb_lp: [[f32; 2]; 2],
     c_started: bool,
     /// Rest detector: low-pass gyro and accel (board), time the thresholds have held.
     rest_gyro_lp: Vec3,
@@ -429,12 +442,14 @@ impl QuaternionFilter {
             q_gyr: IDENTITY,
             q_inc: IDENTITY,
             q_delta: IDENTITY,
+            q_out: IDENTITY,
             acc_lp: [[0.0; 3]; 2],
             initialised: false,
             bias: [0.0; 3],
             bias_p: [[var0, 0.0, 0.0], [0.0, var0, 0.0], [0.0, 0.0, var0]],
             acc_bias: BiasAccumulator::default(),
             c_lp: [[[0.0; 3]; 2]; 2],
+            cb_lp: [[0.0; 2]; 2],
             c_started: false,
             rest_gyro_lp: [0.0; 3],
             rest_acc_lp: [0.0; 3],
@@ -542,8 +557,7 @@ impl QuaternionFilter {
     }
 
     /// Low-pass the rows x and y of the rotation board → E' (the bias measurement model).
-    fn model_step(&mut self) {
-        let q = qmul(self.q_inc, self.q_gyr);
+    fn model_step(&mut self, q: Quat) {
         let (w, x, y, z) = (q[0], q[1], q[2], q[3]);
         let rows = [
             [
@@ -557,9 +571,12 @@ impl QuaternionFilter {
                 2.0 * (y * z - w * x),
             ],
         ];
+        // The bias the gyro was corrected with, as the drift it removes: R·b̂ (rows x, y).
+        let cb = [dot(rows[0], self.bias), dot(rows[1], self.bias)];
         if !self.c_started {
             self.c_started = true;
             self.c_lp = [rows, rows];
+            self.cb_lp = [cb, cb];
             return;
         }
         let k = self.gains.acc;
@@ -568,6 +585,8 @@ impl QuaternionFilter {
                 self.c_lp[0][i][j] += k * (rows[i][j] - self.c_lp[0][i][j]);
                 self.c_lp[1][i][j] += k * (self.c_lp[0][i][j] - self.c_lp[1][i][j]);
             }
+            self.cb_lp[0][i] += k * (cb[i] - self.cb_lp[0][i]);
+            self.cb_lp[1][i] += k * (self.cb_lp[0][i] - self.cb_lp[1][i]);
         }
     }
 
@@ -617,9 +636,11 @@ impl QuaternionFilter {
                 acc.c[0][j] += c[0][j];
                 acc.c[1][j] += c[1][j];
             }
-            // z = −(correction rate): a residual bias e turns I at −R e.
-            acc.z[0] -= r[0] / dt;
-            acc.z[1] -= r[1] / dt;
+            // A residual bias e = b − b̂ turns I at −R e, which the low-pass filter delays: the
+            // correction rate is −LP(R b) + LP(R b̂). So z = −rate + LP(R b̂) measures LP(R)·b,
+            // consistent however b̂ changed within the filter's memory.
+            acc.z[0] += self.cb_lp[1][0] - r[0] / dt;
+            acc.z[1] += self.cb_lp[1][1] - r[1] / dt;
             acc.rate += libm::sqrtf(dot(gyro, gyro));
             acc.motion_n += 1;
         }
@@ -670,8 +691,12 @@ impl QuaternionFilter {
                 [a.c[0][0] / n, a.c[0][1] / n, a.c[0][2] / n],
                 [a.c[1][0] / n, a.c[1][1] / n, a.c[1][2] / n],
             ];
-            let z = [a.z[0] / n, a.z[1] / n];
             let bmax = c.bias_max_dps * DEG;
+            // Innovation: measured minus predicted LP(R)·b̂.
+            let z = [
+                a.z[0] / n - dot(cm[0], self.bias),
+                a.z[1] / n - dot(cm[1], self.bias),
+            ];
             if z[0].abs() < 4.0 * bmax && z[1].abs() < 4.0 * bmax {
                 let sigma = c.bias_sigma_motion_dps
                     * DEG
@@ -698,7 +723,6 @@ impl QuaternionFilter {
                             k[j][i] = pct[j][0] * si[0][i] + pct[j][1] * si[1][i];
                         }
                     }
-                    // Innovation: z itself (the prediction of a residual-free bias is 0).
                     let mut newp = self.bias_p;
                     for j in 0..3 {
                         self.bias[j] += k[j][0] * z[0] + k[j][1] * z[1];
@@ -739,15 +763,19 @@ impl QuaternionFilter {
         let err = libm::atan2f(mx, my);
         self.mag.count = self.mag.count.saturating_add(1);
         let k = k.max(1.0 / self.mag.count as f32);
-        self.q_delta = qnormalise(qmul(z_rotation(k * wrap_pi(err)), self.q_delta));
+        // Rotations about z compose like complex numbers (w + i·z).
+        let r = z_rotation(k * wrap_pi(err));
+        let (w, z) = (r[0] * qd[0] - r[3] * qd[3], r[0] * qd[3] + r[3] * qd[0]);
+        let n = 1.0 / libm::sqrtf(w * w + z * z);
+        self.q_delta = [w * n, 0.0, 0.0, z * n];
     }
 
-    fn mag_step(&mut self, mag: Vec3, gyro: Vec3, dt: f32) {
+    fn mag_step(&mut self, q6: Quat, mag: Vec3, gyro: Vec3, dt: f32) {
         let norm = libm::sqrtf(dot(mag, mag));
         if norm <= 1e-6 {
             return;
         }
-        let m_e = qrot(qmul(self.q_inc, self.q_gyr), mag);
+        let m_e = qrot(q6, mag);
         let dip = libm::atan2f(-m_e[2], libm::sqrtf(m_e[0] * m_e[0] + m_e[1] * m_e[1]));
         let c = self.config;
         let g = self.gains;
@@ -810,14 +838,13 @@ impl QuaternionFilter {
         self.heading_step(m_e, gain);
     }
 
-    fn compass_step(&mut self, reading: CompassReading) {
+    fn compass_step(&mut self, q6: Quat, reading: CompassReading) {
         let dt = self.compass_dt;
         self.compass_dt = 0.0;
         let qc = board_orientation(from_words(reading.words), reading.frame);
         let qc = [qc.w, qc.i, qc.j, qc.k];
         // Board axes: the compass' up and north; our up.
         let up_c = qrot(conj(qc), [0.0, 0.0, 1.0]);
-        let q6 = qmul(self.q_inc, self.q_gyr);
         let up = qrot(conj(q6), [0.0, 0.0, 1.0]);
         let cos_max = libm::cosf(self.config.compass_max_tilt_deg * DEG);
         if dot(up_c, up) < cos_max {
@@ -872,23 +899,35 @@ impl OrientationEstimator for QuaternionFilter {
             self.gains = Gains::new(&self.config, dt);
         }
         self.gyro_step(sample.gyro, dt);
-        let corr = self.accel_step(sample.accel);
-        self.rest_step(sample.gyro, sample.accel, dt);
+        let accel_usable = dot(sample.accel, sample.accel) <= ACCEL_LIMIT * ACCEL_LIMIT;
+        let corr = if accel_usable {
+            self.rest_step(sample.gyro, sample.accel, dt);
+            self.accel_step(sample.accel)
+        } else {
+            self.rest_time = 0.0;
+            self.rest = false;
+            None
+        };
+        // Board → E', shared by the bias model and the heading steps.
+        let q6 = qmul(self.q_inc, self.q_gyr);
         if self.config.motion_bias {
-            self.model_step();
+            self.model_step(q6);
         }
         self.bias_collect(corr, sample.gyro, dt);
         self.compass_dt += dt;
         if let Some(m) = sample.mag {
-            self.mag_step(m, sample.gyro, dt);
+            if dot(m, m) <= MAG_LIMIT * MAG_LIMIT {
+                self.mag_step(q6, m, sample.gyro, dt);
+            }
         } else if let Some(c) = sample.compass {
-            self.compass_step(c);
+            self.compass_step(q6, c);
         }
+        self.q_out = qmul(self.q_delta, q6);
         Ok(())
     }
 
     fn orientation(&self) -> UnitQuaternion<f32> {
-        to_unit(qnormalise(qmul(self.q_delta, qmul(self.q_inc, self.q_gyr))))
+        to_unit(self.q_out)
     }
 
     fn reset(&mut self) {
