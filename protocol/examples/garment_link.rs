@@ -114,7 +114,11 @@ fn main() -> Result<(), String> {
     let link_share = bytes.len() as f64 / (seconds as f64 * 11_520.0);
     println!("{seconds} s of a {sensors}-sensor garment at {rate} Hz, compass every {compass_every}th packet");
     println!("  frames sent      {sent}");
-    println!("  bytes on wire    {} ({:.1} % of 115200 8N1)", bytes.len(), link_share * 100.0);
+    println!(
+        "  bytes on wire    {} ({:.1} % of 115200 8N1)",
+        bytes.len(),
+        link_share * 100.0
+    );
     println!("  frames decoded   {decoded}");
     println!(
         "  frames rejected  {} (CRC {}, COBS {}, other {}), {} bytes discarded",
@@ -124,7 +128,10 @@ fn main() -> Result<(), String> {
         s.frames_rejected() - s.crc_errors - s.cobs_errors,
         s.bytes_discarded
     );
-    println!("  packets lost     {} (from sequence gaps)", s.lost_packets());
+    println!(
+        "  packets lost     {} (from sequence gaps)",
+        s.lost_packets()
+    );
     if let Some(e) = first_error {
         println!("  first error      {e}");
     }

@@ -221,6 +221,10 @@ fn run_daemon(
         config: None,
         out: Some(out.to_path_buf()),
         duration: Some(seconds),
+        rotate_mib: None,
+        rotate_minutes: None,
+        live: None,
+        live_allow_remote: false,
     };
     std::thread::spawn(move || {
         tier2_daemon::commands::run::run(&args, Arc::new(AtomicBool::new(false))).unwrap()
@@ -291,4 +295,38 @@ fn a_port_that_vanishes_is_reopened() {
         .map(|c| decoder.feed(&c.bytes).filter(|r| r.is_ok()).count())
         .sum::<usize>() as u64;
     assert_eq!(s.counters.packets, 2 * per_play, "both plays came through");
+}
+
+#[test]
+fn rotation_splits_a_recording_into_complete_files() {
+    let plain = tmp("plain.mcap");
+    run_sim("still", 12.0, None, &plain);
+    let base = tmp("rotated.mcap");
+    let rotation = tier2_daemon::record::Rotation {
+        max_bytes: None,
+        max_duration_ns: Some(5_000_000_000),
+    };
+    let options = SimOptions::default();
+    let recorder = Recorder::with_rotation(&base, rotation).unwrap();
+    simulate("still", 1, 12.0, options, Some(recorder)).unwrap();
+    let mut total: BTreeMap<String, u64> = BTreeMap::new();
+    let mut files = 0;
+    for n in 1.. {
+        let f = base.with_file_name(format!("rotated-{n:04}.mcap"));
+        if !f.exists() {
+            break;
+        }
+        // Each file is complete on its own: read without leniency, with every channel.
+        let (channels, _) = read_channels(&f, false);
+        assert!(channels.contains_key("/body/scene"), "{}", f.display());
+        for (topic, c) in channels {
+            *total.entry(topic).or_insert(0) += c.3;
+        }
+        files += 1;
+    }
+    // 12.7 s of recorded time in files of at most 5 s (closed at chunk boundaries).
+    assert_eq!(files, 3);
+    let (whole, _) = read_channels(&plain, false);
+    let whole: BTreeMap<String, u64> = whole.into_iter().map(|(t, c)| (t, c.3)).collect();
+    assert_eq!(total, whole, "rotation loses and duplicates nothing");
 }

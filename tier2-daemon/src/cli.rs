@@ -89,6 +89,12 @@ pub struct SimulateArgs {
     /// Print the summary as one JSON object on stdout instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Serve the Foxglove WebSocket protocol on ADDR:PORT and pace the simulation in real time.
+    #[arg(long, value_name = "ADDR:PORT")]
+    pub live: Option<String>,
+    /// Allow `--live` to bind an address other than loopback.
+    #[arg(long)]
+    pub live_allow_remote: bool,
 }
 
 /// `tier2 run`.
@@ -109,6 +115,19 @@ pub struct RunArgs {
     /// Stop after this many seconds (default: run until SIGINT/SIGTERM).
     #[arg(long)]
     pub duration: Option<f64>,
+    /// Rotate the recording into numbered files of at most this many MiB (overrides the config).
+    #[arg(long)]
+    pub rotate_mib: Option<f64>,
+    /// Rotate the recording into numbered files spanning at most this many minutes.
+    #[arg(long)]
+    pub rotate_minutes: Option<f64>,
+    /// Serve the Foxglove WebSocket protocol on ADDR:PORT (e.g. 127.0.0.1:8765).
+    #[arg(long, value_name = "ADDR:PORT")]
+    pub live: Option<String>,
+    /// Allow `--live` to bind an address other than loopback (anyone who can reach it sees the
+    /// wearer's motion; there is no authentication).
+    #[arg(long)]
+    pub live_allow_remote: bool,
 }
 
 /// `tier2 replay`.

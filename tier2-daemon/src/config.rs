@@ -179,6 +179,8 @@ struct RawRecording {
     out: PathBuf,
     raw: bool,
     packets: bool,
+    rotate_mib: Option<f64>,
+    rotate_minutes: Option<f64>,
 }
 
 impl Default for RawRecording {
@@ -187,6 +189,8 @@ impl Default for RawRecording {
             out: PathBuf::from("suit.mcap"),
             raw: true,
             packets: true,
+            rotate_mib: None,
+            rotate_minutes: None,
         }
     }
 }
@@ -256,6 +260,8 @@ pub struct RecordingOptions {
     pub raw: bool,
     /// Record every decoded packet.
     pub packets: bool,
+    /// Start a new numbered file by size or recorded duration.
+    pub rotation: crate::record::Rotation,
 }
 
 /// A validated suit configuration.
@@ -297,6 +303,7 @@ impl Default for SuitConfig {
                 out: PathBuf::from("suit.mcap"),
                 raw: true,
                 packets: true,
+                rotation: crate::record::Rotation::default(),
             },
         }
     }
@@ -496,6 +503,26 @@ impl SuitConfig {
             calibration.insert(*cal);
         }
 
+        let mut rotation = crate::record::Rotation::default();
+        if let Some(mib) = raw.recording.rotate_mib {
+            if !(mib.is_finite() && mib >= 1.0) {
+                return Err(bad(
+                    "recording.rotate_mib".into(),
+                    format!("{mib} MiB: a file must be allowed at least 1 MiB"),
+                ));
+            }
+            rotation.max_bytes = Some((mib * 1024.0 * 1024.0) as u64);
+        }
+        if let Some(min) = raw.recording.rotate_minutes {
+            if !(min.is_finite() && min >= 1.0 / 60.0) {
+                return Err(bad(
+                    "recording.rotate_minutes".into(),
+                    format!("{min} minutes: a file must span at least one second"),
+                ));
+            }
+            rotation.max_duration_ns = Some((min * 60e9) as u64);
+        }
+
         Ok(SuitConfig {
             sample_rate_hz: rate,
             sensors,
@@ -506,6 +533,7 @@ impl SuitConfig {
                 out: raw.recording.out,
                 raw: raw.recording.raw,
                 packets: raw.recording.packets,
+                rotation,
             },
         })
     }

@@ -7,6 +7,7 @@
 pub mod cli;
 pub mod commands;
 pub mod config;
+pub mod live;
 pub mod messages;
 pub mod pipeline;
 pub mod record;

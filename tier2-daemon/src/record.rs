@@ -81,11 +81,15 @@ pub struct RecordingSummary {
     pub messages: BTreeMap<String, u64>,
     /// Chunks closed.
     pub chunks: u64,
+    /// The files written, in order.
+    pub files: Vec<PathBuf>,
 }
 
 #[derive(Debug, Clone)]
 struct ChannelRef {
     topic: String,
+    schema: &'static str,
+    /// Its id in the current file.
     id: u16,
     seq: u32,
     count: u64,
@@ -95,10 +99,47 @@ struct ChannelRef {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Channel(usize);
 
-/// Writes one MCAP file.
+impl Channel {
+    /// Its index, in the order channels were added (0, 1, …).
+    pub fn index(self) -> usize {
+        self.0
+    }
+}
+
+/// When a recording moves on to a new file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Rotation {
+    /// Start a new file once the current one reaches this many bytes.
+    pub max_bytes: Option<u64>,
+    /// Start a new file once the current one spans this much recorded time, ns.
+    pub max_duration_ns: Option<u64>,
+}
+
+impl Rotation {
+    /// True when neither limit is set.
+    pub fn is_off(&self) -> bool {
+        self.max_bytes.is_none() && self.max_duration_ns.is_none()
+    }
+}
+
+/// Where every recorded message also goes (the live view).
+pub trait Tap: Send {
+    /// A channel was added.
+    fn advertise(&mut self, channel: Channel, topic: &str, schema_name: &str, schema: &str);
+    /// A message was written.
+    fn publish(&mut self, channel: Channel, t_ns: u64, json: &[u8]);
+}
+
+/// Writes an MCAP recording: one file, or a numbered series when rotation is on
+/// (`suit.mcap` → `suit-0001.mcap`, `suit-0002.mcap`, …), each file complete on its own.
 pub struct Recorder {
     path: PathBuf,
+    base: PathBuf,
+    rotation: Rotation,
+    files: Vec<PathBuf>,
+    file_start_ns: Option<u64>,
     writer: mcap::Writer<BufWriter<File>>,
+    tap: Option<Box<dyn Tap>>,
     schema_ids: BTreeMap<&'static str, u16>,
     channels: Vec<ChannelRef>,
     by_topic: std::collections::HashMap<String, usize>,
@@ -108,25 +149,55 @@ pub struct Recorder {
     scratch: Vec<u8>,
 }
 
+fn numbered(base: &Path, n: usize) -> PathBuf {
+    let stem = base
+        .file_stem()
+        .map_or_else(|| "recording".into(), |s| s.to_string_lossy());
+    let ext = base
+        .extension()
+        .map_or_else(|| "mcap".into(), |s| s.to_string_lossy());
+    base.with_file_name(format!("{stem}-{n:04}.{ext}"))
+}
+
+fn open_writer(path: &Path) -> Result<mcap::Writer<BufWriter<File>>> {
+    let file = File::create(path)
+        .with_context(|| format!("cannot create recording {}", path.display()))?;
+    let options = mcap::WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        // zstd level 1: the SBC's core is better spent on fusion than on 10 % smaller files.
+        .compression_level(1)
+        .compression_threads(0)
+        .chunk_size(Some(1 << 20))
+        .profile("")
+        .library(concat!("tier2 ", env!("CARGO_PKG_VERSION")));
+    options
+        .create(BufWriter::with_capacity(1 << 16, file))
+        .with_context(|| format!("cannot start MCAP in {}", path.display()))
+}
+
 impl Recorder {
-    /// Create (or truncate) `path`.
+    /// Create (or truncate) `path`: one file, no rotation.
     pub fn create(path: &Path) -> Result<Recorder> {
-        let file = File::create(path)
-            .with_context(|| format!("cannot create recording {}", path.display()))?;
-        let options = mcap::WriteOptions::new()
-            .compression(Some(mcap::Compression::Zstd))
-            // zstd level 1: the SBC's core is better spent on fusion than on 10 % smaller files.
-            .compression_level(1)
-            .compression_threads(0)
-            .chunk_size(Some(1 << 20))
-            .profile("")
-            .library(concat!("tier2 ", env!("CARGO_PKG_VERSION")));
-        let writer = options
-            .create(BufWriter::with_capacity(1 << 16, file))
-            .with_context(|| format!("cannot start MCAP in {}", path.display()))?;
+        Recorder::with_rotation(path, Rotation::default())
+    }
+
+    /// A recording at `path`, rotating as `rotation` says (numbered files beside `path`).
+    pub fn with_rotation(path: &Path, rotation: Rotation) -> Result<Recorder> {
+        let first = if rotation.is_off() {
+            path.to_path_buf()
+        } else {
+            numbered(path, 1)
+        };
+        let writer = open_writer(&first)?;
         Ok(Recorder {
-            path: path.to_path_buf(),
+            path: first.clone(),
+            base: path.to_path_buf(),
+            rotation,
+            files: vec![first],
+            file_start_ns: None,
             writer,
+            tap: None,
+
             schema_ids: BTreeMap::new(),
             channels: Vec::new(),
             by_topic: std::collections::HashMap::new(),
@@ -137,9 +208,70 @@ impl Recorder {
         })
     }
 
-    /// The file being written.
+    /// The file being written now.
     pub fn path(&self) -> &Path {
         &self.path
+    }
+
+    /// Send every channel and message to `tap` as well (the live view). Channels added before
+    /// are advertised to it now.
+    pub fn set_tap(&mut self, mut tap: Box<dyn Tap>) {
+        for (i, c) in self.channels.iter().enumerate() {
+            tap.advertise(Channel(i), &c.topic, c.schema, &schemas::schema(c.schema));
+        }
+        self.tap = Some(tap);
+    }
+
+    fn add_to_file(
+        writer: &mut mcap::Writer<BufWriter<File>>,
+        schema_ids: &mut BTreeMap<&'static str, u16>,
+        topic: &str,
+        schema: &'static str,
+    ) -> Result<u16> {
+        let schema_id = match schema_ids.get(schema) {
+            Some(&id) => id,
+            None => {
+                let id = writer
+                    .add_schema(schema, "jsonschema", schemas::schema(schema).as_bytes())
+                    .context("cannot add MCAP schema")?;
+                schema_ids.insert(schema, id);
+                id
+            }
+        };
+        writer
+            .add_channel(schema_id, topic, "json", &BTreeMap::new())
+            .context("cannot add MCAP channel")
+    }
+
+    /// Finish the current file and continue in the next numbered one, with every channel.
+    fn rotate(&mut self) -> Result<()> {
+        let next = numbered(&self.base, self.files.len() + 1);
+        let mut writer = open_writer(&next)?;
+        let mut schema_ids = BTreeMap::new();
+        for c in &mut self.channels {
+            c.id = Recorder::add_to_file(&mut writer, &mut schema_ids, &c.topic, c.schema)?;
+        }
+        let mut old = std::mem::replace(&mut self.writer, writer);
+        old.finish()
+            .with_context(|| format!("cannot finish {}", self.path.display()))?;
+        tracing::info!(finished = %self.path.display(), next = %next.display(), "recording rotated");
+        self.schema_ids = schema_ids;
+        self.path = next.clone();
+        self.files.push(next);
+        self.file_start_ns = None;
+        Ok(())
+    }
+
+    fn rotation_due(&self, t_ns: u64) -> bool {
+        let long = match (self.rotation.max_duration_ns, self.file_start_ns) {
+            (Some(max), Some(start)) => t_ns.saturating_sub(start) >= max,
+            _ => false,
+        };
+        let big = self
+            .rotation
+            .max_bytes
+            .is_some_and(|max| std::fs::metadata(&self.path).is_ok_and(|m| m.len() >= max));
+        long || big
     }
 
     /// The channel for `topic`, added (with its schema) on first use.
@@ -147,30 +279,20 @@ impl Recorder {
         if let Some(&i) = self.by_topic.get(topic) {
             return Ok(Channel(i));
         }
-        let schema_id = match self.schema_ids.get(schema) {
-            Some(&id) => id,
-            None => {
-                let id = self
-                    .writer
-                    .add_schema(schema, "jsonschema", schemas::schema(schema).as_bytes())
-                    .context("cannot add MCAP schema")?;
-                self.schema_ids.insert(schema, id);
-                id
-            }
-        };
-        let id = self
-            .writer
-            .add_channel(schema_id, topic, "json", &BTreeMap::new())
-            .context("cannot add MCAP channel")?;
+        let id = Recorder::add_to_file(&mut self.writer, &mut self.schema_ids, topic, schema)?;
         self.channels.push(ChannelRef {
             topic: topic.to_string(),
+            schema,
             id,
             seq: 0,
             count: 0,
         });
-        self.by_topic
-            .insert(topic.to_string(), self.channels.len() - 1);
-        Ok(Channel(self.channels.len() - 1))
+        let channel = Channel(self.channels.len() - 1);
+        self.by_topic.insert(topic.to_string(), channel.0);
+        if let Some(tap) = self.tap.as_mut() {
+            tap.advertise(channel, topic, schema, &schemas::schema(schema));
+        }
+        Ok(channel)
     }
 
     /// Serialise `msg` as JSON onto `topic`.
@@ -201,6 +323,10 @@ impl Recorder {
         self.writer
             .write_to_known_channel(&header, &self.scratch)
             .with_context(|| format!("cannot write to {}", self.path.display()))?;
+        if let Some(tap) = self.tap.as_mut() {
+            tap.publish(channel, t_ns, &self.scratch);
+        }
+        self.file_start_ns.get_or_insert(t_ns);
         self.maybe_flush(t_ns)
     }
 
@@ -248,6 +374,10 @@ impl Recorder {
         if data_due || self.last_flush_wall.elapsed() >= CHUNK_INTERVAL {
             self.flush()?;
             self.last_flush_data_ns = t_ns;
+            // Rotation happens at chunk boundaries, so no chunk spans two files.
+            if !self.rotation.is_off() && self.rotation_due(t_ns) {
+                self.rotate()?;
+            }
         }
         Ok(())
     }
@@ -274,6 +404,7 @@ impl Recorder {
                 .map(|c| (c.topic, c.count))
                 .collect(),
             chunks: self.chunks,
+            files: self.files,
         })
     }
 }

@@ -41,8 +41,29 @@ pub fn run(args: &RunArgs, shutdown: Arc<AtomicBool>) -> Result<RunSummary> {
         .out
         .clone()
         .unwrap_or_else(|| config.recording.out.clone());
-    let recorder = Recorder::create(&out)?;
-    info!(out = %out.display(), ports = args.ports.len(), "recording");
+    let mut rotation = config.recording.rotation;
+    if let Some(mib) = args.rotate_mib {
+        if !(mib.is_finite() && mib >= 1.0) {
+            anyhow::bail!("--rotate-mib {mib}: a file must be allowed at least 1 MiB");
+        }
+        rotation.max_bytes = Some((mib * 1024.0 * 1024.0) as u64);
+    }
+    if let Some(min) = args.rotate_minutes {
+        if !(min.is_finite() && min >= 1.0 / 60.0) {
+            anyhow::bail!("--rotate-minutes {min}: a file must span at least one second");
+        }
+        rotation.max_duration_ns = Some((min * 60e9) as u64);
+    }
+    let mut recorder = Recorder::with_rotation(&out, rotation)?;
+    let live = match &args.live {
+        Some(addr) => {
+            let server = crate::live::LiveServer::bind(addr, args.live_allow_remote)?;
+            recorder.set_tap(server.tap());
+            Some(server)
+        }
+        None => None,
+    };
+    info!(out = %recorder.path().display(), ports = args.ports.len(), "recording");
     let mut pipeline = Pipeline::new(config, args.ports.len(), Some(recorder));
 
     let epoch = Instant::now();
@@ -110,6 +131,7 @@ pub fn run(args: &RunArgs, shutdown: Arc<AtomicBool>) -> Result<RunSummary> {
     status.finish();
     let counters = *pipeline.counters();
     let recording = pipeline.finish()?;
+    drop(live);
     info!(
         packets = counters.packets,
         estimates = counters.estimates,

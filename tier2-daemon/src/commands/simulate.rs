@@ -24,7 +24,7 @@ use crate::record::{topics, Recorder};
 use crate::source::Chunk;
 
 /// Motions `--motion` accepts, with what they are.
-pub const MOTIONS: [(&str, &str); 6] = [
+pub const MOTIONS: [(&str, &str); 7] = [
     (
         "natural",
         "64 s whole body: stand, walk with arm swing, arm raises, squat (9 sensors)",
@@ -45,6 +45,10 @@ pub const MOTIONS: [(&str, &str); 6] = [
     (
         "heading-sweeps",
         "thesis sec. 5.2.3 repeated heading sweeps, held level (1 sensor)",
+    ),
+    (
+        "calibration-poses",
+        "71 s: 18 still poses on a jig, axis extremes and slanted, for tier2 calibrate (9 sensors)",
     ),
 ];
 
@@ -121,6 +125,7 @@ pub fn motion_by_name(name: &str) -> Option<Box<dyn Motion>> {
         "over-the-top" => Box::new(OverTheTop::default()),
         "yardstick" => Box::new(Yardstick::new(YardstickTest::PitchSweep)),
         "heading-sweeps" => Box::new(Yardstick::new(YardstickTest::HeadingSweeps)),
+        "calibration-poses" => Box::new(sim_bus::calibration_poses::CalibrationPoses::default()),
         _ => return None,
     })
 }
@@ -161,6 +166,9 @@ pub struct LineNoise {
     pub seed: u64,
 }
 
+/// The simulated nine-board garment on a chosen motion.
+pub type SimGarment<'m> = Garment<&'m dyn Motion, 9>;
+
 /// What the simulated garment run produced besides its bytes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct GarmentRun {
@@ -180,7 +188,7 @@ pub fn run_garment(
     seed: u64,
     duration_s: f64,
     noise: Option<LineNoise>,
-    on_chunk: &mut dyn FnMut(&Chunk, &Garment<&dyn Motion, 9>) -> Result<()>,
+    on_chunk: &mut dyn FnMut(&Chunk, &SimGarment) -> Result<()>,
 ) -> Result<GarmentRun> {
     if !(duration_s.is_finite() && duration_s > 0.0 && duration_s <= 24.0 * 3600.0) {
         bail!("--duration must be a positive number of seconds up to a day, got {duration_s}");
@@ -260,6 +268,8 @@ pub struct SimOptions {
     pub filter: Option<FilterChoice>,
     /// Noise on the serial line.
     pub noise: Option<LineNoise>,
+    /// Pace the simulation in real time (for the live view).
+    pub real_time: bool,
 }
 
 /// Run a simulation through the pipeline into `recorder`.
@@ -297,12 +307,19 @@ pub fn simulate(
     let mut scores: Vec<(f64, f64, u64)> = vec![(0.0, 0.0, 0); bodies];
     let mut truth_segments: [Option<UnitQuaternion<f32>>; 9] = [None; 9];
     let mut estimates = Vec::new();
+    let wall = std::time::Instant::now();
     let run = run_garment(
         &*motion,
         seed,
         duration_s,
         options.noise,
         &mut |chunk, g| {
+            if options.real_time {
+                let due = std::time::Duration::from_nanos(chunk.t_host_ns);
+                if let Some(wait) = due.checked_sub(wall.elapsed()) {
+                    std::thread::sleep(wait);
+                }
+            }
             estimates.clear();
             pipeline.feed(chunk, &mut |e| estimates.push(*e))?;
             for e in &estimates {
@@ -469,11 +486,20 @@ pub fn simulate_command(args: &SimulateArgs) -> Result<()> {
         })?),
         None => None,
     };
-    let recorder = Recorder::create(&args.out)?;
+    let mut recorder = Recorder::create(&args.out)?;
+    let live = match &args.live {
+        Some(addr) => {
+            let server = crate::live::LiveServer::bind(addr, args.live_allow_remote)?;
+            recorder.set_tap(server.tap());
+            Some(server)
+        }
+        None => None,
+    };
     let options = SimOptions {
         config,
         filter,
         noise: None,
+        real_time: live.is_some(),
     };
     let s = simulate(
         &args.motion,

@@ -1,0 +1,406 @@
+//! The live view: a server of the Foxglove WebSocket protocol (`foxglove.websocket.v1`), so
+//! Foxglove connects to the daemon and shows the same topics as the recording while the garment
+//! moves — the modern counterpart of the thesis' OpenGL viewer fed by the Gumstix (sec. 4.8).
+//!
+//! It taps the [`Recorder`](crate::record::Recorder): every channel the recording adds is
+//! advertised, every message it writes is offered to the clients subscribed to it. Offering never
+//! blocks: each client has a bounded queue, and a client whose queue is full — it stopped
+//! reading — is dropped, so the recording is the same with or without clients.
+//!
+//! Protocol (foxglove.websocket.v1, as published by Foxglove): the client requests the
+//! subprotocol `foxglove.websocket.v1`; the server sends `serverInfo` and `advertise` as JSON
+//! text; the client sends `subscribe` / `unsubscribe`; messages go out as binary frames
+//! `0x01 | subscription id (u32 LE) | receive time ns (u64 LE) | payload`.
+
+use std::collections::HashMap;
+use std::io::ErrorKind;
+use std::net::{SocketAddr, TcpListener, TcpStream};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::mpsc::{sync_channel, Receiver, SyncSender, TrySendError};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+use anyhow::{bail, Context, Result};
+use serde_json::json;
+use tracing::{info, warn};
+use tungstenite::handshake::server::{ErrorResponse, Request, Response};
+use tungstenite::{Message, WebSocket};
+
+use crate::record::{Channel, Tap};
+
+/// The subprotocol name.
+pub const SUBPROTOCOL: &str = "foxglove.websocket.v1";
+/// Default address of `--live`.
+pub const DEFAULT_ADDR: &str = "127.0.0.1:8765";
+/// Messages a client may have queued before it counts as not reading and is dropped.
+pub const CLIENT_QUEUE: usize = 1024;
+/// Kernel send buffer per client socket.
+pub const SEND_BUFFER_BYTES: usize = 64 * 1024;
+/// Opcode of a message-data binary frame.
+const OP_MESSAGE_DATA: u8 = 0x01;
+
+#[derive(Debug, Clone)]
+struct Advert {
+    id: u32,
+    topic: String,
+    schema_name: String,
+    schema: String,
+}
+
+impl Advert {
+    fn json(&self) -> serde_json::Value {
+        json!({
+            "id": self.id,
+            "topic": self.topic,
+            "encoding": "json",
+            "schemaName": self.schema_name,
+            "schema": self.schema,
+            "schemaEncoding": "jsonschema",
+        })
+    }
+}
+
+enum Out {
+    Text(String),
+    Binary(Vec<u8>),
+}
+
+struct Client {
+    tx: SyncSender<Out>,
+    /// channel id → subscription id.
+    subscriptions: Mutex<HashMap<u32, u32>>,
+    alive: AtomicBool,
+}
+
+/// Counters of the live server.
+#[derive(Debug, Default)]
+pub struct LiveCounters {
+    /// Clients that completed the handshake.
+    pub clients_served: AtomicU64,
+    /// Clients dropped because they stopped reading.
+    pub clients_dropped: AtomicU64,
+    /// Messages queued to clients.
+    pub messages_sent: AtomicU64,
+}
+
+struct Shared {
+    adverts: Mutex<Vec<Advert>>,
+    clients: Mutex<Vec<Arc<Client>>>,
+    client_count: AtomicUsize,
+    stop: AtomicBool,
+    counters: LiveCounters,
+}
+
+/// A running live server.
+pub struct LiveServer {
+    shared: Arc<Shared>,
+    addr: SocketAddr,
+    accept: Option<JoinHandle<()>>,
+}
+
+impl LiveServer {
+    /// Bind `addr` and start accepting. Anything but a loopback address needs
+    /// `allow_remote`: the server has no authentication.
+    pub fn bind(addr: &str, allow_remote: bool) -> Result<LiveServer> {
+        let parsed: SocketAddr = addr
+            .parse()
+            .with_context(|| format!("--live {addr:?} is not an ADDRESS:PORT"))?;
+        if !parsed.ip().is_loopback() && !allow_remote {
+            bail!(
+                "--live {addr} would show the wearer's live motion to anyone who can reach that \
+                 address (there is no authentication); pass --live-allow-remote to allow it"
+            );
+        }
+        let listener =
+            TcpListener::bind(parsed).with_context(|| format!("cannot listen on {addr}"))?;
+        listener
+            .set_nonblocking(true)
+            .context("cannot make the listener non-blocking")?;
+        let addr = listener.local_addr().context("listener address")?;
+        let shared = Arc::new(Shared {
+            adverts: Mutex::new(Vec::new()),
+            clients: Mutex::new(Vec::new()),
+            client_count: AtomicUsize::new(0),
+            stop: AtomicBool::new(false),
+            counters: LiveCounters::default(),
+        });
+        let s = shared.clone();
+        let accept = std::thread::Builder::new()
+            .name("live accept".into())
+            .spawn(move || accept_loop(listener, s))
+            .context("cannot start the live server thread")?;
+        info!(addr = %addr, "live view: Foxglove WebSocket server listening");
+        Ok(LiveServer {
+            shared,
+            addr,
+            accept: Some(accept),
+        })
+    }
+
+    /// The bound address (useful with port 0).
+    pub fn local_addr(&self) -> SocketAddr {
+        self.addr
+    }
+
+    /// A tap for the recorder.
+    pub fn tap(&self) -> Box<dyn Tap> {
+        Box::new(LiveTap {
+            shared: self.shared.clone(),
+        })
+    }
+
+    /// Its counters.
+    pub fn counters(&self) -> &LiveCounters {
+        &self.shared.counters
+    }
+}
+
+impl Drop for LiveServer {
+    fn drop(&mut self) {
+        self.shared.stop.store(true, Ordering::Relaxed);
+        if let Some(h) = self.accept.take() {
+            let _ = h.join();
+        }
+    }
+}
+
+struct LiveTap {
+    shared: Arc<Shared>,
+}
+
+fn channel_id(channel: Channel) -> u32 {
+    // Foxglove channel ids: the recorder's channel index, from 1.
+    channel.index() as u32 + 1
+}
+
+impl Tap for LiveTap {
+    fn advertise(&mut self, channel: Channel, topic: &str, schema_name: &str, schema: &str) {
+        let advert = Advert {
+            id: channel_id(channel),
+            topic: topic.to_string(),
+            schema_name: schema_name.to_string(),
+            schema: schema.to_string(),
+        };
+        let text = json!({"op": "advertise", "channels": [advert.json()]}).to_string();
+        if let Ok(mut a) = self.shared.adverts.lock() {
+            a.push(advert);
+        }
+        if let Ok(clients) = self.shared.clients.lock() {
+            for c in clients.iter() {
+                offer(&self.shared, c, Out::Text(text.clone()));
+            }
+        }
+    }
+
+    fn publish(&mut self, channel: Channel, t_ns: u64, json: &[u8]) {
+        if self.shared.client_count.load(Ordering::Relaxed) == 0 {
+            return;
+        }
+        let id = channel_id(channel);
+        let Ok(clients) = self.shared.clients.lock() else {
+            return;
+        };
+        for c in clients.iter() {
+            let sub = c
+                .subscriptions
+                .lock()
+                .ok()
+                .and_then(|s| s.get(&id).copied());
+            if let Some(sub) = sub {
+                let mut frame = Vec::with_capacity(13 + json.len());
+                frame.push(OP_MESSAGE_DATA);
+                frame.extend_from_slice(&sub.to_le_bytes());
+                frame.extend_from_slice(&t_ns.to_le_bytes());
+                frame.extend_from_slice(json);
+                offer(&self.shared, c, Out::Binary(frame));
+            }
+        }
+    }
+}
+
+/// Queue without waiting; a full queue drops the client.
+fn offer(shared: &Shared, client: &Client, out: Out) {
+    if !client.alive.load(Ordering::Relaxed) {
+        return;
+    }
+    match client.tx.try_send(out) {
+        Ok(()) => {
+            shared
+                .counters
+                .messages_sent
+                .fetch_add(1, Ordering::Relaxed);
+        }
+        Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => {
+            if client.alive.swap(false, Ordering::Relaxed) {
+                shared
+                    .counters
+                    .clients_dropped
+                    .fetch_add(1, Ordering::Relaxed);
+                warn!("live view: a client stopped reading and was dropped");
+            }
+        }
+    }
+}
+
+fn accept_loop(listener: TcpListener, shared: Arc<Shared>) {
+    while !shared.stop.load(Ordering::Relaxed) {
+        match listener.accept() {
+            Ok((stream, peer)) => {
+                let s = shared.clone();
+                let spawned = std::thread::Builder::new()
+                    .name(format!("live {peer}"))
+                    .spawn(move || serve(stream, peer, s));
+                if let Err(e) = spawned {
+                    warn!(error = %e, "live view: cannot start a client thread");
+                }
+            }
+            Err(e) if e.kind() == ErrorKind::WouldBlock => {
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            Err(e) => {
+                warn!(error = %e, "live view: accept failed");
+                std::thread::sleep(Duration::from_millis(200));
+            }
+        }
+    }
+}
+
+fn serve(stream: TcpStream, peer: SocketAddr, shared: Arc<Shared>) {
+    // The handshake runs blocking; afterwards reads poll so queued messages go out promptly.
+    let _ = stream.set_nonblocking(false);
+    let _ = stream.set_nodelay(true);
+    // A small kernel send buffer: a client that stops reading then backs up into its queue
+    // within a fraction of a second and is dropped, instead of hiding megabytes in the socket.
+    let _ = socket2::SockRef::from(&stream).set_send_buffer_size(SEND_BUFFER_BYTES);
+    let callback = |req: &Request, mut resp: Response| -> Result<Response, ErrorResponse> {
+        let offered = req
+            .headers()
+            .get_all("Sec-WebSocket-Protocol")
+            .iter()
+            .filter_map(|v| v.to_str().ok())
+            .flat_map(|v| v.split(','))
+            .any(|p| p.trim() == SUBPROTOCOL);
+        if !offered {
+            let mut refuse = ErrorResponse::new(Some(format!(
+                "this server speaks only the {SUBPROTOCOL} subprotocol"
+            )));
+            *refuse.status_mut() = tungstenite::http::StatusCode::BAD_REQUEST;
+            return Err(refuse);
+        }
+        resp.headers_mut().insert(
+            "Sec-WebSocket-Protocol",
+            tungstenite::http::HeaderValue::from_static(SUBPROTOCOL),
+        );
+        Ok(resp)
+    };
+    let mut ws = match tungstenite::accept_hdr(stream, callback) {
+        Ok(ws) => ws,
+        Err(e) => {
+            warn!(peer = %peer, error = %e, "live view: handshake refused");
+            return;
+        }
+    };
+    let _ = ws
+        .get_ref()
+        .set_read_timeout(Some(Duration::from_millis(10)));
+    let _ = ws.get_ref().set_write_timeout(Some(Duration::from_secs(2)));
+    let (tx, rx) = sync_channel(CLIENT_QUEUE);
+    let client = Arc::new(Client {
+        tx,
+        subscriptions: Mutex::new(HashMap::new()),
+        alive: AtomicBool::new(true),
+    });
+    // Greet and advertise under the clients lock, so no advertise slips between.
+    {
+        let Ok(mut clients) = shared.clients.lock() else {
+            return;
+        };
+        let info = json!({
+            "op": "serverInfo",
+            "name": concat!("tier2 ", env!("CARGO_PKG_VERSION")),
+            "capabilities": [],
+            "supportedEncodings": [],
+            "metadata": {},
+            "sessionId": format!("{}", std::process::id()),
+        });
+        let adverts: Vec<_> = shared
+            .adverts
+            .lock()
+            .map(|a| a.iter().map(Advert::json).collect())
+            .unwrap_or_default();
+        let _ = client.tx.try_send(Out::Text(info.to_string()));
+        let _ = client.tx.try_send(Out::Text(
+            json!({"op": "advertise", "channels": adverts}).to_string(),
+        ));
+        clients.push(client.clone());
+        shared.client_count.store(clients.len(), Ordering::Relaxed);
+    }
+    shared
+        .counters
+        .clients_served
+        .fetch_add(1, Ordering::Relaxed);
+    info!(peer = %peer, "live view: client connected");
+    client_loop(&mut ws, &client, &rx, &shared);
+    if let Ok(mut clients) = shared.clients.lock() {
+        clients.retain(|c| !Arc::ptr_eq(c, &client));
+        shared.client_count.store(clients.len(), Ordering::Relaxed);
+    }
+    let _ = ws.close(None);
+    info!(peer = %peer, "live view: client gone");
+}
+
+fn client_loop(
+    ws: &mut WebSocket<TcpStream>,
+    client: &Client,
+    rx: &Receiver<Out>,
+    shared: &Shared,
+) {
+    while client.alive.load(Ordering::Relaxed) && !shared.stop.load(Ordering::Relaxed) {
+        while let Ok(out) = rx.try_recv() {
+            let msg = match out {
+                Out::Text(t) => Message::text(t),
+                Out::Binary(b) => Message::binary(b),
+            };
+            if ws.send(msg).is_err() {
+                return;
+            }
+        }
+        match ws.read() {
+            Ok(Message::Text(text)) => handle_request(client, text.as_str()),
+            Ok(Message::Close(_)) => return,
+            Ok(_) => {}
+            Err(tungstenite::Error::Io(e))
+                if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) => {}
+            Err(_) => return,
+        }
+    }
+}
+
+/// `subscribe` / `unsubscribe`; anything else a client sends is ignored (logged at debug).
+fn handle_request(client: &Client, text: &str) {
+    let Ok(v) = serde_json::from_str::<serde_json::Value>(text) else {
+        tracing::debug!(text, "live view: not JSON");
+        return;
+    };
+    let Ok(mut subs) = client.subscriptions.lock() else {
+        return;
+    };
+    match v["op"].as_str() {
+        Some("subscribe") => {
+            for s in v["subscriptions"].as_array().into_iter().flatten() {
+                if let (Some(id), Some(ch)) = (s["id"].as_u64(), s["channelId"].as_u64()) {
+                    subs.insert(ch as u32, id as u32);
+                }
+            }
+        }
+        Some("unsubscribe") => {
+            for id in v["subscriptionIds"].as_array().into_iter().flatten() {
+                if let Some(id) = id.as_u64() {
+                    subs.retain(|_, s| u64::from(*s) != id);
+                }
+            }
+        }
+        other => tracing::debug!(op = ?other, "live view: request ignored"),
+    }
+}
