@@ -418,11 +418,6 @@ fn z_rotation(angle: f32) -> Quat {
     rotvec_quat([0.0, 0.0, angle])
 }
 
-#[inline]
-fn wrap_pi(a: f32) -> f32 {
-    crate::angles::wrap_pi(a)
-}
-
 impl QuaternionFilter {
     /// A filter at the identity orientation; the first sample sets its inclination, the first
     /// field sample its heading.
@@ -760,11 +755,19 @@ impl QuaternionFilter {
             return;
         }
         // The turn about up that brings the field's horizontal part onto north (+y).
-        let err = libm::atan2f(mx, my);
         self.mag.count = self.mag.count.saturating_add(1);
         let k = k.max(1.0 / self.mag.count as f32);
+        let err = if my > 4.0 * mx.abs() {
+            // Small error (< 14°), the steady state: atan by its series to x⁷ (error < 1e-6 rad,
+            // then scaled by k ≪ 1), cheaper than atan2.
+            let x = mx / my;
+            let x2 = x * x;
+            x * (1.0 - x2 * (1.0 / 3.0 - x2 * (0.2 - x2 / 7.0)))
+        } else {
+            libm::atan2f(mx, my)
+        };
         // Rotations about z compose like complex numbers (w + i·z).
-        let r = z_rotation(k * wrap_pi(err));
+        let r = z_rotation(k * err);
         let (w, z) = (r[0] * qd[0] - r[3] * qd[3], r[0] * qd[3] + r[3] * qd[0]);
         let n = 1.0 / libm::sqrtf(w * w + z * z);
         self.q_delta = [w * n, 0.0, 0.0, z * n];

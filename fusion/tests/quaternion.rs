@@ -2,7 +2,10 @@
 //! pitch through ±90° and over, magnetic disturbances short and long, gyro bias at rest and in
 //! motion, and refused samples.
 
-use fusion::{ImuSample, OrientationEstimator, QuaternionConfig, QuaternionFilter, SampleError};
+use fusion::{
+    CompassEmulator, CompassEmulatorConfig, ImuSample, OrientationEstimator, QuaternionConfig,
+    QuaternionFilter, SampleError,
+};
 use nalgebra::{UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -499,4 +502,65 @@ fn name_reset_and_config() {
     })
     .is_err());
     assert_eq!(f.config(), QuaternionConfig::default());
+}
+
+/// The garment's case: no raw field, HMC6343 words at 10 Hz in the frame the node chose
+/// (level, or upright front when the limb points up or down).
+fn with_compass(emulator: &mut CompassEmulator, s: ImuSample) -> ImuSample {
+    let reading = emulator.step(s.dt, s.accel, s.mag.unwrap());
+    ImuSample {
+        compass: reading,
+        mag: None,
+        ..s
+    }
+}
+
+#[test]
+fn compass_words_give_heading_from_any_pose() {
+    for (i, pose) in poses().into_iter().enumerate() {
+        let mut board = Board::new(pose);
+        let mut emulator = CompassEmulator::new(CompassEmulatorConfig::default());
+        let mut f = QuaternionFilter::default();
+        for _ in 0..300 {
+            let s = with_compass(&mut emulator, board.step(Vector3::zeros(), 1.0 / 30.0));
+            f.update(&s).unwrap();
+        }
+        let e = error_deg(&f, &board.q);
+        // Words are 0.1° steps; ill-conditioned only within a few degrees of the frames' poles.
+        assert!(e < 1.0, "pose {i}: error {e:.3}° after 10 s at 30 Hz");
+    }
+}
+
+#[test]
+fn compass_words_through_vertical_with_frame_switches() {
+    // A limb swinging from hanging down to pointing up and back (pitch −80° … +80° and over),
+    // at 30 Hz with 10 Hz words; the node switches frames at ±60°.
+    let mut board = Board::new(UnitQuaternion::from_axis_angle(
+        &Vector3::z_axis(),
+        30f32.to_radians(),
+    ));
+    let mut emulator = CompassEmulator::new(CompassEmulatorConfig::default());
+    let mut f = QuaternionFilter::default();
+    let dt = 1.0 / 30.0;
+    for _ in 0..150 {
+        f.update(&with_compass(
+            &mut emulator,
+            board.step(Vector3::zeros(), dt),
+        ))
+        .unwrap();
+    }
+    let mut worst = 0.0f32;
+    let mut frames = std::collections::HashSet::new();
+    for i in 0..(120.0 / dt) as usize {
+        let t = i as f32 * dt;
+        let w = Vector3::new(0.0, -1.2 * (0.4 * t).cos(), 0.0);
+        let s = with_compass(&mut emulator, board.step(w, dt));
+        if let Some(c) = s.compass {
+            frames.insert(format!("{:?}", c.frame));
+        }
+        f.update(&s).unwrap();
+        worst = worst.max(error_deg(&f, &board.q));
+    }
+    assert!(frames.len() == 2, "frames used: {frames:?}");
+    assert!(worst < 1.5, "worst error {worst:.3}° through the vertical");
 }
