@@ -71,6 +71,7 @@
 #![warn(missing_docs)]
 
 pub mod adxl345;
+pub mod calibration_poses;
 pub mod clock;
 pub mod emitter;
 pub mod fault;

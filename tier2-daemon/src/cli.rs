@@ -32,6 +32,76 @@ pub enum Command {
     Fuse(FuseArgs),
     /// Measure throughput, latency and memory on this machine.
     Bench(BenchArgs),
+    /// Calibrate one sensor's accelerometer, gyros or compass from a recording of still poses.
+    Calibrate(CalibrateArgs),
+    /// Export a recording as a BVH animation or a tidy CSV.
+    Export(ExportArgs),
+    /// Draw a recording's limb vectors, errors and stick figures as SVG figures.
+    Plot(PlotArgs),
+}
+
+/// `tier2 calibrate`.
+#[derive(Debug, Clone, PartialEq, Args)]
+pub struct CalibrateArgs {
+    /// What to calibrate.
+    #[arg(value_enum)]
+    pub kind: crate::commands::calibrate::CalibrateKind,
+    /// A tier2 MCAP recording or a raw capture of bridge bytes, of still poses.
+    #[arg(long)]
+    pub input: PathBuf,
+    /// Sensor id (0..=15).
+    #[arg(long)]
+    pub sensor: u8,
+    /// Calibration file to merge the result into (other sensors and parts are kept).
+    #[arg(long, default_value = "calib.toml")]
+    pub out: PathBuf,
+    /// Accelerometer model: 6 (sensitivity, offset) or 9 (plus cross-axis terms).
+    #[arg(long, default_value_t = 6)]
+    pub params: u8,
+    /// Still window, s.
+    #[arg(long, default_value_t = 1.0)]
+    pub window: f64,
+    /// Largest 4x gyro standard deviation in a still window, counts.
+    #[arg(long, default_value_t = 1.5)]
+    pub gyro_sd: f64,
+    /// Largest accelerometer standard deviation in a still window, counts.
+    #[arg(long, default_value_t = 3.0)]
+    pub accel_sd: f64,
+    /// Packet rate of a capture without times, Hz (default: the announced rate, else 60).
+    #[arg(long)]
+    pub rate: Option<f64>,
+}
+
+/// `tier2 export`.
+#[derive(Debug, Clone, PartialEq, Args)]
+pub struct ExportArgs {
+    /// Output format.
+    #[arg(value_enum)]
+    pub format: crate::commands::export::ExportFormat,
+    /// A tier2 MCAP recording.
+    pub input: PathBuf,
+    /// File to write.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Suit configuration (segment lengths, mountings; default: the built-in garment).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+}
+
+/// `tier2 plot`.
+#[derive(Debug, Clone, PartialEq, Args)]
+pub struct PlotArgs {
+    /// A tier2 MCAP recording.
+    pub input: PathBuf,
+    /// Directory for the figures.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Instants for stick figures, s (default: a quarter, half and three quarters through).
+    #[arg(long, value_delimiter = ',')]
+    pub at: Vec<f64>,
+    /// Suit configuration (segment lengths, mountings; default: the built-in garment).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
 }
 
 /// `tier2 bench`.

@@ -96,5 +96,40 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Simulate(args) => commands::simulate::simulate_command(&args),
+        Command::Calibrate(args) => {
+            let report = commands::calibrate::calibrate(&commands::calibrate::CalibrateOptions {
+                kind: args.kind,
+                input: args.input,
+                sensor: args.sensor,
+                out: args.out,
+                params: args.params,
+                window_s: args.window,
+                gyro_sd: args.gyro_sd,
+                accel_sd: args.accel_sd,
+                rate_hz: args.rate,
+            })?;
+            print!("{}", report.text);
+            Ok(())
+        }
+        Command::Export(args) => {
+            let n = commands::export::export(
+                args.format,
+                &args.input,
+                &args.out,
+                args.config.as_ref(),
+            )?;
+            eprintln!("exported {n} frames to {}", args.out.display());
+            Ok(())
+        }
+        Command::Plot(args) => {
+            let s = commands::plot::plot(&args.input, &args.out, &args.at, args.config.as_ref())?;
+            for f in &s.files {
+                println!("{}", f.display());
+            }
+            for (id, rms, max) in &s.errors {
+                eprintln!("sensor {id}: error angle rms {rms:.2}°, max {max:.2}°");
+            }
+            Ok(())
+        }
     }
 }

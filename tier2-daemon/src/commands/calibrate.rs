@@ -142,10 +142,7 @@ fn load_samples(opts: &CalibrateOptions) -> Result<(Vec<Sample>, f64)> {
             }
         );
     };
-    let announced = packets
-        .iter()
-        .find_map(|p| p.sample_rate_hz)
-        .map(f64::from);
+    let announced = packets.iter().find_map(|p| p.sample_rate_hz).map(f64::from);
     let data: Vec<&PacketSample> = packets
         .iter()
         .filter(|p| p.kind == "half" || p.kind == "full")
@@ -186,10 +183,7 @@ fn load_samples(opts: &CalibrateOptions) -> Result<(Vec<Sample>, f64)> {
             let gyro_ok = !p.faults.iter().any(|f| f.starts_with("gyro"));
             Sample {
                 t_s,
-                accel: p
-                    .accel
-                    .filter(|_| accel_ok)
-                    .map(|a| a.map(|v| f64::from(v))),
+                accel: p.accel.filter(|_| accel_ok).map(|a| a.map(f64::from)),
                 gyro: p.gyro.filter(|_| gyro_ok).map(|g| GyroCounts {
                     a_x: g[0],
                     a_z: g[1],
@@ -202,7 +196,7 @@ fn load_samples(opts: &CalibrateOptions) -> Result<(Vec<Sample>, f64)> {
                     .and_then(|w| {
                         Some((
                             CompassWords {
-                                heading: i16::try_from(w[0]).ok()?,
+                                heading: u16::try_from(w[0]).ok()?,
                                 pitch: i16::try_from(w[1]).ok()?,
                                 roll: i16::try_from(w[2]).ok()?,
                             },
@@ -275,12 +269,7 @@ impl Prefix {
 }
 
 /// The still stretches of `samples` (see the module docs).
-fn still_stretches(
-    samples: &[Sample],
-    window: usize,
-    gyro_sd: f64,
-    accel_sd: f64,
-) -> Vec<Stretch> {
+fn still_stretches(samples: &[Sample], window: usize, gyro_sd: f64, accel_sd: f64) -> Vec<Stretch> {
     let n = samples.len();
     let w = window.max(3);
     if n < w {
@@ -416,8 +405,10 @@ pub fn calibrate(opts: &CalibrateOptions) -> Result<CalibrationReport> {
             let poses: Vec<(Stretch, [f64; 3])> = stretches
                 .iter()
                 .map(|s| {
-                    let v: Vec<[f64; 3]> =
-                        samples[s.start..s.end].iter().filter_map(|x| x.accel).collect();
+                    let v: Vec<[f64; 3]> = samples[s.start..s.end]
+                        .iter()
+                        .filter_map(|x| x.accel)
+                        .collect();
                     (*s, mean3(&v))
                 })
                 .collect();
@@ -444,11 +435,7 @@ pub fn calibrate(opts: &CalibrateOptions) -> Result<CalibrationReport> {
                     opts.sensor
                 )
             })?;
-            let _ = writeln!(
-                text,
-                "\n{}-parameter fit (a = M·c − o):",
-                opts.params
-            );
+            let _ = writeln!(text, "\n{}-parameter fit (a = M·c − o):", opts.params);
             let _ = writeln!(
                 text,
                 "  sensitivity {:.4} {:.4} {:.4} mg/LSB (datasheet {DATASHEET_SENSITIVITY_MG})",
@@ -535,7 +522,10 @@ pub fn calibrate(opts: &CalibrateOptions) -> Result<CalibrationReport> {
                 })
                 .collect();
             let fit = previous.gyro.fit_zero_rate(&still).map_err(|e| {
-                anyhow::anyhow!("the gyro fit for sensor {} in {file} failed: {e}", opts.sensor)
+                anyhow::anyhow!(
+                    "the gyro fit for sensor {} in {file} failed: {e}",
+                    opts.sensor
+                )
             })?;
             let names = ["A x", "A z", "B y", "B z"];
             let _ = writeln!(
@@ -643,7 +633,10 @@ pub fn calibrate(opts: &CalibrateOptions) -> Result<CalibrationReport> {
         }
     }
     entry.validate().map_err(|e| {
-        anyhow::anyhow!("the fitted calibration of sensor {} is invalid: {e}", opts.sensor)
+        anyhow::anyhow!(
+            "the fitted calibration of sensor {} is invalid: {e}",
+            opts.sensor
+        )
     })?;
     set.insert(entry);
     save_set(&opts.out, &set)?;
@@ -691,7 +684,11 @@ mod tests {
         for i in 0..330 {
             let t = i as f64 / 60.0;
             let moving = (100..140).contains(&i);
-            let g = if moving { 380 + (i % 7) as u16 * 5 } else { 380 };
+            let g = if moving {
+                380 + (i % 7) as u16 * 5
+            } else {
+                380
+            };
             s.push(sample(t, [0.0, 0.0, 256.0 + (i % 2) as f64], g));
         }
         s[200].clean = false;

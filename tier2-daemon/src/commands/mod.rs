@@ -1,8 +1,12 @@
 //! One module per subcommand.
 
 pub mod bench;
+pub mod calibrate;
 pub mod decode;
+pub mod export;
 pub mod fuse;
+pub mod plot;
+pub mod progress;
 pub mod replay;
 pub mod run;
 pub mod simulate;

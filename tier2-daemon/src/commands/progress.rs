@@ -22,9 +22,9 @@ impl Progress {
     pub fn bar(len: u64, msg: &str) -> Progress {
         Progress(target().map(|t| {
             let b = ProgressBar::with_draw_target(Some(len), t);
-            if let Ok(style) = ProgressStyle::with_template(
-                "{msg} [{bar:30}] {pos}/{len} ({elapsed}, eta {eta})",
-            ) {
+            if let Ok(style) =
+                ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} ({elapsed}, eta {eta})")
+            {
                 b.set_style(style.progress_chars("=> "));
             }
             b.set_message(msg.to_string());

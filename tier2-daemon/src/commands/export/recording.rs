@@ -233,8 +233,7 @@ pub fn read(path: &Path, want: Want) -> Result<Recording> {
         path: path.to_path_buf(),
         ..Recording::default()
     };
-    let options: enumset::EnumSet<mcap::read::Options> =
-        mcap::read::Options::IgnoreEndMagic.into();
+    let options: enumset::EnumSet<mcap::read::Options> = mcap::read::Options::IgnoreEndMagic.into();
     let stream = mcap::MessageStream::new_with_options(&bytes, options)
         .with_context(|| format!("{} is not a readable MCAP file", path.display()))?;
     let progress = Progress::spinner(&format!("reading {}", path.display()));
@@ -312,8 +311,8 @@ pub fn read(path: &Path, want: Want) -> Result<Recording> {
             continue;
         }
         if want.scene && (topic == topics::BODY_SCENE || topic == topics::TRUTH_SCENE) {
-            let s: SceneJson = serde_json::from_slice(&msg.data)
-                .with_context(|| bad("a foxglove.SceneUpdate"))?;
+            let s: SceneJson =
+                serde_json::from_slice(&msg.data).with_context(|| bad("a foxglove.SceneUpdate"))?;
             if let Some(f) = scene(t, &s) {
                 if topic == topics::BODY_SCENE {
                     rec.scene.push(f);

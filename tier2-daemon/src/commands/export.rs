@@ -1,0 +1,494 @@
+//! `tier2 export bvh|csv FILE.mcap --out FILE`: a recording's per-sensor orientations as a
+//! Biovision Hierarchy (BVH) animation or a tidy CSV.
+//!
+//! # Frames
+//! One frame per body frame of the garment: the frame rate is the rate of the orientation
+//! messages of the sensor that drives the figure (the torso's, or without one the lowest id),
+//! and at each frame every segment takes its latest estimate at or before that time (segments
+//! the recording lacks stay in the rest pose). A segment's orientation is its sensor's board
+//! orientation with the configured mounting removed (`--config`, as the daemon does).
+//!
+//! # BVH
+//! HIERARCHY: `Pelvis` (ROOT, the torso's rotation, 6 channels) with children `Neck` (end of
+//! the torso, no motion of its own), `LeftShoulder`→`LeftElbow`, `RightShoulder`→`RightElbow`,
+//! `LeftHip`→`LeftKnee`, `RightHip`→`RightKnee`; each joint carries the rotation of the segment
+//! that starts at it (LeftShoulder: the left upper arm; LeftElbow: the left forearm; …) and its
+//! child's OFFSET is that segment's configured length ([`BodyDimensions`]); shoulders are
+//! `shoulder_width/2` either side of the neck and `torso_length` above the pelvis, hips
+//! `hip_width/2` either side of it. Rest pose (all channels zero): standing, limbs hanging.
+//! Units: metres (Blender's importer: scale 1).
+//!
+//! Axes, Y up as Blender's BVH importer expects (its defaults: forward −Z, up Y): BVH
+//! `X = east`, `Y = up`, `Z = −north` (south) — a proper rotation of ENU. The rest pose faces
+//! north (BVH −Z), the wearer's right is +X. Rotation channels are `Zrotation Xrotation
+//! Yrotation` everywhere: the local rotation is `Rz·Rx·Ry` (degrees), each joint's relative to
+//! its parent's. Root position: the pelvis, with the standing leg length added to Y so the feet
+//! of the rest pose are on the floor.
+//!
+//! # CSV
+//! Long format, one row per frame and segment:
+//! `t,segment,sensor,qw,qx,qy,qz,start_joint,start_x,start_y,start_z,end_joint,end_x,end_y,end_z`
+//! — time (s from the recording's first frame), the segment's orientation (segment → ENU,
+//! scalar first) and the positions (ENU, m, from the torso box centre) of the joints it spans,
+//! from the stick figure of sec. 4.8 ([`fusion::body::Body`]).
+
+pub mod recording;
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use fusion::body::{Body, BodyDimensions, Joint, Segment};
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
+
+use crate::commands::progress::Progress;
+use crate::config::{SuitConfig, SEGMENT_NAMES};
+use recording::{Recording, Want};
+
+/// Output format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ExportFormat {
+    /// Biovision Hierarchy animation.
+    Bvh,
+    /// Tidy CSV (long format).
+    Csv,
+}
+
+/// One frame: per segment (by [`Segment::index`]) its orientation (segment → ENU) and the
+/// sensor it came from, if known yet.
+pub type FrameSegments = [Option<(UnitQuaternion<f32>, u8)>; 9];
+
+/// The segments' orientations at evenly spaced frames.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Frames {
+    /// Frame period, s.
+    pub frame_time: f64,
+    /// Time of the first frame, ns.
+    pub t0_ns: u64,
+    /// Per frame, per segment (by [`Segment::index`]): segment → ENU, if known yet; and the
+    /// sensor id it came from.
+    pub segments: Vec<FrameSegments>,
+}
+
+/// Segment frames at rest (standing facing north, limbs hanging), segment → ENU.
+pub fn rest_orientation(s: Segment) -> UnitQuaternion<f32> {
+    let m = if s == Segment::Torso {
+        // x up, y east (the wearer's right), z north (front).
+        Matrix3::from_columns(&[Vector3::z(), Vector3::x(), Vector3::y()])
+    } else {
+        // x down, z north (front), y = z × x = west.
+        Matrix3::from_columns(&[-Vector3::z(), -Vector3::x(), Vector3::y()])
+    };
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(m))
+}
+
+/// ENU → BVH (X east, Y up, Z south).
+pub fn enu_to_bvh() -> UnitQuaternion<f32> {
+    let m = Matrix3::new(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, -1.0, 0.0);
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(m))
+}
+
+fn segment_by_name(name: &str) -> Option<Segment> {
+    SEGMENT_NAMES
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, s)| *s)
+}
+
+/// Resample a recording's estimates into body frames (see the module docs).
+pub fn frames(rec: &Recording, config: &SuitConfig) -> Result<Frames> {
+    let file = rec.path.display();
+    if rec.orientation.is_empty() {
+        bail!(
+            "{file} has no /sensor/N/orientation messages (a recording made with \
+             recording.packets only, or no sensor reported): nothing to export"
+        );
+    }
+    // Sensor → segment, from the recording's own labels.
+    let mut tracks = Vec::new();
+    for (&id, track) in &rec.orientation {
+        let Some(seg) = segment_by_name(&track.segment) else {
+            bail!(
+                "{file}: sensor {id}'s orientation messages name an unknown segment {:?}",
+                track.segment
+            );
+        };
+        if track.samples.is_empty() {
+            continue;
+        }
+        let mount = protocol::SensorId::new(id)
+            .and_then(|sid| config.placement(sid))
+            .map(|p| p.board_to_segment)
+            .unwrap_or_else(UnitQuaternion::identity);
+        tracks.push((id, seg, mount.inverse(), &track.samples));
+    }
+    let driver = tracks
+        .iter()
+        .find(|t| t.1 == Segment::Torso)
+        .or(tracks.first())
+        .context("no sensor has orientation samples")?;
+    let times: Vec<u64> = driver.3.iter().map(|s| s.t_ns).collect();
+    let (t0, t1) = (times[0], times[times.len() - 1]);
+    let mut dts: Vec<u64> = times
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .filter(|d| *d > 0)
+        .collect();
+    dts.sort_unstable();
+    let frame_ns = dts.get(dts.len() / 2).copied().unwrap_or(16_666_667).max(1);
+    let count = ((t1 - t0) / frame_ns + 1) as usize;
+    let mut next = vec![0usize; tracks.len()];
+    let mut out = Vec::with_capacity(count);
+    for k in 0..count {
+        let t = t0 + k as u64 * frame_ns;
+        let mut f: FrameSegments = [None; 9];
+        for (j, (id, seg, unmount, samples)) in tracks.iter().enumerate() {
+            while next[j] < samples.len() && samples[next[j]].t_ns <= t {
+                next[j] += 1;
+            }
+            if next[j] > 0 {
+                f[seg.index()] = Some((samples[next[j] - 1].board * unmount, *id));
+            }
+        }
+        out.push(f);
+    }
+    Ok(Frames {
+        frame_time: frame_ns as f64 * 1e-9,
+        t0_ns: t0,
+        segments: out,
+    })
+}
+
+/// One joint of the exported hierarchy.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BvhJoint {
+    /// Name.
+    pub name: &'static str,
+    /// Parent index (`None` for the root).
+    pub parent: Option<usize>,
+    /// OFFSET from the parent, BVH axes, m.
+    pub offset: [f32; 3],
+    /// The segment whose rotation it carries.
+    pub segment: Option<Segment>,
+    /// End Site offset, if the joint ends a chain.
+    pub end_site: Option<[f32; 3]>,
+}
+
+/// The hierarchy for `d` (see the module docs), parents before children.
+pub fn bvh_skeleton(d: &BodyDimensions) -> Vec<BvhJoint> {
+    let (l, w, wh) = (d.torso_length, d.shoulder_width / 2.0, d.hip_width / 2.0);
+    let j = |name, parent, offset, segment, end_site| BvhJoint {
+        name,
+        parent,
+        offset,
+        segment,
+        end_site,
+    };
+    vec![
+        j("Pelvis", None, [0.0, 0.0, 0.0], Some(Segment::Torso), None),
+        j("Neck", Some(0), [0.0, l, 0.0], None, Some([0.0, 0.1, 0.0])),
+        j(
+            "LeftShoulder",
+            Some(0),
+            [-w, l, 0.0],
+            Some(Segment::LeftUpperArm),
+            None,
+        ),
+        j(
+            "LeftElbow",
+            Some(2),
+            [0.0, -d.upper_arm, 0.0],
+            Some(Segment::LeftForearm),
+            Some([0.0, -d.forearm, 0.0]),
+        ),
+        j(
+            "RightShoulder",
+            Some(0),
+            [w, l, 0.0],
+            Some(Segment::RightUpperArm),
+            None,
+        ),
+        j(
+            "RightElbow",
+            Some(4),
+            [0.0, -d.upper_arm, 0.0],
+            Some(Segment::RightForearm),
+            Some([0.0, -d.forearm, 0.0]),
+        ),
+        j(
+            "LeftHip",
+            Some(0),
+            [-wh, 0.0, 0.0],
+            Some(Segment::LeftThigh),
+            None,
+        ),
+        j(
+            "LeftKnee",
+            Some(6),
+            [0.0, -d.thigh, 0.0],
+            Some(Segment::LeftShin),
+            Some([0.0, -d.shin, 0.0]),
+        ),
+        j(
+            "RightHip",
+            Some(0),
+            [wh, 0.0, 0.0],
+            Some(Segment::RightThigh),
+            None,
+        ),
+        j(
+            "RightKnee",
+            Some(8),
+            [0.0, -d.thigh, 0.0],
+            Some(Segment::RightShin),
+            Some([0.0, -d.shin, 0.0]),
+        ),
+    ]
+}
+
+/// `q = Rz(z)·Rx(x)·Ry(y)`: the angles (z, x, y), degrees.
+pub fn zxy_degrees(q: &UnitQuaternion<f32>) -> [f32; 3] {
+    let r = q.to_rotation_matrix();
+    let m = r.matrix();
+    let sx = m[(2, 1)].clamp(-1.0, 1.0);
+    let x = sx.asin();
+    let (z, y) = if sx.abs() < 0.999_999 {
+        ((-m[(0, 1)]).atan2(m[(1, 1)]), (-m[(2, 0)]).atan2(m[(2, 2)]))
+    } else {
+        (m[(1, 0)].atan2(m[(0, 0)]), 0.0)
+    };
+    [z.to_degrees(), x.to_degrees(), y.to_degrees()]
+}
+
+fn fmt_v(v: [f32; 3]) -> String {
+    format!("{:.6} {:.6} {:.6}", v[0], v[1], v[2])
+}
+
+/// Write the BVH animation of `frames`.
+pub fn write_bvh(out: &mut dyn Write, frames: &Frames, d: &BodyDimensions) -> Result<()> {
+    let joints = bvh_skeleton(d);
+    writeln!(out, "HIERARCHY")?;
+    fn write_joint(
+        out: &mut dyn Write,
+        joints: &[BvhJoint],
+        i: usize,
+        depth: usize,
+    ) -> std::io::Result<()> {
+        let pad = "  ".repeat(depth);
+        let j = &joints[i];
+        if j.parent.is_none() {
+            writeln!(out, "{pad}ROOT {}", j.name)?;
+        } else {
+            writeln!(out, "{pad}JOINT {}", j.name)?;
+        }
+        writeln!(out, "{pad}{{")?;
+        writeln!(out, "{pad}  OFFSET {}", fmt_v(j.offset))?;
+        if j.parent.is_none() {
+            writeln!(
+                out,
+                "{pad}  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation"
+            )?;
+        } else {
+            writeln!(out, "{pad}  CHANNELS 3 Zrotation Xrotation Yrotation")?;
+        }
+        for (c, _) in joints
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| c.parent == Some(i))
+        {
+            write_joint(out, joints, c, depth + 1)?;
+        }
+        if let Some(e) = j.end_site {
+            writeln!(out, "{pad}  End Site")?;
+            writeln!(out, "{pad}  {{")?;
+            writeln!(out, "{pad}    OFFSET {}", fmt_v(e))?;
+            writeln!(out, "{pad}  }}")?;
+        }
+        writeln!(out, "{pad}}}")
+    }
+    write_joint(out, &joints, 0, 0)?;
+    writeln!(out, "MOTION")?;
+    writeln!(out, "Frames: {}", frames.segments.len())?;
+    writeln!(out, "Frame Time: {:.6}", frames.frame_time)?;
+    let m = enu_to_bvh();
+    let mi = m.inverse();
+    let rest: [UnitQuaternion<f32>; 9] = Segment::ALL.map(rest_orientation);
+    let stand = d.thigh + d.shin;
+    let progress = Progress::bar(frames.segments.len() as u64, "writing BVH");
+    let mut line = String::new();
+    for (k, f) in frames.segments.iter().enumerate() {
+        if k % 256 == 0 {
+            progress.set_position(k as u64);
+        }
+        // World rotation from rest of each segment, BVH axes.
+        let world: [UnitQuaternion<f32>; 9] = core::array::from_fn(|s| match f[s] {
+            Some((q, _)) => m * q * rest[s].inverse() * mi,
+            None => UnitQuaternion::identity(),
+        });
+        let torso = world[0];
+        let torso_enu = f[0].map_or(rest[0], |(q, _)| q);
+        let pelvis = m * (torso_enu * Vector3::new(-d.torso_length / 2.0, 0.0, 0.0));
+        line.clear();
+        line.push_str(&format!(
+            "{:.6} {:.6} {:.6}",
+            pelvis.x,
+            pelvis.y + stand + d.torso_length / 2.0,
+            pelvis.z
+        ));
+        for j in &joints {
+            let w = j.segment.map_or(torso, |s| world[s.index()]);
+            let parent = j
+                .parent
+                .map(|p| joints[p].segment.map_or(torso, |s| world[s.index()]))
+                .unwrap_or_else(UnitQuaternion::identity);
+            let local = if j.segment.is_some() {
+                parent.inverse() * w
+            } else {
+                UnitQuaternion::identity()
+            };
+            let a = zxy_degrees(&local);
+            line.push_str(&format!(" {:.4} {:.4} {:.4}", a[0], a[1], a[2]));
+        }
+        writeln!(out, "{line}")?;
+    }
+    progress.finish();
+    Ok(())
+}
+
+fn joint_name(j: Joint) -> &'static str {
+    match j {
+        Joint::Neck => "neck",
+        Joint::Pelvis => "pelvis",
+        Joint::LeftShoulder => "left_shoulder",
+        Joint::LeftElbow => "left_elbow",
+        Joint::LeftWrist => "left_wrist",
+        Joint::RightShoulder => "right_shoulder",
+        Joint::RightElbow => "right_elbow",
+        Joint::RightWrist => "right_wrist",
+        Joint::LeftHip => "left_hip",
+        Joint::LeftKnee => "left_knee",
+        Joint::LeftAnkle => "left_ankle",
+        Joint::RightHip => "right_hip",
+        Joint::RightKnee => "right_knee",
+        Joint::RightAnkle => "right_ankle",
+    }
+}
+
+/// The joint positions of one frame (ENU, from the torso centre); missing segments at rest.
+pub fn frame_pose(f: &[Option<(UnitQuaternion<f32>, u8)>; 9], body: &Body) -> fusion::body::Pose {
+    let q: [UnitQuaternion<f32>; 9] =
+        core::array::from_fn(|s| f[s].map_or(rest_orientation(Segment::ALL[s]), |(q, _)| q));
+    body.pose(&q)
+}
+
+/// Write the tidy CSV of `frames`.
+pub fn write_csv(out: &mut dyn Write, frames: &Frames, d: &BodyDimensions) -> Result<()> {
+    writeln!(
+        out,
+        "t,segment,sensor,qw,qx,qy,qz,start_joint,start_x,start_y,start_z,end_joint,end_x,end_y,end_z"
+    )?;
+    let body = Body::new(*d);
+    let progress = Progress::bar(frames.segments.len() as u64, "writing CSV");
+    for (k, f) in frames.segments.iter().enumerate() {
+        if k % 256 == 0 {
+            progress.set_position(k as u64);
+        }
+        let pose = frame_pose(f, &body);
+        let t = k as f64 * frames.frame_time;
+        for s in Segment::ALL {
+            let Some((q, id)) = f[s.index()] else {
+                continue;
+            };
+            let (a, b) = s.joints().unwrap_or((Joint::Pelvis, Joint::Neck));
+            let (pa, pb) = (pose.joint(a), pose.joint(b));
+            writeln!(
+                out,
+                "{t:.6},{},{id},{:.6},{:.6},{:.6},{:.6},{},{:.5},{:.5},{:.5},{},{:.5},{:.5},{:.5}",
+                crate::config::segment_name(s),
+                q.w,
+                q.i,
+                q.j,
+                q.k,
+                joint_name(a),
+                pa[0],
+                pa[1],
+                pa[2],
+                joint_name(b),
+                pb[0],
+                pb[1],
+                pb[2]
+            )?;
+        }
+    }
+    progress.finish();
+    Ok(())
+}
+
+/// `tier2 export`: read `input`, write `out` in `format`.
+pub fn export(
+    format: ExportFormat,
+    input: &Path,
+    out: &Path,
+    config: Option<&PathBuf>,
+) -> Result<usize> {
+    let config = match config {
+        Some(p) => SuitConfig::load(p)?,
+        None => SuitConfig::default(),
+    };
+    let rec = recording::read(
+        input,
+        Want {
+            orientation: true,
+            ..Want::default()
+        },
+    )?;
+    let frames = frames(&rec, &config)?;
+    let tmp = out.with_extension("partial");
+    let file =
+        std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
+    let mut w = std::io::BufWriter::new(file);
+    match format {
+        ExportFormat::Bvh => write_bvh(&mut w, &frames, &config.body)?,
+        ExportFormat::Csv => write_csv(&mut w, &frames, &config.body)?,
+    }
+    w.flush()
+        .with_context(|| format!("cannot write {}", tmp.display()))?;
+    drop(w);
+    std::fs::rename(&tmp, out).with_context(|| format!("cannot write {}", out.display()))?;
+    Ok(frames.segments.len())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn zxy_round_trip() {
+        for (z, x, y) in [
+            (10.0f32, 20.0f32, 30.0f32),
+            (-170.0, 45.0, 100.0),
+            (0.0, -80.0, 5.0),
+        ] {
+            let q = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), z.to_radians())
+                * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), x.to_radians())
+                * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), y.to_radians());
+            let a = zxy_degrees(&q);
+            assert!((a[0] - z).abs() < 1e-3 && (a[1] - x).abs() < 1e-3 && (a[2] - y).abs() < 1e-3);
+        }
+    }
+
+    #[test]
+    fn rest_frames_are_the_standing_figure() {
+        let m = enu_to_bvh();
+        // Up is BVH +Y, north is BVH −Z.
+        assert!((m * Vector3::z() - Vector3::y()).norm() < 1e-6);
+        assert!((m * Vector3::y() + Vector3::z()).norm() < 1e-6);
+        let body = Body::default();
+        let pose = frame_pose(&[None; 9], &body);
+        let d = body.dims;
+        let wrist = pose.joint(Joint::LeftWrist);
+        // Hanging straight down from the left (west) shoulder.
+        assert!((wrist[0] + d.shoulder_width / 2.0).abs() < 1e-5);
+        assert!((wrist[2] - (d.torso_length / 2.0 - d.upper_arm - d.forearm)).abs() < 1e-5);
+    }
+}
