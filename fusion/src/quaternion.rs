@@ -90,8 +90,12 @@ pub struct QuaternionConfig {
     /// (each of the two first-order stages has half of it). Longer rejects more linear
     /// acceleration; shorter corrects gyro drift faster. Default 4 s.
     pub tau_acc: f32,
-    /// Time constant of the heading correction from the magnetometer or compass, s. Default 9 s.
+    /// Time constant of the heading correction from the magnetometer, s. Default 9 s.
     pub tau_mag: f32,
+    /// Time constant of the heading correction from compass words, s: the HMC6343's heading is
+    /// already tilt-compensated and filtered, and the garment's gyros (10-bit, ≈ 1 °/s per LSB)
+    /// drift faster than a raw-magnetometer IMU's. Default 0.5 s (tuned on `tier2 simulate`).
+    pub tau_compass: f32,
     /// Estimate the gyro bias while moving (from the inclination corrections). Default true.
     pub motion_bias: bool,
     /// Estimate the gyro bias at rest. Default true.
@@ -112,7 +116,8 @@ pub struct QuaternionConfig {
     /// update period), °/s. Default 0.1.
     pub bias_sigma_rest_dps: f32,
     /// Bias estimates are clipped to ±this per axis, °/s; rest is only detected while the
-    /// low-pass filtered rate is below it. Default 2.
+    /// low-pass filtered rate is below it. Default 10 (the garment's gyros, datasheet-calibrated,
+    /// are off by a few °/s).
     pub bias_max_dps: f32,
     /// Bias measurements are averaged over this period and applied together, s. Default 0.05.
     pub bias_update_period: f32,
@@ -145,7 +150,8 @@ pub struct QuaternionConfig {
     /// Slow-down of the heading correction with a field used after the rejection time. Default 2.
     pub mag_rejection_factor: f32,
     /// Compass readings whose up vector differs from ours by more than this are skipped, °.
-    /// Default 5.
+    /// Must exceed the accelerometer's calibration error (the ADXL345's 0 g offsets are
+    /// 40 mg, ≈ 2.3°, 1σ per axis with datasheet calibration). Default 10.
     pub compass_max_tilt_deg: f32,
 }
 
@@ -154,6 +160,7 @@ impl QuaternionConfig {
     pub const DEFAULT: QuaternionConfig = QuaternionConfig {
         tau_acc: 4.0,
         tau_mag: 9.0,
+        tau_compass: 0.5,
         motion_bias: true,
         rest_bias: true,
         bias_sigma_init_dps: 0.5,
@@ -161,7 +168,7 @@ impl QuaternionConfig {
         bias_sigma_motion_dps: 1.0,
         bias_motion_rate_ref_dps: 30.0,
         bias_sigma_rest_dps: 0.1,
-        bias_max_dps: 2.0,
+        bias_max_dps: 10.0,
         bias_update_period: 0.05,
         rest_th_gyro_dps: 2.0,
         rest_th_acc: 0.5,
@@ -175,7 +182,7 @@ impl QuaternionConfig {
         mag_new_min_gyro_dps: 20.0,
         mag_max_rejection_time: 120.0,
         mag_rejection_factor: 2.0,
-        compass_max_tilt_deg: 5.0,
+        compass_max_tilt_deg: 10.0,
     };
 
     /// Whether every parameter is usable: time constants, thresholds and standard deviations
@@ -185,6 +192,7 @@ impl QuaternionConfig {
         [
             self.tau_acc,
             self.tau_mag,
+            self.tau_compass,
             self.bias_sigma_init_dps,
             self.bias_forgetting_time,
             self.bias_sigma_motion_dps,
@@ -331,6 +339,8 @@ pub struct QuaternionFilter {
     rest_time: f32,
     rest: bool,
     rest_started: bool,
+    /// Time since the first sample, s (saturates; only compared with `tau_acc`).
+    run_time: f32,
     mag: MagState,
     /// Time since the last compass heading update, s.
     compass_dt: f32,
@@ -451,6 +461,7 @@ impl QuaternionFilter {
             rest_time: 0.0,
             rest: false,
             rest_started: false,
+            run_time: 0.0,
             mag: MagState::default(),
             compass_dt: 0.0,
         }
@@ -521,7 +532,8 @@ impl QuaternionFilter {
             return None;
         }
         let a_i = qrot(self.q_gyr, accel);
-        if !self.initialised {
+        let first = !self.initialised;
+        if first {
             self.acc_lp = [a_i, a_i];
             self.initialised = true;
         } else {
@@ -547,6 +559,10 @@ impl QuaternionFilter {
         }
         let corr = qnormalise([w, ay, -ax, 0.0]);
         self.q_inc = qnormalise(qmul(corr, self.q_inc));
+        if first {
+            // The initial alignment is no drift measurement.
+            return None;
+        }
         // Rotation vector ≈ 2·(x, y)/w for the small corrections of steady operation.
         Some([2.0 * corr[1] / corr[0], 2.0 * corr[2] / corr[0]])
     }
@@ -623,7 +639,11 @@ impl QuaternionFilter {
                 acc.gyro[j] += self.rest_gyro_lp[j];
             }
             acc.rest_n += 1;
-        } else if let (Some(r), true) = (correction, self.config.motion_bias) {
+        } else if let (Some(r), true) = (
+            correction,
+            // The low-pass filters' start-up transient is no drift measurement either.
+            self.config.motion_bias && self.run_time > self.config.tau_acc,
+        ) {
             // The correction rate is the low-passed drift −R e: model it with R through the same
             // low-pass filter, so measurement and model share the filter's delay.
             let c = &self.c_lp[1];
@@ -854,7 +874,7 @@ impl QuaternionFilter {
             return;
         }
         let north = qrot(conj(qc), [0.0, 1.0, 0.0]);
-        let k = dt / (self.config.tau_mag + dt);
+        let k = dt / (self.config.tau_compass + dt);
         self.heading_step(qrot(q6, north), k);
     }
 }
@@ -901,6 +921,7 @@ impl OrientationEstimator for QuaternionFilter {
         if dt != self.gains.dt {
             self.gains = Gains::new(&self.config, dt);
         }
+        self.run_time = (self.run_time + dt).min(1.0e6);
         self.gyro_step(sample.gyro, dt);
         let accel_usable = dot(sample.accel, sample.accel) <= ACCEL_LIMIT * ACCEL_LIMIT;
         let corr = if accel_usable {
