@@ -54,7 +54,14 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Replay(args) => {
-            let s = commands::replay::replay(&args)?;
+            let progress = commands::progress::Progress::spinner(&format!(
+                "replaying {} into {}",
+                args.input.display(),
+                args.out.display()
+            ));
+            let s = commands::replay::replay(&args);
+            progress.finish();
+            let s = s?;
             eprintln!(
                 "replayed {} packets into {} ({} estimates, {} decode errors)",
                 s.counters.packets,
@@ -72,7 +79,13 @@ pub fn run(cli: Cli) -> Result<()> {
                     config::FilterChoice::NAMES.join(", ")
                 )
             })?;
-            commands::fuse::fuse_command(
+            // A spinner only when the output is a file (not the CSV on stdout).
+            let progress = if args.out == "-" {
+                commands::progress::Progress::hidden()
+            } else {
+                commands::progress::Progress::spinner(&format!("fusing {}", args.imu))
+            };
+            let r = commands::fuse::fuse_command(
                 &args.imu,
                 &args.out,
                 &commands::fuse::FuseOptions {
@@ -80,12 +93,21 @@ pub fn run(cli: Cli) -> Result<()> {
                     filter,
                     compass_rate_hz: args.compass_rate,
                 },
-            )
+            );
+            progress.finish();
+            r
         }
         Command::Bench(args) => {
+            let progress = commands::progress::Progress::spinner("bench");
             let figures = commands::bench::bench(args.repeats, &mut |what| {
-                tracing::info!("bench: {what}");
-            })?;
+                if progress.is_visible() {
+                    progress.set_message(&format!("bench: {what}"));
+                } else {
+                    tracing::info!("bench: {what}");
+                }
+            });
+            progress.finish();
+            let figures = figures?;
             if args.json {
                 println!("{}", serde_json::to_string(&figures)?);
             } else {

@@ -236,7 +236,7 @@ pub fn read(path: &Path, want: Want) -> Result<Recording> {
     let options: enumset::EnumSet<mcap::read::Options> = mcap::read::Options::IgnoreEndMagic.into();
     let stream = mcap::MessageStream::new_with_options(&bytes, options)
         .with_context(|| format!("{} is not a readable MCAP file", path.display()))?;
-    let progress = Progress::spinner(&format!("reading {}", path.display()));
+    let progress = Progress::spinner(&format!("reading {}, messages:", path.display()));
     for (n, item) in stream.enumerate() {
         if n % 4096 == 0 {
             progress.set_position(n as u64);
