@@ -7,9 +7,9 @@
 //! use fusion::{ImuSample, OrientationEstimator, QuaternionFilter};
 //!
 //! let mut f = QuaternionFilter::default();
-//! // A board lying still, face up, with board x pointing east (field: north and down).
+//! // A board lying still, face up, board x east and y (left) north: the field is +y and down.
 //! let mut s = ImuSample::gyro_only(0.01, [0.0; 3]);
-//! s.mag = Some([0.0, -20.0, -40.0]);
+//! s.mag = Some([0.0, 20.0, -40.0]);
 //! for _ in 0..100 {
 //!     f.update(&s).unwrap();
 //! }
