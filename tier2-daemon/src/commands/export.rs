@@ -70,6 +70,9 @@ pub struct Frames {
     pub segments: Vec<FrameSegments>,
 }
 
+/// Most frames an export makes (a day at 60 Hz).
+pub const MAX_FRAMES: u64 = 24 * 3600 * 60;
+
 /// Segment frames at rest (standing facing north, limbs hanging), segment → ENU.
 pub fn rest_orientation(s: Segment) -> UnitQuaternion<f32> {
     let m = if s == Segment::Torso {
@@ -136,7 +139,18 @@ pub fn frames(rec: &Recording, config: &SuitConfig) -> Result<Frames> {
         .collect();
     dts.sort_unstable();
     let frame_ns = dts.get(dts.len() / 2).copied().unwrap_or(16_666_667).max(1);
-    let count = ((t1 - t0) / frame_ns + 1) as usize;
+    let count = (t1 - t0) / frame_ns + 1;
+    // A day of frames at the garment's rate; more means broken timestamps, not a recording.
+    if count > MAX_FRAMES {
+        bail!(
+            "{file}: sensor {}'s estimates span {:.0} s at {:.1} Hz ({count} frames, more than \
+             {MAX_FRAMES}): the timestamps are not a recording's",
+            driver.0,
+            (t1 - t0) as f64 * 1e-9,
+            1e9 / frame_ns as f64
+        );
+    }
+    let count = count as usize;
     let mut next = vec![0usize; tracks.len()];
     let mut out = Vec::with_capacity(count);
     for k in 0..count {
@@ -447,13 +461,19 @@ pub fn export(
     let file =
         std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
     let mut w = std::io::BufWriter::new(file);
-    match format {
-        ExportFormat::Bvh => write_bvh(&mut w, &frames, &config.body)?,
-        ExportFormat::Csv => write_csv(&mut w, &frames, &config.body)?,
+    let written = match format {
+        ExportFormat::Bvh => write_bvh(&mut w, &frames, &config.body),
+        ExportFormat::Csv => write_csv(&mut w, &frames, &config.body),
     }
-    w.flush()
-        .with_context(|| format!("cannot write {}", tmp.display()))?;
+    .and_then(|()| {
+        w.flush()
+            .with_context(|| format!("cannot write {}", tmp.display()))
+    });
     drop(w);
+    if let Err(e) = written {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e.context(format!("cannot write {}", out.display())));
+    }
     std::fs::rename(&tmp, out).with_context(|| format!("cannot write {}", out.display()))?;
     Ok(frames.segments.len())
 }

@@ -72,7 +72,13 @@ fn limb_figure(
     est: &OrientationTrack,
     truth: Option<&OrientationTrack>,
 ) -> DrawResult<Option<(f64, f64)>> {
-    let pts = paired(est, truth);
+    // Non-finite vectors (a filter's refused state) are left out rather than drawn.
+    let finite = |v: &[f32; 3]| v.iter().all(|x| x.is_finite());
+    let pts: Vec<_> = paired(est, truth)
+        .into_iter()
+        .filter(|p| finite(&p.1))
+        .map(|(t, e, tr)| (t, e, tr.filter(finite)))
+        .collect();
     let t0 = pts.first().map_or(0.0, |p| p.0);
     let t1 = pts.last().map_or(1.0, |p| p.0).max(t0 + 1e-3);
     let has_truth = pts.iter().any(|p| p.2.is_some());
