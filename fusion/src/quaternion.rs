@@ -28,12 +28,12 @@
 //!   that does not travel far integrates to a bounded velocity change, so it averages out in I
 //!   while gravity does not: the filter rejects strong linear acceleration without thresholds
 //!   (Laidig & Seel, "VQF: Highly accurate IMU orientation estimation with bias estimation and
-//!   magnetic disturbance rejection", Information Fusion 91, 2023, sec. 3.1 — the idea, not the
+//!   magnetic disturbance rejection", Information Fusion 91, 2023, 187–204 — the idea, not the
 //!   code).
 //! - `q_δ`, a rotation about the vertical: the heading offset, a first-order complementary filter
 //!   (Mahony et al., IEEE TAC 53(5), 2008) towards the horizontal magnetic field seen in E', so a
 //!   magnetic error can only ever move heading, never inclination (the decoupling of the VQF
-//!   paper, sec. 3.2). Magnetic disturbances are detected by comparing the field norm and dip
+//!   paper). Magnetic disturbances are detected by comparing the field norm and dip
 //!   angle with learned reference values; disturbed samples are not used; a disturbance lasting
 //!   longer than [`QuaternionConfig::mag_max_rejection_time`] is used again at a slower rate, and
 //!   a new field that is homogeneous (norm and dip constant while the board turns) for
