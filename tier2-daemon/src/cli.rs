@@ -86,6 +86,9 @@ pub struct ExportArgs {
     /// Suit configuration (segment lengths, mountings; default: the built-in garment).
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// Export the simulation's ground truth instead of the estimates.
+    #[arg(long)]
+    pub truth: bool,
 }
 
 /// `tier2 plot`.

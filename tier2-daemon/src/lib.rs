@@ -139,6 +139,7 @@ pub fn run(cli: Cli) -> Result<()> {
                 &args.input,
                 &args.out,
                 args.config.as_ref(),
+                args.truth,
             )?;
             eprintln!("exported {n} frames to {}", args.out.display());
             Ok(())

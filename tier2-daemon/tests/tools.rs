@@ -663,6 +663,31 @@ fn bvh_round_trip_matches_the_configured_body_and_the_csv() {
     }
     println!("BVH forward kinematics vs CSV joints: worst {worst:.2e} m");
     assert!(worst < 2e-3, "BVH joints {worst} m from the CSV's");
+
+    // The truth exports the same way, frame for frame.
+    let truth_path = dir().join("natural_truth.bvh");
+    ok(&[
+        "export",
+        "bvh",
+        s(rec),
+        "--out",
+        s(&truth_path),
+        "--config",
+        s(&suit),
+        "--truth",
+    ]);
+    let truth = parse_bvh(&std::fs::read_to_string(&truth_path).unwrap());
+    assert_eq!(truth.joints.len(), bvh.joints.len());
+    assert_eq!(truth.frames.len(), bvh.frames.len());
+    // Standing still for the first seconds: estimate and truth agree on where the wrists are.
+    let (a, b) = (
+        forward_kinematics(&bvh, &bvh.frames[60]),
+        forward_kinematics(&truth, &truth.frames[60]),
+    );
+    for j in ["LeftElbow/end", "RightElbow/end"] {
+        let e = len([a[j][0] - b[j][0], a[j][1] - b[j][1], a[j][2] - b[j][2]]);
+        assert!(e < 0.1, "{j}: estimate {e} m from truth");
+    }
 }
 
 fn svg_size(path: &Path) -> (u32, u32) {
@@ -755,5 +780,19 @@ fn export_and_plot_refuse_bad_recordings_without_panicking() {
     fails_with(
         &["export", "bvh", s(&empty), "--out", s(&out)],
         "orientation",
+    );
+    // Truth only in simulations.
+    let replayed = dir().join("replayed_for_truth.mcap");
+    ok(&["replay", s(natural_recording()), "--out", s(&replayed)]);
+    fails_with(
+        &[
+            "export",
+            "csv",
+            s(&replayed),
+            "--out",
+            s(&dir().join("t.csv")),
+            "--truth",
+        ],
+        "only simulations record truth",
     );
 }

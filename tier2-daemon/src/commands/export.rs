@@ -439,23 +439,38 @@ pub fn write_csv(out: &mut dyn Write, frames: &Frames, d: &BodyDimensions) -> Re
 }
 
 /// `tier2 export`: read `input`, write `out` in `format`.
+///
+/// With `truth`, the simulation's ground truth (`/truth/sensor/N/orientation`) is exported
+/// instead of the estimates, e.g. to compare the two in Blender.
 pub fn export(
     format: ExportFormat,
     input: &Path,
     out: &Path,
     config: Option<&PathBuf>,
+    truth: bool,
 ) -> Result<usize> {
     let config = match config {
         Some(p) => SuitConfig::load(p)?,
         None => SuitConfig::default(),
     };
-    let rec = recording::read(
+    let mut rec = recording::read(
         input,
         Want {
-            orientation: true,
+            orientation: !truth,
+            truth,
             ..Want::default()
         },
     )?;
+    if truth {
+        if rec.truth.is_empty() {
+            bail!(
+                "{} has no /truth/sensor/N/orientation messages (only simulations record \
+                 truth)",
+                input.display()
+            );
+        }
+        rec.orientation = std::mem::take(&mut rec.truth);
+    }
     let frames = frames(&rec, &config)?;
     let tmp = out.with_extension("partial");
     let file =
