@@ -67,6 +67,23 @@ impl Segment {
         self as usize
     }
 
+    /// The segment with this index, if there is one.
+    pub fn from_index(i: usize) -> Option<Segment> {
+        Segment::ALL.get(i).copied()
+    }
+
+    /// The segment this one hangs from (`None` for the torso, the root).
+    pub const fn parent(self) -> Option<Segment> {
+        match self {
+            Segment::Torso => None,
+            Segment::LeftForearm => Some(Segment::LeftUpperArm),
+            Segment::RightForearm => Some(Segment::RightUpperArm),
+            Segment::LeftShin => Some(Segment::LeftThigh),
+            Segment::RightShin => Some(Segment::RightThigh),
+            _ => Some(Segment::Torso),
+        }
+    }
+
     /// The joint the segment starts at and the joint it ends at (`None` for the torso).
     pub const fn joints(self) -> Option<(Joint, Joint)> {
         Some(match self {

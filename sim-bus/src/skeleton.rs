@@ -20,62 +20,9 @@
 use crate::math::{Mat3, Vec3};
 use crate::truth::{Ang, BodyState, Mount};
 
-/// One of the nine garment segments; its discriminant is the body index motions use.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Segment {
-    /// Torso (board on the chest).
-    Torso = 0,
-    /// Left upper arm.
-    LeftUpperArm = 1,
-    /// Left forearm.
-    LeftForearm = 2,
-    /// Right upper arm.
-    RightUpperArm = 3,
-    /// Right forearm.
-    RightForearm = 4,
-    /// Left thigh.
-    LeftThigh = 5,
-    /// Left shin.
-    LeftShin = 6,
-    /// Right thigh.
-    RightThigh = 7,
-    /// Right shin.
-    RightShin = 8,
-}
-
-impl Segment {
-    /// All nine, in body-index order.
-    pub const ALL: [Segment; 9] = [
-        Segment::Torso,
-        Segment::LeftUpperArm,
-        Segment::LeftForearm,
-        Segment::RightUpperArm,
-        Segment::RightForearm,
-        Segment::LeftThigh,
-        Segment::LeftShin,
-        Segment::RightThigh,
-        Segment::RightShin,
-    ];
-    /// The body index (0..9).
-    pub const fn index(self) -> usize {
-        self as usize
-    }
-    /// The segment with body index `i`, if any.
-    pub fn from_index(i: usize) -> Option<Segment> {
-        Segment::ALL.get(i).copied()
-    }
-    /// The segment it hangs from (`None` for the torso).
-    pub const fn parent(self) -> Option<Segment> {
-        match self {
-            Segment::Torso => None,
-            Segment::LeftForearm => Some(Segment::LeftUpperArm),
-            Segment::RightForearm => Some(Segment::RightUpperArm),
-            Segment::LeftShin => Some(Segment::LeftThigh),
-            Segment::RightShin => Some(Segment::RightThigh),
-            _ => Some(Segment::Torso),
-        }
-    }
-}
+/// The nine garment segments — the body model's own type, so truth and estimate index alike;
+/// a segment's index is the body index motions use.
+pub use fusion::body::Segment;
 
 /// Segment dimensions, m. Defaults are rounded adult anthropometric values for about 1.75 m
 /// stature H (Winter, *Biomechanics and Motor Control of Human Movement*, segment-length

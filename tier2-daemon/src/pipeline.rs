@@ -3,7 +3,7 @@
 //! same code serves `run`, `replay`, `simulate` and the tests.
 
 use anyhow::Result;
-use fusion::body::{Body, Joint, Segment};
+use fusion::body::{Body, Segment};
 use nalgebra::UnitQuaternion;
 use protocol::{Decoder, DecoderStats, Packet, MAX_SENSORS};
 use serde::Serialize;
@@ -311,31 +311,20 @@ pub fn body_frame(body: &Body, segments: &[Option<UnitQuaternion<f32>>; 9]) -> B
     }
     let pose = body.pose_from_vectors(&torso, &limbs);
     let d = body.dims;
-    let limb_names: [(Segment, Joint, Joint); 8] = [
-        (Segment::LeftUpperArm, Joint::LeftShoulder, Joint::LeftElbow),
-        (Segment::LeftForearm, Joint::LeftElbow, Joint::LeftWrist),
-        (
-            Segment::RightUpperArm,
-            Joint::RightShoulder,
-            Joint::RightElbow,
-        ),
-        (Segment::RightForearm, Joint::RightElbow, Joint::RightWrist),
-        (Segment::LeftThigh, Joint::LeftHip, Joint::LeftKnee),
-        (Segment::LeftShin, Joint::LeftKnee, Joint::LeftAnkle),
-        (Segment::RightThigh, Joint::RightHip, Joint::RightKnee),
-        (Segment::RightShin, Joint::RightKnee, Joint::RightAnkle),
-    ];
     BodyFrame {
         torso_center: [0.0, 0.0, 0.0],
         torso_orientation: torso,
         torso_size: [d.torso_length, d.shoulder_width, d.torso_depth],
-        limbs: limb_names
+        limbs: Segment::ALL
             .iter()
-            .map(|&(seg, a, b)| SegmentPose {
-                name: segment_name(seg),
-                start: pose.joint(a),
-                end: pose.joint(b),
-                orientation: segments[seg.index()].unwrap_or_else(UnitQuaternion::identity),
+            .filter_map(|&seg| {
+                let (a, b) = seg.joints()?;
+                Some(SegmentPose {
+                    name: segment_name(seg),
+                    start: pose.joint(a),
+                    end: pose.joint(b),
+                    orientation: segments[seg.index()].unwrap_or_else(UnitQuaternion::identity),
+                })
             })
             .collect(),
     }
