@@ -139,6 +139,54 @@ fn truth(i: usize) -> ([f64; 3], [f64; 3], [f64; 4]) {
     )
 }
 
+/// The compass misalignment the fit should find for board `i`: the mean, over the poses the
+/// compass reports in its level frame (|pitch| ≤ 60°), of the compass's pitch and roll (its
+/// internal accelerometer: breakout tilt, scale and bias) minus the ADXL345 chip's (its own
+/// solder tilt; the 6-parameter calibration recovers the chip-frame reading), degrees.
+fn compass_truth(i: usize) -> (f64, f64) {
+    use sim_bus::truth::Motion;
+    let motion = CalibrationPoses::default();
+    let g = Garment::new(
+        &motion,
+        sim_bus::tier1::after_boot(GarmentConfig::<9>::new(CAL_SEED)),
+    );
+    let b = g.board(i).unwrap();
+    let amis = b.adxl.borrow().errors.misalignment;
+    let c = b.compass.borrow().errors;
+    let angles = |a: [f64; 3]| {
+        (
+            a[0].atan2((a[1] * a[1] + a[2] * a[2]).sqrt()),
+            a[1].atan2(a[2]),
+        )
+    };
+    let (mut dp, mut dr, mut n) = (0.0, 0.0, 0.0);
+    for k in 0..sim_bus::calibration_poses::CALIBRATION_POSES_DEG.len() {
+        let (t0, t1) = motion.hold(k);
+        let state = motion.body(i, 0.5 * (t0 + t1));
+        let f = state.specific_force_body();
+        let chip = c.misalignment.tmul_vec(f);
+        let ac: [f64; 3] = core::array::from_fn(|j| {
+            chip.get(j) / sim_bus::truth::STANDARD_GRAVITY * c.accel_scale[j] + c.accel_bias_g[j]
+        });
+        let aa = amis.tmul_vec(f).to_array();
+        let ((pc, rc), (pa, ra)) = (angles(ac), angles(aa));
+        if pa.abs() > 60f64.to_radians() {
+            continue;
+        }
+        let mut d = rc - ra;
+        while d > std::f64::consts::PI {
+            d -= std::f64::consts::TAU;
+        }
+        while d < -std::f64::consts::PI {
+            d += std::f64::consts::TAU;
+        }
+        dp += pc - pa;
+        dr += d;
+        n += 1.0;
+    }
+    ((dp / n).to_degrees(), (dr / n).to_degrees())
+}
+
 fn load_set(p: &Path) -> CalibrationSet {
     toml::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
 }
@@ -235,7 +283,20 @@ fn calibration_recovers_the_simulated_boards() {
                 "board {i} gyro output {k}: zero off by {d} counts"
             );
         }
-        assert!(cal.compass.pitch.to_degrees().abs() < 5.0 && cal.compass.roll.is_finite());
+        let (pitch, roll) = compass_truth(i);
+        let (dp, dr) = (
+            f64::from(cal.compass.pitch).to_degrees() - pitch,
+            f64::from(cal.compass.roll).to_degrees() - roll,
+        );
+        println!(
+            "board {i} compass: pitch offset {:+.3}° vs {pitch:+.3}° ({dp:+.3}), roll {:+.3}° vs {roll:+.3}° ({dr:+.3})",
+            cal.compass.pitch.to_degrees(),
+            cal.compass.roll.to_degrees()
+        );
+        assert!(
+            dp.abs() < 0.15 && dr.abs() < 0.15,
+            "board {i}: compass offset off by {dp}°, {dr}°"
+        );
     }
 
     // The suit config reads the file.
