@@ -308,12 +308,16 @@ pub fn simulate(
     let mut truth_segments: [Option<UnitQuaternion<f32>>; 9] = [None; 9];
     let mut estimates = Vec::new();
     let wall = std::time::Instant::now();
+    // Simulated milliseconds; drawn only when stderr is a terminal.
+    let progress = crate::commands::progress::Progress::bar((duration_s * 1e3) as u64, "simulate");
     let run = run_garment(
         &*motion,
         seed,
         duration_s,
         options.noise,
         &mut |chunk, g| {
+            progress
+                .set_position(chunk.t_host_ns.saturating_sub(sim_bus::tier1::BOOT_NS) / 1_000_000);
             if options.real_time {
                 let due = std::time::Duration::from_nanos(chunk.t_host_ns);
                 if let Some(wait) = due.checked_sub(wall.elapsed()) {
@@ -354,6 +358,7 @@ pub fn simulate(
             Ok(())
         },
     )?;
+    progress.finish();
 
     let stats = *pipeline
         .decoder_stats(0)
