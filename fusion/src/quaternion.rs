@@ -56,7 +56,11 @@
 //! Compass words (the garment's HMC6343): a reading's orientation gives the north direction in
 //! board axes, which is used like a unit magnetic field; readings whose tilt disagrees with ours by
 //! more than [`QuaternionConfig::compass_max_tilt_deg`] were tilt-compensated with a corrupted
-//! (accelerated) gravity vector and are skipped. Norm and dip are not available from words.
+//! (accelerated) gravity vector and are skipped. Norm and dip are not available from words. With
+//! [`QuaternionConfig::compass_inclination`] (default) the reading's up direction, not the
+//! accelerometer, is the inclination reference (same almost-inertial low-pass, time constant
+//! [`QuaternionConfig::tau_acc_compass`]): the compass' tilt is factory calibrated, the
+//! ADXL345's 0 g offsets are not.
 
 // Index loops over the 3-vectors and 3×3 matrices read like the maths they implement.
 #![allow(clippy::needless_range_loop)]
@@ -96,6 +100,16 @@ pub struct QuaternionConfig {
     /// already tilt-compensated and filtered, and the garment's gyros (10-bit, ≈ 1 °/s per LSB)
     /// drift faster than a raw-magnetometer IMU's. Default 0.5 s (tuned on `tier2 simulate`).
     pub tau_compass: f32,
+    /// With compass words and no magnetometer (the garment): take the inclination from the
+    /// HMC6343's pitch and roll, low-pass filtered in the almost-inertial frame like the
+    /// accelerometer, instead of from the accelerometer. The compass' tilt is factory
+    /// calibrated; the ADXL345's 0 g offsets (40 mg, ≈ 2.3°, 1σ per axis) are not removed by
+    /// datasheet calibration. The accelerometer still drives rest detection. Default true.
+    pub compass_inclination: bool,
+    /// Time constant of that low-pass filter, s (the garment's 10-bit gyros drift faster than
+    /// a raw-magnetometer IMU's, so it is shorter than `tau_acc`). Default 1 s (tuned on
+    /// `tier2 simulate`).
+    pub tau_acc_compass: f32,
     /// Estimate the gyro bias while moving (from the inclination corrections). Default true.
     pub motion_bias: bool,
     /// Estimate the gyro bias at rest. Default true.
@@ -116,15 +130,21 @@ pub struct QuaternionConfig {
     /// update period), °/s. Default 0.1.
     pub bias_sigma_rest_dps: f32,
     /// Bias estimates are clipped to ±this per axis, °/s; rest is only detected while the
-    /// low-pass filtered rate is below it. Default 10 (the garment's gyros, datasheet-calibrated,
-    /// are off by a few °/s).
+    /// low-pass filtered rate is below it. Default 5 (the garment's gyros, datasheet-calibrated,
+    /// are off by up to ≈ 3 °/s; a larger clip lets slow turns pass for rest more easily).
     pub bias_max_dps: f32,
     /// Bias measurements are averaged over this period and applied together, s. Default 0.05.
     pub bias_update_period: f32,
-    /// Rest: largest deviation of the gyro from its low-pass value, °/s. Default 2.
+    /// Rest: largest deviation of the gyro from its low-pass value, °/s. Default 3 (the
+    /// garment's gyros have ≈ 1 °/s steps).
     pub rest_th_gyro_dps: f32,
     /// Rest: largest deviation of the accelerometer from its low-pass value, m/s². Default 0.5.
     pub rest_th_acc: f32,
+    /// Rest: largest turn of the field direction (magnetometer, or compass north) in board axes
+    /// while the thresholds hold, °. A slow turn about the vertical leaves gyro deviation and
+    /// accelerometer unchanged and would pass for rest with a bias; the field shows it.
+    /// Default 0.5.
+    pub rest_th_field_deg: f32,
     /// Rest: how long the thresholds must hold, s. Default 1.5.
     pub rest_min_time: f32,
     /// Time constant of the rest detector's low-pass filters, s. Default 0.5.
@@ -161,6 +181,8 @@ impl QuaternionConfig {
         tau_acc: 4.0,
         tau_mag: 9.0,
         tau_compass: 0.5,
+        compass_inclination: true,
+        tau_acc_compass: 1.0,
         motion_bias: true,
         rest_bias: true,
         bias_sigma_init_dps: 0.5,
@@ -168,10 +190,11 @@ impl QuaternionConfig {
         bias_sigma_motion_dps: 1.0,
         bias_motion_rate_ref_dps: 30.0,
         bias_sigma_rest_dps: 0.1,
-        bias_max_dps: 10.0,
+        bias_max_dps: 5.0,
         bias_update_period: 0.05,
-        rest_th_gyro_dps: 2.0,
+        rest_th_gyro_dps: 3.0,
         rest_th_acc: 0.5,
+        rest_th_field_deg: 0.5,
         rest_min_time: 1.5,
         rest_tau: 0.5,
         mag_th_norm: 0.03,
@@ -193,6 +216,7 @@ impl QuaternionConfig {
             self.tau_acc,
             self.tau_mag,
             self.tau_compass,
+            self.tau_acc_compass,
             self.bias_sigma_init_dps,
             self.bias_forgetting_time,
             self.bias_sigma_motion_dps,
@@ -202,6 +226,7 @@ impl QuaternionConfig {
             self.bias_update_period,
             self.rest_th_gyro_dps,
             self.rest_th_acc,
+            self.rest_th_field_deg,
             self.rest_min_time,
             self.rest_tau,
             self.mag_th_norm,
@@ -251,6 +276,7 @@ struct Gains {
     mag: f32,
     mag_detect: f32,
     mag_ref: f32,
+    rest_field_cos: f32,
 }
 
 impl Gains {
@@ -263,6 +289,7 @@ impl Gains {
             mag: k(c.tau_mag),
             mag_detect: k(c.mag_tau_detect),
             mag_ref: k(c.mag_tau_ref),
+            rest_field_cos: libm::cosf(c.rest_th_field_deg * DEG),
         }
     }
 }
@@ -339,11 +366,20 @@ pub struct QuaternionFilter {
     rest_time: f32,
     rest: bool,
     rest_started: bool,
+    /// Rest detector: low-pass field direction (board axes), its value when the current rest
+    /// candidate began, whether a field has been seen.
+    rest_field_lp: Vec3,
+    rest_field_anchor: Vec3,
+    rest_field_valid: bool,
     /// Time since the first sample, s (saturates; only compared with `tau_acc`).
     run_time: f32,
     mag: MagState,
     /// Time since the last compass heading update, s.
     compass_dt: f32,
+    /// Compass words have been seen (the garment): inclination from their tilt if configured.
+    compass_seen: bool,
+    /// Time since the last compass-tilt inclination update, s.
+    compass_tilt_dt: f32,
 }
 
 impl Default for QuaternionFilter {
@@ -461,9 +497,14 @@ impl QuaternionFilter {
             rest_time: 0.0,
             rest: false,
             rest_started: false,
+            rest_field_lp: [0.0; 3],
+            rest_field_anchor: [0.0; 3],
+            rest_field_valid: false,
             run_time: 0.0,
             mag: MagState::default(),
             compass_dt: 0.0,
+            compass_seen: false,
+            compass_tilt_dt: 0.0,
         }
     }
 
@@ -527,7 +568,7 @@ impl QuaternionFilter {
 
     /// Low-pass the specific force in I and turn `q_inc` so that it points up. Returns the
     /// correction as a rotation vector in E' (x, y), rad.
-    fn accel_step(&mut self, accel: Vec3) -> Option<[f32; 2]> {
+    fn accel_step(&mut self, accel: Vec3, k: f32) -> Option<[f32; 2]> {
         if dot(accel, accel) < 1e-6 {
             return None;
         }
@@ -537,7 +578,6 @@ impl QuaternionFilter {
             self.acc_lp = [a_i, a_i];
             self.initialised = true;
         } else {
-            let k = self.gains.acc;
             for j in 0..3 {
                 self.acc_lp[0][j] += k * (a_i[j] - self.acc_lp[0][j]);
                 self.acc_lp[1][j] += k * (self.acc_lp[0][j] - self.acc_lp[1][j]);
@@ -568,7 +608,7 @@ impl QuaternionFilter {
     }
 
     /// Low-pass the rows x and y of the rotation board → E' (the bias measurement model).
-    fn model_step(&mut self, q: Quat) {
+    fn model_step(&mut self, q: Quat, k: f32) {
         let (w, x, y, z) = (q[0], q[1], q[2], q[3]);
         let rows = [
             [
@@ -590,7 +630,6 @@ impl QuaternionFilter {
             self.cb_lp = [cb, cb];
             return;
         }
-        let k = self.gains.acc;
         for i in 0..2 {
             for j in 0..3 {
                 self.c_lp[0][i][j] += k * (rows[i][j] - self.c_lp[0][i][j]);
@@ -621,7 +660,14 @@ impl QuaternionFilter {
         }
         let thg = c.rest_th_gyro_dps * DEG;
         let bmax = c.bias_max_dps * DEG;
-        if dg < thg * thg && da < c.rest_th_acc * c.rest_th_acc && glp < bmax * bmax {
+        let still = dg < thg * thg && da < c.rest_th_acc * c.rest_th_acc && glp < bmax * bmax;
+        if still && self.rest_time == 0.0 {
+            self.rest_field_anchor = self.rest_field_lp;
+        }
+        let (f, a) = (self.rest_field_lp, self.rest_field_anchor);
+        let field_still = !self.rest_field_valid
+            || dot(f, a) >= self.gains.rest_field_cos * libm::sqrtf(dot(f, f) * dot(a, a));
+        if still && field_still {
             self.rest_time += dt;
             self.rest = self.rest_time >= c.rest_min_time;
         } else {
@@ -630,8 +676,22 @@ impl QuaternionFilter {
         }
     }
 
+    /// Low-pass the field direction (unit, board axes) for the rest detector.
+    fn rest_field_step(&mut self, dir: Vec3, k: f32) {
+        if !self.rest_field_valid {
+            self.rest_field_valid = true;
+            self.rest_field_lp = dir;
+            self.rest_field_anchor = dir;
+            return;
+        }
+        for j in 0..3 {
+            self.rest_field_lp[j] += k * (dir[j] - self.rest_field_lp[j]);
+        }
+    }
+
     /// Collect this sample's bias measurement; apply the period's when it is complete.
-    fn bias_collect(&mut self, correction: Option<[f32; 2]>, gyro: Vec3, dt: f32) {
+    /// `correction`: the inclination correction (rad, E' x and y) and the time it covers, s.
+    fn bias_collect(&mut self, correction: Option<([f32; 2], f32)>, gyro: Vec3, dt: f32) {
         let acc = &mut self.acc_bias;
         acc.time += dt;
         if self.rest && self.config.rest_bias {
@@ -639,7 +699,7 @@ impl QuaternionFilter {
                 acc.gyro[j] += self.rest_gyro_lp[j];
             }
             acc.rest_n += 1;
-        } else if let (Some(r), true) = (
+        } else if let (Some((r, span)), true) = (
             correction,
             // The low-pass filters' start-up transient is no drift measurement either.
             self.config.motion_bias && self.run_time > self.config.tau_acc,
@@ -654,8 +714,8 @@ impl QuaternionFilter {
             // A residual bias e = b − b̂ turns I at −R e, which the low-pass filter delays: the
             // correction rate is −LP(R b) + LP(R b̂). So z = −rate + LP(R b̂) measures LP(R)·b,
             // consistent however b̂ changed within the filter's memory.
-            acc.z[0] += self.cb_lp[1][0] - r[0] / dt;
-            acc.z[1] += self.cb_lp[1][1] - r[1] / dt;
+            acc.z[0] += self.cb_lp[1][0] - r[0] / span;
+            acc.z[1] += self.cb_lp[1][1] - r[1] / span;
             acc.rate += libm::sqrtf(dot(gyro, gyro));
             acc.motion_n += 1;
         }
@@ -924,23 +984,57 @@ impl OrientationEstimator for QuaternionFilter {
         self.run_time = (self.run_time + dt).min(1.0e6);
         self.gyro_step(sample.gyro, dt);
         let accel_usable = dot(sample.accel, sample.accel) <= ACCEL_LIMIT * ACCEL_LIMIT;
-        let corr = if accel_usable {
+        self.compass_dt += dt;
+        let mag_usable = sample.mag.filter(|m| dot(*m, *m) <= MAG_LIMIT * MAG_LIMIT);
+        if let Some(m) = mag_usable {
+            let n2 = dot(m, m);
+            if n2 > 1e-12 {
+                let inv = 1.0 / libm::sqrtf(n2);
+                self.rest_field_step([m[0] * inv, m[1] * inv, m[2] * inv], self.gains.rest);
+            }
+        } else if let Some(c) = sample.compass {
+            let qc = board_orientation(from_words(c.words), c.frame);
+            let north = qrot(conj([qc.w, qc.i, qc.j, qc.k]), [0.0, 1.0, 0.0]);
+            let span = self.compass_dt;
+            self.rest_field_step(north, span / (self.config.rest_tau + span));
+        }
+        if accel_usable {
             self.rest_step(sample.gyro, sample.accel, dt);
-            self.accel_step(sample.accel)
         } else {
             self.rest_time = 0.0;
             self.rest = false;
+        }
+        self.compass_seen |= sample.compass.is_some() && sample.mag.is_none();
+        // The inclination reference of this sample, the low-pass gain and the time it covers.
+        let reference = if self.config.compass_inclination && self.compass_seen {
+            self.compass_tilt_dt += dt;
+            match sample.compass {
+                Some(c) if sample.mag.is_none() => {
+                    let span = self.compass_tilt_dt;
+                    self.compass_tilt_dt = 0.0;
+                    let qc = board_orientation(from_words(c.words), c.frame);
+                    let up = qrot(conj([qc.w, qc.i, qc.j, qc.k]), [0.0, 0.0, 9.81]);
+                    let k = 1.0 - libm::expf(-span / (0.5 * self.config.tau_acc_compass));
+                    Some((up, k, span))
+                }
+                _ => None,
+            }
+        } else if accel_usable {
+            Some((sample.accel, self.gains.acc, dt))
+        } else {
             None
         };
+        let corr = reference.and_then(|(a, k, span)| self.accel_step(a, k).map(|r| (r, span)));
         // Board → E', shared by the bias model and the heading steps.
         let q6 = qmul(self.q_inc, self.q_gyr);
-        if self.config.motion_bias {
-            self.model_step(q6);
+        if let (true, Some((_, k, _))) = (self.config.motion_bias, reference) {
+            // The bias model's low-pass runs with the inclination filter it describes.
+            self.model_step(q6, k);
         }
         self.bias_collect(corr, sample.gyro, dt);
-        self.compass_dt += dt;
-        if let Some(m) = sample.mag {
-            if dot(m, m) <= MAG_LIMIT * MAG_LIMIT {
+        if sample.mag.is_some() {
+            // An absurd field (beyond MAG_LIMIT) is skipped, not replaced by the compass.
+            if let Some(m) = mag_usable {
                 self.mag_step(q6, m, sample.gyro, dt);
             }
         } else if let Some(c) = sample.compass {
