@@ -665,8 +665,11 @@ impl QuaternionFilter {
             self.rest_field_anchor = self.rest_field_lp;
         }
         let (f, a) = (self.rest_field_lp, self.rest_field_anchor);
-        let field_still = !self.rest_field_valid
-            || dot(f, a) >= self.gains.rest_field_cos * libm::sqrtf(dot(f, f) * dot(a, a));
+        // cos ∠(f, a) ≥ cos th, squared to avoid the root (th < 90°, so the dot must be > 0).
+        let fa = dot(f, a);
+        let cth = self.gains.rest_field_cos;
+        let field_still =
+            !self.rest_field_valid || (fa > 0.0 && fa * fa >= cth * cth * dot(f, f) * dot(a, a));
         if still && field_still {
             self.rest_time += dt;
             self.rest = self.rest_time >= c.rest_min_time;
