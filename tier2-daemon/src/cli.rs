@@ -206,7 +206,7 @@ pub struct RunArgs {
 /// `tier2 replay`.
 #[derive(Debug, Clone, PartialEq, Args)]
 pub struct ReplayArgs {
-    /// A raw capture (bridge bytes) or an MCAP recording made by tier2.
+    /// A raw capture (bridge bytes) or an MCAP recording made by tier2; `-` reads stdin.
     pub input: PathBuf,
     /// Suit configuration.
     #[arg(long)]

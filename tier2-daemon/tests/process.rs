@@ -113,3 +113,45 @@ fn bad_arguments_and_config_exit_nonzero_with_the_reason() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("unknown motion \"moonwalk\""));
 }
+
+#[test]
+fn replay_and_decode_read_a_capture_on_stdin() {
+    use std::io::Write;
+    let reads = tests::garment_reads("still", 8, 2.0).unwrap();
+    let capture: Vec<u8> = reads.iter().flat_map(|c| c.bytes.iter().copied()).collect();
+    let mut decoder = protocol::Decoder::new();
+    let frames = decoder.feed(&capture).filter(|r| r.is_ok()).count();
+    let out = tmp("stdin.mcap");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_tier2"))
+        .args(["replay", "-", "--out"])
+        .arg(&out)
+        .stdin(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child.stdin.take().unwrap().write_all(&capture).unwrap();
+    let o = child.wait_with_output().unwrap();
+    assert!(o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains(&format!("replayed {frames} packets")), "{err}");
+
+    let mut child = Command::new(env!("CARGO_BIN_EXE_tier2"))
+        .args(["decode", "-"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child.stdin.take().unwrap().write_all(&capture).unwrap();
+    let o = child.wait_with_output().unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(
+        text.lines()
+            .filter(|l| l.starts_with("sensor ") && l.contains(" seq "))
+            .count(),
+        frames
+    );
+    assert!(
+        text.contains(&format!("{frames} accepted, 0 rejected")),
+        "{text}"
+    );
+}

@@ -4,7 +4,7 @@
 use anyhow::{bail, Context, Result};
 
 use crate::cli::ReplayArgs;
-use crate::commands::run::is_mcap;
+use crate::commands::run::MCAP_MAGIC;
 use crate::config::{FilterChoice, SuitConfig};
 use crate::messages::unbase64;
 use crate::pipeline::{Pipeline, PipelineCounters};
@@ -91,9 +91,18 @@ pub fn replay(args: &ReplayArgs) -> Result<ReplaySummary> {
             )
         })?;
     }
-    let bytes = std::fs::read(&args.input)
-        .with_context(|| format!("cannot read {}", args.input.display()))?;
-    let chunks = if is_mcap(&args.input)? {
+    // `-`: a raw capture (or a recording) on stdin.
+    let stdin = args.input.as_os_str() == "-";
+    let bytes = if stdin {
+        let mut b = Vec::new();
+        std::io::Read::read_to_end(&mut std::io::stdin().lock(), &mut b)
+            .context("cannot read stdin")?;
+        b
+    } else {
+        std::fs::read(&args.input)
+            .with_context(|| format!("cannot read {}", args.input.display()))?
+    };
+    let chunks = if bytes.starts_with(MCAP_MAGIC) {
         mcap_raw_chunks(&bytes).with_context(|| format!("in {}", args.input.display()))?
     } else {
         raw_capture_chunks(&bytes)
