@@ -10,6 +10,7 @@ use std::time::Duration;
 
 use tier2_daemon::cli::RunArgs;
 use tier2_daemon::commands::simulate::{simulate, LineNoise, SimOptions, SimSummary};
+use tier2_daemon::config::FilterChoice;
 use tier2_daemon::record::Recorder;
 
 /// Per topic: (schema name, schema encoding, message encoding, count).
@@ -81,6 +82,15 @@ fn run_sim(motion: &str, seconds: f64, noise: Option<LineNoise>, out: &Path) -> 
     .unwrap()
 }
 
+fn run_thesis(motion: &str, seconds: f64, out: &Path) -> SimSummary {
+    let options = SimOptions {
+        filter: FilterChoice::by_name("thesis"),
+        ..SimOptions::default()
+    };
+    let recorder = Recorder::create(out).unwrap();
+    simulate(motion, 1, seconds, options, Some(recorder)).unwrap()
+}
+
 #[test]
 fn sixty_seconds_of_natural_motion_into_a_complete_recording() {
     let out = tmp("natural.mcap");
@@ -142,9 +152,27 @@ fn sixty_seconds_of_natural_motion_into_a_complete_recording() {
     let v: serde_json::Value = serde_json::from_slice(&tf.1).unwrap();
     assert_eq!(v["transforms"].as_array().unwrap().len(), 9);
 
-    // Accuracy, against the thesis' figures: the torso and the proximal segments within the
-    // 10° of its static tests (sec. 5.1); the distal ones, whose compass readings walking
-    // corrupts with linear acceleration, within 25° RMS (reported, not hidden: README).
+    // Accuracy of the default (quaternion) filter: every segment well inside the 10° of the
+    // thesis' static tests (sec. 5.1), walking and squatting included.
+    assert_eq!(s.filter, "quaternion");
+    for seg in &s.segments {
+        assert!(
+            seg.rms_deg.is_finite() && seg.rms_deg < 8.0,
+            "{}: {:.2}° RMS",
+            seg.segment,
+            seg.rms_deg
+        );
+        assert!(seg.samples > 3500);
+    }
+}
+
+#[test]
+fn the_thesis_filter_on_natural_motion_within_its_figures() {
+    let s = run_thesis("natural", 60.0, &tmp("natural-thesis.mcap"));
+    assert_eq!(s.filter, "thesis");
+    // The torso and the proximal segments within the 10° of the thesis' static tests
+    // (sec. 5.1); the distal ones, whose compass readings walking corrupts with linear
+    // acceleration, within 25° RMS (reported, not hidden: tier2-daemon/README.md).
     for seg in &s.segments {
         let bound = match seg.segment {
             "left_forearm" | "right_forearm" | "left_shin" | "right_shin" => 25.0,
@@ -156,7 +184,6 @@ fn sixty_seconds_of_natural_motion_into_a_complete_recording() {
             seg.segment,
             seg.rms_deg
         );
-        assert!(seg.samples > 3500);
     }
 }
 
@@ -164,7 +191,7 @@ fn sixty_seconds_of_natural_motion_into_a_complete_recording() {
 fn yardstick_pitch_test_within_the_thesis_dynamic_figure() {
     // Thesis sec. 5.2.2: "accurate within 20°" over a 15 s pitch test at 60 Hz.
     let out = tmp("yardstick.mcap");
-    let s = run_sim("yardstick", 15.0, None, &out);
+    let s = run_thesis("yardstick", 15.0, &out);
     let seg = &s.segments[0];
     println!(
         "yardstick: {:.2}° RMS, {:.2}° worst",

@@ -130,8 +130,8 @@ pub struct FuseArgs {
     /// Sample rate of the log, Hz.
     #[arg(long)]
     pub rate: f64,
-    /// Orientation filter.
-    #[arg(long, default_value = "thesis")]
+    /// Orientation filter (`quaternion` or `thesis`).
+    #[arg(long, default_value = crate::config::DEFAULT_FILTER)]
     pub filter: String,
     /// Rate of the emulated compass for filters that need compass words, Hz.
     #[arg(long, default_value_t = 10.0)]

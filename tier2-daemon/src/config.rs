@@ -148,20 +148,25 @@ struct RawMounting {
 #[serde(default, deny_unknown_fields)]
 struct RawFilter {
     name: String,
-    mapping: String,
-    kalman: bool,
-    kalman_q: f64,
-    kalman_r: f64,
+    // The thesis filter's options; refused with any other filter.
+    mapping: Option<String>,
+    kalman: Option<bool>,
+    kalman_q: Option<f64>,
+    kalman_r: Option<f64>,
 }
+
+/// The filter a configuration without `[filter] name` runs: the quaternion filter, far more
+/// accurate than the thesis' on real data (fusion/README.md: BROAD 1.65° against 46.75°).
+pub const DEFAULT_FILTER: &str = "quaternion";
 
 impl Default for RawFilter {
     fn default() -> Self {
         RawFilter {
-            name: "thesis".into(),
-            mapping: "thesis".into(),
-            kalman: true,
-            kalman_q: f64::from(KalmanConfig::DEFAULT.q),
-            kalman_r: f64::from(KalmanConfig::DEFAULT.r),
+            name: DEFAULT_FILTER.into(),
+            mapping: None,
+            kalman: None,
+            kalman_q: None,
+            kalman_r: None,
         }
     }
 }
@@ -297,7 +302,7 @@ impl Default for SuitConfig {
                 })
                 .collect(),
             body: BodyDimensions::default(),
-            filter: FilterChoice::Thesis(ThesisConfig::default()),
+            filter: FilterChoice::Quaternion(QuaternionConfig::default()),
             calibration: CalibrationSet::default(),
             recording: RecordingOptions {
                 out: PathBuf::from("suit.mcap"),
@@ -442,9 +447,27 @@ impl SuitConfig {
         }
 
         let f = &raw.filter;
+        if f.name != "thesis" {
+            for (key, set) in [
+                ("mapping", f.mapping.is_some()),
+                ("kalman", f.kalman.is_some()),
+                ("kalman_q", f.kalman_q.is_some()),
+                ("kalman_r", f.kalman_r.is_some()),
+            ] {
+                if set {
+                    return Err(bad(
+                        format!("filter.{key}"),
+                        format!(
+                            "applies to the thesis filter only, and filter.name is {:?}",
+                            f.name
+                        ),
+                    ));
+                }
+            }
+        }
         let filter = match f.name.as_str() {
             "thesis" => {
-                let mapping = match f.mapping.as_str() {
+                let mapping = match f.mapping.as_deref().unwrap_or("thesis") {
                     "thesis" => GyroMapping::Thesis,
                     "exact_zyx" => GyroMapping::ExactZyx,
                     other => {
@@ -455,22 +478,23 @@ impl SuitConfig {
                     }
                 };
                 let kalman = KalmanConfig {
-                    q: f.kalman_q as f32,
-                    r: f.kalman_r as f32,
+                    q: f.kalman_q.map_or(KalmanConfig::DEFAULT.q, |q| q as f32),
+                    r: f.kalman_r.map_or(KalmanConfig::DEFAULT.r, |r| r as f32),
                     p0: KalmanConfig::DEFAULT.p0,
                 };
-                if f.kalman && !kalman.is_valid() {
+                let use_kalman = f.kalman.unwrap_or(true);
+                if use_kalman && !kalman.is_valid() {
                     return Err(bad(
                         "filter.kalman_q".into(),
                         format!(
                             "Q = {}, R = {}: need finite Q >= 0 and R > 0",
-                            f.kalman_q, f.kalman_r
+                            kalman.q, kalman.r
                         ),
                     ));
                 }
                 FilterChoice::Thesis(ThesisConfig {
                     mapping,
-                    kalman: f.kalman.then_some(kalman),
+                    kalman: use_kalman.then_some(kalman),
                 })
             }
             "quaternion" => FilterChoice::Quaternion(QuaternionConfig::default()),

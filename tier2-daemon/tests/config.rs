@@ -63,8 +63,17 @@ fn bad_values_name_the_key_and_the_reason() {
         ("[body]\nthigh = -0.4\n", "body.thigh", "not a length"),
         ("[garment]\nsample_rate_hz = 0.0\n", "garment.sample_rate_hz", "not a rate"),
         ("[filter]\nname = \"magic\"\n", "filter.name", "unknown filter"),
-        ("[filter]\nmapping = \"xyz\"\n", "filter.mapping", "unknown mapping"),
-        ("[filter]\nkalman_r = 0.0\n", "filter.kalman_q", "R > 0"),
+        (
+            "[filter]\nname = \"thesis\"\nmapping = \"xyz\"\n",
+            "filter.mapping",
+            "unknown mapping",
+        ),
+        (
+            "[filter]\nname = \"thesis\"\nkalman_r = 0.0\n",
+            "filter.kalman_q",
+            "R > 0",
+        ),
+        ("[filter]\nmapping = \"thesis\"\n", "filter.mapping", "thesis filter only"),
     ];
     for (text, key, reason) in cases {
         let e = parse(text).unwrap_err();
@@ -99,7 +108,7 @@ fn settings_are_taken() {
     let c = parse(
         "[garment]\nsample_rate_hz = 30\n\
          [[sensor]]\nid = 4\nsegment = \"right_forearm\"\nmounting = { yaw_deg = 180.0 }\n\
-         [filter]\nmapping = \"exact_zyx\"\nkalman = false\n\
+         [filter]\nname = \"thesis\"\nmapping = \"exact_zyx\"\nkalman = false\n\
          [[calibration.sensor]]\nid = 4\naccel = { sensitivity_mg = [3.8, 3.9, 4.0], offset_mg = [1.0, 2.0, 3.0] }\n",
     )
     .unwrap();
