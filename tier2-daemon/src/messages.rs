@@ -34,12 +34,23 @@ pub struct Vec3 {
     pub z: f32,
 }
 
+/// Round to five decimals (10 µm, or 10⁻⁵ of a unit vector ≈ 0.0006°): far below the
+/// estimates' accuracy, and the short numbers halve the JSON the recorder formats and
+/// compresses.
+fn five_decimals(x: f32) -> f32 {
+    if x.abs() < 1e6 {
+        (x * 1e5).round() / 1e5
+    } else {
+        x
+    }
+}
+
 impl From<[f32; 3]> for Vec3 {
     fn from(v: [f32; 3]) -> Vec3 {
         Vec3 {
-            x: v[0],
-            y: v[1],
-            z: v[2],
+            x: five_decimals(v[0]),
+            y: five_decimals(v[1]),
+            z: five_decimals(v[2]),
         }
     }
 }
@@ -60,10 +71,10 @@ pub struct Quat {
 impl From<nalgebra::UnitQuaternion<f32>> for Quat {
     fn from(q: nalgebra::UnitQuaternion<f32>) -> Quat {
         Quat {
-            x: q.i,
-            y: q.j,
-            z: q.k,
-            w: q.w,
+            x: five_decimals(q.i),
+            y: five_decimals(q.j),
+            z: five_decimals(q.k),
+            w: five_decimals(q.w),
         }
     }
 }
