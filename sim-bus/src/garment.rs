@@ -323,11 +323,20 @@ impl core::fmt::Debug for GyroPairAdc<'_> {
     }
 }
 
+/// The gyro outputs follow the truth on this grid, ns. The LPR530AL's outputs are band-limited
+/// (≤ 140 Hz, SENSORS.md), so they move by well under 1 % of a cycle in 250 µs, while a node's
+/// ten back-to-back conversions (12 µs apart) would otherwise each re-evaluate the whole
+/// kinematic chain: on the QEMU board, in soft-float f64, that alone kept the paced garment
+/// from real time.
+pub const GYRO_TRUTH_GRID_NS: u64 = 250_000;
+
 impl GyroAdc for GyroPairAdc<'_> {
     type Error = SimAdcError;
     fn read(&mut self, channel: GyroChannel) -> Result<u16, SimAdcError> {
         let now = self.board.clock.now_ns();
-        let inputs = self.board.inputs_at(self.truth, now);
+        let inputs = self
+            .board
+            .inputs_at(self.truth, now - now % GYRO_TRUTH_GRID_NS);
         let conversion = self.board.gyros.borrow().adc.conversion_ns;
         let r = self.board.gyros.borrow_mut().convert(now, channel, &inputs);
         self.board.clock.advance_ns(conversion);
