@@ -357,3 +357,73 @@ fn rotation_splits_a_recording_into_complete_files() {
     let whole: BTreeMap<String, u64> = whole.into_iter().map(|(t, c)| (t, c.3)).collect();
     assert_eq!(total, whole, "rotation loses and duplicates nothing");
 }
+
+#[test]
+fn two_bridges_at_once() {
+    // Split the garment's stream by frame: sensors 0–4 behind one bridge, 5–8 behind another.
+    let reads = tests::garment_reads("natural", 6, 3.0).unwrap();
+    let mut halves: [Vec<tier2_daemon::source::Chunk>; 2] = [Vec::new(), Vec::new()];
+    let mut counts = [0u64; 2];
+    for c in &reads {
+        let mut parts = [Vec::new(), Vec::new()];
+        let mut start = 0;
+        for (i, &b) in c.bytes.iter().enumerate() {
+            if b == 0 {
+                let frame = &c.bytes[start..=i];
+                start = i + 1;
+                // The id is the low nibble of the first unstuffed byte (SPEC.md).
+                let Ok(p) = protocol::decode_frame(frame) else {
+                    continue;
+                };
+                let side = usize::from(p.header().sensor.get() >= 5);
+                parts[side].extend_from_slice(frame);
+                counts[side] += 1;
+            }
+        }
+        for (side, bytes) in parts.into_iter().enumerate() {
+            if !bytes.is_empty() {
+                halves[side].push(tier2_daemon::source::Chunk { bytes, ..c.clone() });
+            }
+        }
+    }
+    let mut a = tests::pty::Pty::open().unwrap();
+    let mut b = tests::pty::Pty::open().unwrap();
+    let out = tmp("two.mcap");
+    let args = RunArgs {
+        ports: vec![a.path.clone(), b.path.clone()],
+        baud: 115_200,
+        config: None,
+        out: Some(out.clone()),
+        duration: Some(6.0),
+        rotate_mib: None,
+        rotate_minutes: None,
+        live: None,
+        live_allow_remote: false,
+    };
+    let daemon = std::thread::spawn(move || {
+        tier2_daemon::commands::run::run(&args, Arc::new(AtomicBool::new(false))).unwrap()
+    });
+    std::thread::sleep(Duration::from_millis(300));
+    let [ha, hb] = halves;
+    // The writer hands its pty back: closing a master discards what the daemon has not read.
+    let writer = std::thread::spawn(move || {
+        b.play(&hb).unwrap();
+        b
+    });
+    a.play(&ha).unwrap();
+    let _b = writer.join().unwrap();
+    let s = daemon.join().unwrap();
+    assert_eq!(s.opens, vec![1, 1]);
+    assert_eq!(
+        s.counters.packets,
+        counts[0] + counts[1],
+        "both bridges' packets"
+    );
+    let (channels, _) = read_channels(&out, false);
+    for id in 0..9 {
+        assert!(
+            channels.contains_key(&format!("/sensor/{id}/orientation")),
+            "sensor {id}"
+        );
+    }
+}
