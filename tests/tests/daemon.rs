@@ -353,6 +353,14 @@ fn rotation_splits_a_recording_into_complete_files() {
     }
     // 12.7 s of recorded time in files of at most 5 s (closed at chunk boundaries).
     assert_eq!(files, 3);
+    // A second run continues the series rather than overwriting it.
+    let recorder = Recorder::with_rotation(&base, rotation).unwrap();
+    assert_eq!(
+        recorder.path(),
+        base.with_file_name("rotated-0004.mcap"),
+        "a restart must not overwrite earlier files"
+    );
+    drop(recorder.finish().unwrap());
     let (whole, _) = read_channels(&plain, false);
     let whole: BTreeMap<String, u64> = whole.into_iter().map(|(t, c)| (t, c.3)).collect();
     assert_eq!(total, whole, "rotation loses and duplicates nothing");

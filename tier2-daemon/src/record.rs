@@ -149,6 +149,19 @@ pub struct Recorder {
     scratch: Vec<u8>,
 }
 
+/// The first numbered file after `after` that does not exist yet: a restarted daemon continues
+/// the series instead of overwriting yesterday's recordings.
+fn next_free(base: &Path, after: usize) -> (usize, PathBuf) {
+    let mut n = after + 1;
+    loop {
+        let p = numbered(base, n);
+        if !p.exists() {
+            return (n, p);
+        }
+        n += 1;
+    }
+}
+
 fn numbered(base: &Path, n: usize) -> PathBuf {
     let stem = base
         .file_stem()
@@ -186,7 +199,7 @@ impl Recorder {
         let first = if rotation.is_off() {
             path.to_path_buf()
         } else {
-            numbered(path, 1)
+            next_free(path, 0).1
         };
         let writer = open_writer(&first)?;
         Ok(Recorder {
@@ -245,7 +258,12 @@ impl Recorder {
 
     /// Finish the current file and continue in the next numbered one, with every channel.
     fn rotate(&mut self) -> Result<()> {
-        let next = numbered(&self.base, self.files.len() + 1);
+        let last = self
+            .files
+            .last()
+            .and_then(|p| p.file_stem()?.to_str()?.rsplit('-').next()?.parse().ok())
+            .unwrap_or(0);
+        let (_, next) = next_free(&self.base, last);
         let mut writer = open_writer(&next)?;
         let mut schema_ids = BTreeMap::new();
         for c in &mut self.channels {
