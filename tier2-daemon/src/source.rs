@@ -1,11 +1,11 @@
-//! Where bridge bytes come from: serial ports, capture files, stdin, the simulated garment.
+//! Where live bridge bytes come from: serial ports. (Capture files and stdin are read whole by
+//! `replay` and `decode`; the simulated garment feeds the pipeline directly.)
 //!
 //! Every live source gets its own reader thread that hands chunks to the pipeline through a
 //! bounded queue and never waits on it: when the queue is full the chunk is dropped and counted
 //! (the pipeline reports it), so a slow sink can never stall a serial port into overrunning.
 //! A serial port that fails is reopened every second until it returns.
 
-use std::io::Read;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender, TrySendError};
@@ -74,11 +74,9 @@ impl Reader {
     }
 }
 
-/// Sends chunks without blocking (live sources) or with blocking (files, which must not lose
-/// anything and have no deadline).
+/// Sends chunks to the pipeline without ever waiting on it.
 struct Outlet {
     tx: SyncSender<SourceEvent>,
-    lossy: bool,
     counters: Arc<SourceCounters>,
     epoch: Instant,
     source: usize,
@@ -94,9 +92,6 @@ impl Outlet {
             t_host_ns: self.epoch.elapsed().as_nanos() as u64,
             bytes: bytes.to_vec(),
         });
-        if !self.lossy {
-            return self.tx.send(chunk).is_ok();
-        }
         match self.tx.try_send(chunk) {
             Ok(()) => true,
             Err(TrySendError::Full(_)) => {
@@ -120,55 +115,6 @@ pub fn queue() -> (SyncSender<SourceEvent>, Receiver<SourceEvent>) {
     std::sync::mpsc::sync_channel(QUEUE_DEPTH)
 }
 
-/// Start a reader over any `Read` (a capture file, stdin): reads to the end, loses nothing.
-pub fn spawn_stream<R: Read + Send + 'static>(
-    name: String,
-    mut input: R,
-    source: usize,
-    tx: SyncSender<SourceEvent>,
-    epoch: Instant,
-    shutdown: Arc<AtomicBool>,
-) -> Reader {
-    let counters = Arc::new(SourceCounters::default());
-    let outlet = Outlet {
-        tx,
-        lossy: false,
-        counters: counters.clone(),
-        epoch,
-        source,
-    };
-    let thread_name = name.clone();
-    let handle = std::thread::Builder::new()
-        .name(format!("read {name}"))
-        .spawn(move || {
-            outlet.counters.opens.fetch_add(1, Ordering::Relaxed);
-            let mut buf = vec![0u8; 64 * 1024];
-            while !shutdown.load(Ordering::Relaxed) {
-                match input.read(&mut buf) {
-                    Ok(0) => break,
-                    Ok(n) => {
-                        if !outlet.send(&buf[..n]) {
-                            break;
-                        }
-                    }
-                    Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
-                    Err(e) => {
-                        warn!(source = %thread_name, error = %e, "read failed; source ends");
-                        outlet.counters.failures.fetch_add(1, Ordering::Relaxed);
-                        break;
-                    }
-                }
-            }
-            outlet.ended();
-        })
-        .ok();
-    Reader {
-        name,
-        counters,
-        handle,
-    }
-}
-
 /// How often a lost serial port is retried.
 pub const REOPEN_INTERVAL: Duration = Duration::from_secs(1);
 
@@ -185,7 +131,6 @@ pub fn spawn_serial(
     let counters = Arc::new(SourceCounters::default());
     let outlet = Outlet {
         tx,
-        lossy: true,
         counters: counters.clone(),
         epoch,
         source,
