@@ -71,6 +71,10 @@ pub struct Tracker {
 /// a long outage, or a sender clock off by more than the link can explain).
 const REANCHOR_NS: u64 = 1_000_000_000;
 
+/// How fast the delay floor may rise, as a fraction of elapsed tick time (200 ppm: above any
+/// crystal's error, far below a change in queueing).
+const ANCHOR_RISE: f64 = 200e-6;
+
 impl Tracker {
     /// A tracker for `placement`, assuming `sample_rate_hz` until the sensor announces its own.
     pub fn new(
@@ -179,16 +183,24 @@ impl Tracker {
         })
     }
 
-    /// The tick clock mapped onto arrival times: anchored at the first packet, re-anchored when
-    /// the two disagree by more than [`REANCHOR_NS`].
+    /// The tick clock mapped onto arrival times. A packet arrives some time after its sample
+    /// (its I²C write, the bridge's queue, the UART); the anchor follows the *least* delay seen
+    /// — the floor of arrival − tick time — so queueing behind other sensors' frames does not
+    /// make samples look late. The floor may rise by [`ANCHOR_RISE`] of elapsed tick time (a
+    /// sensor oscillator slower than the host's, crystals are ±30 ppm), and the clock is
+    /// re-anchored outright when the two disagree by more than [`REANCHOR_NS`].
     fn sample_time(&mut self, arrival_ns: u64) -> u64 {
         let offset = |ticks: u64| (ticks as f64 * self.period_s * 1e9) as u64;
+        let candidate = arrival_ns.saturating_sub(offset(self.ticks));
         if self.health.packets == 1 {
-            self.t0_ns = arrival_ns.saturating_sub(offset(self.ticks));
+            self.t0_ns = candidate;
+        } else {
+            let rise = (self.period_s * 1e9 * ANCHOR_RISE) as u64;
+            self.t0_ns = candidate.min(self.t0_ns + rise.max(1));
         }
         let t = self.t0_ns + offset(self.ticks);
         if t.abs_diff(arrival_ns) > REANCHOR_NS {
-            self.t0_ns = arrival_ns.saturating_sub(offset(self.ticks));
+            self.t0_ns = candidate;
             return arrival_ns;
         }
         t
