@@ -62,40 +62,41 @@ fn stream(frames: usize) -> Vec<u8> {
     bytes
 }
 
+/// Decode the whole stream in 4 KiB chunks, as a serial reader would hand it over.
+fn decode_all(d: &mut Decoder, bytes: &[u8]) -> usize {
+    let mut n = 0usize;
+    for chunk in bytes.chunks(4096) {
+        n += d.feed(chunk).filter(|r| r.is_ok()).count();
+    }
+    n
+}
+
 fn decoder(c: &mut Criterion) {
     const FRAMES: usize = 1_000_000;
     let bytes = stream(FRAMES);
+    assert_eq!(decode_all(&mut Decoder::new(), &bytes), FRAMES);
     let mut group = c.benchmark_group("decoder");
     group.sample_size(20);
-    group.throughput(Throughput::Bytes(bytes.len() as u64));
-    group.bench_function("1M frames, 4 KiB chunks (bytes)", |b| {
-        b.iter_batched_ref(
-            Decoder::new,
-            |d| {
-                let mut n = 0usize;
-                for chunk in bytes.chunks(4096) {
-                    n += d.feed(chunk).filter(|r| r.is_ok()).count();
-                }
-                assert_eq!(n, FRAMES);
-                n
-            },
-            BatchSize::LargeInput,
-        )
-    });
-    group.throughput(Throughput::Elements(FRAMES as u64));
-    group.bench_function("1M frames, 4 KiB chunks (frames)", |b| {
-        b.iter_batched_ref(
-            Decoder::new,
-            |d| {
-                let mut n = 0usize;
-                for chunk in bytes.chunks(4096) {
-                    n += d.feed(chunk).filter(|r| r.is_ok()).count();
-                }
-                n
-            },
-            BatchSize::LargeInput,
-        )
-    });
+    // The same run reported twice: as MB/s and as frames/s.
+    for (name, throughput) in [
+        (
+            "1M frames, 4 KiB chunks (bytes)",
+            Throughput::Bytes(bytes.len() as u64),
+        ),
+        (
+            "1M frames, 4 KiB chunks (frames)",
+            Throughput::Elements(FRAMES as u64),
+        ),
+    ] {
+        group.throughput(throughput);
+        group.bench_function(name, |b| {
+            b.iter_batched_ref(
+                Decoder::new,
+                |d| decode_all(d, &bytes),
+                BatchSize::LargeInput,
+            )
+        });
+    }
     group.finish();
 }
 
