@@ -41,7 +41,8 @@
 //! - Gyro bias `b` (board axes): a three-state Kalman filter. In motion its measurement is the
 //!   rate at which the accelerometer has to turn `q_inc`: a residual bias `e` turns I against the
 //!   earth at `−R e`, of which the two horizontal components are observed (`C` = the first two
-//!   rows of the rotation board → E'); at rest (gyro and accelerometer close to their low-pass
+//!   rows of the rotation board → E'); the heading corrections observe the vertical one the same
+//!   way ([`QuaternionConfig::heading_bias`]); at rest (gyro and accelerometer close to their low-pass
 //!   values for [`QuaternionConfig::rest_min_time`], Fusion's/VQF's rest detection idea) the
 //!   low-pass filtered gyro measures all three components directly. Updates are accumulated over
 //!   [`QuaternionConfig::bias_update_period`] and applied together, which keeps the per-sample
@@ -53,14 +54,17 @@
 //! Without a magnetometer and without compass words the filter runs in 6-axis mode: `q_δ`
 //! stays where it is and heading drifts only with the unobservable vertical bias.
 //!
-//! Compass words (the garment's HMC6343): a reading's orientation gives the north direction in
-//! board axes, which is used like a unit magnetic field; readings whose tilt disagrees with ours by
-//! more than [`QuaternionConfig::compass_max_tilt_deg`] were tilt-compensated with a corrupted
-//! (accelerated) gravity vector and are skipped. Norm and dip are not available from words. With
-//! [`QuaternionConfig::compass_inclination`] (default) the reading's up direction, not the
+//! Compass words (the garment's HMC6343): readings whose tilt disagrees with ours by more than
+//! [`QuaternionConfig::compass_max_tilt_deg`] were tilt-compensated with a corrupted
+//! (accelerated) gravity vector and are skipped. Norm and dip are not available from words.
+//! With [`QuaternionConfig::compass_inclination`] (default) the reading's up direction, not the
 //! accelerometer, is the inclination reference (same almost-inertial low-pass, time constant
-//! [`QuaternionConfig::tau_acc_compass`]): the compass' tilt is factory calibrated, the
-//! ADXL345's 0 g offsets are not.
+//! [`QuaternionConfig::tau_acc_compass`]; for an ADXL345 with datasheet values only, whose 0 g
+//! offsets are off by up to ≈ 2.3°), and the reading's north axis is the heading reference.
+//! Without it (a calibrated accelerometer: the daemon switches it off per sensor) the compass'
+//! tilt errors, which turn its heading by tilt error · tan(dip), are undone: its east axis is
+//! perpendicular to the field whatever tilt it assumed, so with our tilt and the site's dip
+//! ([`QuaternionConfig::compass_dip_deg`]) the true north follows from it.
 
 // Index loops over the 3-vectors and 3×3 matrices read like the maths they implement.
 #![allow(clippy::needless_range_loop)]
@@ -88,7 +92,7 @@ const MAG_LIMIT: f32 = 1.0e4;
 /// (fusion/README.md) and used for every sensor.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "std", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "std", serde(default))]
+#[cfg_attr(feature = "std", serde(default, deny_unknown_fields))]
 pub struct QuaternionConfig {
     /// Time constant of the accelerometer low-pass filter in the almost-inertial frame, s
     /// (each of the two first-order stages has half of it). Longer rejects more linear
@@ -96,10 +100,19 @@ pub struct QuaternionConfig {
     pub tau_acc: f32,
     /// Time constant of the heading correction from the magnetometer, s. Default 9 s.
     pub tau_mag: f32,
-    /// Time constant of the heading correction from compass words, s: the HMC6343's heading is
-    /// already tilt-compensated and filtered, and the garment's gyros (10-bit, ≈ 1 °/s per LSB)
-    /// drift faster than a raw-magnetometer IMU's. Default 0.5 s (tuned on `tier2 simulate`).
+    /// Time constant of the heading correction from compass words when the inclination comes
+    /// from the accelerometer, s: the north direction is then recovered from the compass' east
+    /// axis with our own tilt (see `compass_dip_deg`), and the vertical gyro bias is estimated
+    /// from the corrections, so a long time constant averages the compass' noise and its
+    /// heading errors under acceleration. Default 5 s (chosen on `tier2 simulate --calibrated`
+    /// seeds 1 and 2, checked on seed 3).
     pub tau_compass: f32,
+    /// Time constant of the heading correction from compass words when the inclination comes
+    /// from the compass' own tilt (`compass_inclination`), s: heading and tilt are then one
+    /// self-consistent reading, our tilt is only its lagged copy, and a short time constant
+    /// keeps the heading lag behind datasheet-calibrated gyros (biases of a few °/s) small.
+    /// Default 0.5 s (tuned on `tier2 simulate`).
+    pub tau_compass_own_tilt: f32,
     /// With compass words and no magnetometer (the garment): take the inclination from the
     /// HMC6343's pitch and roll, low-pass filtered in the almost-inertial frame like the
     /// accelerometer, instead of from the accelerometer. The compass' tilt is factory
@@ -126,6 +139,13 @@ pub struct QuaternionConfig {
     /// fast turns excite gyro scale-factor and misalignment errors that look like bias.
     /// Default 30.
     pub bias_motion_rate_ref_dps: f32,
+    /// Estimate the vertical bias component from the heading corrections while moving.
+    /// Default true.
+    pub heading_bias: bool,
+    /// Standard deviation of that measurement (the mean heading correction rate over one
+    /// update period, at rest-like rates; scaled with the turn rate like the inclination's),
+    /// °/s. Default 1.
+    pub bias_sigma_heading_dps: f32,
     /// Standard deviation of the at-rest bias measurement (the mean low-passed rate over one
     /// update period), °/s. Default 0.1.
     pub bias_sigma_rest_dps: f32,
@@ -173,6 +193,17 @@ pub struct QuaternionConfig {
     /// Must exceed the accelerometer's calibration error (the ADXL345's 0 g offsets are
     /// 40 mg, ≈ 2.3°, 1σ per axis with datasheet calibration). Default 10.
     pub compass_max_tilt_deg: f32,
+    /// Inclination (dip) of the earth's field at the site, degrees below the horizon, for
+    /// compass words (the NOAA/BGS World Magnetic Model gives it for any place). The compass'
+    /// own tilt errors (acceleration taken for gravity, its accelerometer's bias, its mounting
+    /// tilt) turn its heading by about tilt error · tan(dip); with the dip known, the north
+    /// direction is recovered from the compass' east axis, which stays perpendicular to the
+    /// field whatever tilt the compass assumed, and those errors cancel. A dip off by ε leaves
+    /// tilt error · (tan(dip + ε) − tan(dip)). Default 65 (frames.md; the simulated field).
+    pub compass_dip_deg: f32,
+    /// Recover north from the compass' east axis and the site dip (above) instead of taking
+    /// the compass' north axis as it is. Default true.
+    pub compass_dip_correction: bool,
 }
 
 impl QuaternionConfig {
@@ -180,7 +211,8 @@ impl QuaternionConfig {
     pub const DEFAULT: QuaternionConfig = QuaternionConfig {
         tau_acc: 4.0,
         tau_mag: 9.0,
-        tau_compass: 0.5,
+        tau_compass: 5.0,
+        tau_compass_own_tilt: 0.5,
         compass_inclination: true,
         tau_acc_compass: 1.0,
         motion_bias: true,
@@ -189,6 +221,8 @@ impl QuaternionConfig {
         bias_forgetting_time: 100.0,
         bias_sigma_motion_dps: 1.0,
         bias_motion_rate_ref_dps: 30.0,
+        heading_bias: true,
+        bias_sigma_heading_dps: 1.0,
         bias_sigma_rest_dps: 0.1,
         bias_max_dps: 5.0,
         bias_update_period: 0.05,
@@ -206,6 +240,8 @@ impl QuaternionConfig {
         mag_max_rejection_time: 120.0,
         mag_rejection_factor: 2.0,
         compass_max_tilt_deg: 10.0,
+        compass_dip_deg: 65.0,
+        compass_dip_correction: true,
     };
 
     /// Whether every parameter is usable: time constants, thresholds and standard deviations
@@ -216,11 +252,13 @@ impl QuaternionConfig {
             self.tau_acc,
             self.tau_mag,
             self.tau_compass,
+            self.tau_compass_own_tilt,
             self.tau_acc_compass,
             self.bias_sigma_init_dps,
             self.bias_forgetting_time,
             self.bias_sigma_motion_dps,
             self.bias_motion_rate_ref_dps,
+            self.bias_sigma_heading_dps,
             self.bias_sigma_rest_dps,
             self.bias_max_dps,
             self.bias_update_period,
@@ -240,6 +278,8 @@ impl QuaternionConfig {
         ]
         .iter()
         .all(|v| pos(*v))
+            && self.compass_dip_deg.is_finite()
+            && self.compass_dip_deg.abs() < 85.0
             && self.mag_rejection_factor.is_finite()
             && self.mag_rejection_factor >= 1.0
     }
@@ -277,6 +317,7 @@ struct Gains {
     mag_detect: f32,
     mag_ref: f32,
     rest_field_cos: f32,
+    tan_dip: f32,
 }
 
 impl Gains {
@@ -290,6 +331,7 @@ impl Gains {
             mag_detect: k(c.mag_tau_detect),
             mag_ref: k(c.mag_tau_ref),
             rest_field_cos: libm::cosf(c.rest_th_field_deg * DEG),
+            tan_dip: libm::tanf(c.compass_dip_deg * DEG),
         }
     }
 }
@@ -331,6 +373,11 @@ struct BiasAccumulator {
     /// Rest: Σ low-pass gyro, count.
     gyro: Vec3,
     rest_n: u32,
+    /// Heading: Σ low-passed vertical row of board → E', Σ z (as for `z`), Σ |ω|, count.
+    c3: Vec3,
+    z3: f32,
+    head_rate: f32,
+    head_n: u32,
 }
 
 /// The quaternion filter. See the module documentation for the design.
@@ -380,6 +427,15 @@ pub struct QuaternionFilter {
     compass_seen: bool,
     /// Time since the last compass-tilt inclination update, s.
     compass_tilt_dt: f32,
+    /// Time since the last heading correction, s.
+    head_dt: f32,
+    /// Low-pass (the heading correction's own first-order filter) of the vertical row of
+    /// board → E' and of its product with b̂: the heading bias measurement model.
+    h_lp: Vec3,
+    hb_lp: f32,
+    h_started: bool,
+    /// |ω| of the current sample, rad/s.
+    rate_now: f32,
 }
 
 impl Default for QuaternionFilter {
@@ -505,6 +561,11 @@ impl QuaternionFilter {
             compass_dt: 0.0,
             compass_seen: false,
             compass_tilt_dt: 0.0,
+            head_dt: 0.0,
+            h_lp: [0.0; 3],
+            hb_lp: 0.0,
+            h_started: false,
+            rate_now: 0.0,
         }
     }
 
@@ -813,6 +874,28 @@ impl QuaternionFilter {
                 }
             }
         }
+        if a.head_n > 0 && a.rest_n == 0 {
+            let n = a.head_n as f32;
+            let c3 = [a.c3[0] / n, a.c3[1] / n, a.c3[2] / n];
+            let nu = a.z3 / n - dot(c3, self.bias);
+            let bmax = c.bias_max_dps * DEG;
+            if nu.abs() < 4.0 * bmax {
+                let rate = a.head_rate / n;
+                let sigma = c.bias_sigma_heading_dps
+                    * DEG
+                    * (1.0 + rate / (c.bias_motion_rate_ref_dps * DEG));
+                let pc = mat3_vec(&self.bias_p, c3);
+                let s = dot(c3, pc) + sigma * sigma;
+                if s.is_finite() && s > 1e-30 {
+                    for j in 0..3 {
+                        self.bias[j] += pc[j] / s * nu;
+                        for l in 0..3 {
+                            self.bias_p[j][l] -= pc[j] * pc[l] / s;
+                        }
+                    }
+                }
+            }
+        }
         for b in self.bias.iter_mut() {
             *b = b.clamp(-c.bias_max_dps * DEG, c.bias_max_dps * DEG);
         }
@@ -828,7 +911,7 @@ impl QuaternionFilter {
 
     /// Heading correction towards the horizontal direction of `field_e` (a field or north
     /// vector in E'), with gain `k` (or the start-up `1/n` if larger).
-    fn heading_step(&mut self, field_e: Vec3, k: f32) {
+    fn heading_step(&mut self, q6: Quat, field_e: Vec3, k: f32) {
         let qd = self.q_delta;
         // Rotate the horizontal part by q_δ: cos δ = w² − z², sin δ = 2wz.
         let (cd, sd) = (qd[0] * qd[0] - qd[3] * qd[3], 2.0 * qd[0] * qd[3]);
@@ -839,6 +922,7 @@ impl QuaternionFilter {
         }
         // The turn about up that brings the field's horizontal part onto north (+y).
         self.mag.count = self.mag.count.saturating_add(1);
+        let steady = k >= 1.0 / self.mag.count as f32;
         let k = k.max(1.0 / self.mag.count as f32);
         let err = if my > 4.0 * mx.abs() {
             // Small error (< 14°), the steady state: atan by its series to x⁷ (error < 1e-6 rad,
@@ -849,11 +933,50 @@ impl QuaternionFilter {
         } else {
             libm::atan2f(mx, my)
         };
+        self.heading_bias_collect(q6, k * err, k, steady);
         // Rotations about z compose like complex numbers (w + i·z).
         let r = z_rotation(k * err);
         let (w, z) = (r[0] * qd[0] - r[3] * qd[3], r[0] * qd[3] + r[3] * qd[0]);
         let n = 1.0 / libm::sqrtf(w * w + z * z);
         self.q_delta = [w * n, 0.0, 0.0, z * n];
+    }
+
+    /// The heading correction `angle` (rad, about up, gain `k`) as a measurement of the
+    /// vertical bias component, modelled like the inclination's: a residual bias `e` turns the
+    /// heading at −r₃·e (r₃ the vertical row of board → E'), and the first-order correction
+    /// filter passes it as `angle / Δt = −LP(r₃·e)`, so `LP(r₃·b̂) − angle/Δt` measures
+    /// `LP(r₃)·b`. Without it the vertical bias is observed only at rest, and the heading lags
+    /// its drift by bias · `tau_compass` (tens of degrees with datasheet-calibrated gyros).
+    fn heading_bias_collect(&mut self, q6: Quat, angle: f32, k: f32, steady: bool) {
+        let (w, x, y, z) = (q6[0], q6[1], q6[2], q6[3]);
+        let r3 = [
+            2.0 * (x * z - w * y),
+            2.0 * (y * z + w * x),
+            1.0 - 2.0 * (x * x + y * y),
+        ];
+        let rb = dot(r3, self.bias);
+        if !self.h_started {
+            self.h_started = true;
+            self.h_lp = r3;
+            self.hb_lp = rb;
+        } else {
+            for j in 0..3 {
+                self.h_lp[j] += k * (r3[j] - self.h_lp[j]);
+            }
+            self.hb_lp += k * (rb - self.hb_lp);
+        }
+        let span = self.head_dt;
+        self.head_dt = 0.0;
+        let c = &self.config;
+        if steady && c.heading_bias && self.run_time > c.tau_acc && span > 0.0 {
+            let a = &mut self.acc_bias;
+            for j in 0..3 {
+                a.c3[j] += self.h_lp[j];
+            }
+            a.z3 += self.hb_lp - angle / span;
+            a.head_rate += self.rate_now;
+            a.head_n += 1;
+        }
     }
 
     fn mag_step(&mut self, q6: Quat, mag: Vec3, gyro: Vec3, dt: f32) {
@@ -921,7 +1044,7 @@ impl QuaternionFilter {
                 return;
             }
         }
-        self.heading_step(m_e, gain);
+        self.heading_step(q6, m_e, gain);
     }
 
     fn compass_step(&mut self, q6: Quat, reading: CompassReading) {
@@ -936,9 +1059,41 @@ impl QuaternionFilter {
         if dot(up_c, up) < cos_max {
             return;
         }
-        let north = qrot(conj(qc), [0.0, 1.0, 0.0]);
-        let k = dt / (self.config.tau_compass + dt);
-        self.heading_step(qrot(q6, north), k);
+        let tau = if self.config.compass_inclination {
+            self.config.tau_compass_own_tilt
+        } else {
+            self.config.tau_compass
+        };
+        let k = dt / (tau + dt);
+        // The recovery trusts our tilt over the compass': with the compass' own tilt as the
+        // inclination reference ours is only its lagged copy, and the recovery would turn the
+        // lag (gyro bias · tau_acc_compass) into tan(dip) times as much heading error.
+        if !self.config.compass_dip_correction || self.config.compass_inclination {
+            let north = qrot(conj(qc), [0.0, 1.0, 0.0]);
+            self.heading_step(q6, qrot(q6, north), k);
+            return;
+        }
+        // The compass' east axis in E': perpendicular to the field m = cos I·n − sin I·up
+        // (its heading is the field's horizontal direction in its own level frame), so with
+        // e = ρ·ê + e_z·up and n = cos φ·ê + sin φ·(up × ê): ρ·cos φ = tan I · e_z.
+        let e = qrot(q6, qrot(conj(qc), [1.0, 0.0, 0.0]));
+        let rho = libm::sqrtf(e[0] * e[0] + e[1] * e[1]);
+        if rho < 1e-3 {
+            return;
+        }
+        let cos_phi = self.gains.tan_dip * e[2] / rho;
+        // Beyond this the recovery amplifies word noise more than 1.4× (sin φ < 0.7).
+        if cos_phi.abs() > 0.7 {
+            return;
+        }
+        let sin_phi = libm::sqrtf(1.0 - cos_phi * cos_phi);
+        let (ex, ey) = (e[0] / rho, e[1] / rho);
+        let north = [
+            cos_phi * ex - sin_phi * ey,
+            cos_phi * ey + sin_phi * ex,
+            0.0,
+        ];
+        self.heading_step(q6, north, k);
     }
 }
 
@@ -988,6 +1143,8 @@ impl OrientationEstimator for QuaternionFilter {
         self.gyro_step(sample.gyro, dt);
         let accel_usable = dot(sample.accel, sample.accel) <= ACCEL_LIMIT * ACCEL_LIMIT;
         self.compass_dt += dt;
+        self.head_dt += dt;
+        self.rate_now = libm::sqrtf(dot(sample.gyro, sample.gyro));
         let mag_usable = sample.mag.filter(|m| dot(*m, *m) <= MAG_LIMIT * MAG_LIMIT);
         if let Some(m) = mag_usable {
             let n2 = dot(m, m);

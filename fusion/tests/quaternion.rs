@@ -564,3 +564,118 @@ fn compass_words_through_vertical_with_frame_switches() {
     assert!(frames.len() == 2, "frames used: {frames:?}");
     assert!(worst < 1.5, "worst error {worst:.3}° through the vertical");
 }
+
+/// Heading error of the estimate, degrees: the turn about the vertical between estimated and
+/// true board x (or y when x is near vertical) projected on the horizontal.
+fn heading_error_deg(f: &QuaternionFilter, truth: &UnitQuaternion<f32>) -> f32 {
+    let axis = if (truth * Vector3::x()).z.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let (e, t) = (f.orientation() * axis, truth * axis);
+    let d = e.y.atan2(e.x) - t.y.atan2(t.x);
+    d.sin().atan2(d.cos()).to_degrees()
+}
+
+/// A compass whose tilt is wrong by `tilt_deg` (its accelerometer reads gravity turned about
+/// the board's x axis, as under its internal bias or a sideways acceleration), feeding a filter
+/// whose own inclination is exact (a calibrated ADXL345): the heading error after 30 s.
+fn tilted_compass_heading_error(dip_correction: bool, tilt_deg: f32) -> f32 {
+    let pose = UnitQuaternion::from_euler_angles(0.1, 0.2, 0.7);
+    let mut board = Board::new(pose);
+    let mut emulator = CompassEmulator::new(CompassEmulatorConfig::default());
+    let mut f = QuaternionFilter::new(QuaternionConfig {
+        compass_inclination: false,
+        compass_dip_correction: dip_correction,
+        ..QuaternionConfig::default()
+    })
+    .unwrap();
+    let tilt = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), tilt_deg.to_radians());
+    let dt = 1.0 / 60.0;
+    for _ in 0..(30.0 / dt) as usize {
+        let s = board.step(Vector3::zeros(), dt);
+        let compass_accel = tilt * Vector3::from(s.accel);
+        let reading = emulator.step(dt, compass_accel.into(), s.mag.unwrap());
+        f.update(&ImuSample {
+            compass: reading,
+            mag: None,
+            ..s
+        })
+        .unwrap();
+    }
+    heading_error_deg(&f, &board.q)
+}
+
+#[test]
+fn compass_tilt_errors_cancel_with_the_site_dip() {
+    // A 3° tilt error turns a compass' heading by about 3° · tan 65° ≈ 6.4° at dip 65°; the
+    // north recovered from its east axis with our exact tilt and the site dip has none of it.
+    let plain = tilted_compass_heading_error(false, 3.0);
+    let recovered = tilted_compass_heading_error(true, 3.0);
+    println!(
+        "heading error with a 3° compass tilt error: {plain:.2}° plain, {recovered:.2}° recovered"
+    );
+    assert!(
+        (4.0..9.0).contains(&plain.abs()),
+        "the compass' own north is off by {plain:.2}°"
+    );
+    assert!(
+        recovered.abs() < 0.3,
+        "recovered north off by {recovered:.2}°"
+    );
+}
+
+#[test]
+fn vertical_gyro_bias_is_estimated_from_compass_headings_in_motion() {
+    // A level board turning back and forth about the vertical, never at rest: the inclination
+    // corrections see nothing of a bias about board z, only the heading corrections do.
+    let bias = Vector3::new(0.3, -0.2, 1.5).map(|d: f32| d.to_radians());
+    let run = |heading_bias: bool| {
+        let mut board = Board::new(UnitQuaternion::from_euler_angles(0.0, 0.0, 0.3));
+        board.bias = bias;
+        let mut emulator = CompassEmulator::new(CompassEmulatorConfig::default());
+        let mut f = QuaternionFilter::new(QuaternionConfig {
+            compass_inclination: false,
+            heading_bias,
+            ..QuaternionConfig::default()
+        })
+        .unwrap();
+        let dt = 1.0 / 60.0;
+        let mut late = (0.0f32, 0u32);
+        for i in 0..(240.0 / dt) as usize {
+            let t = i as f32 * dt;
+            let w = Vector3::new(0.0, 0.0, 0.6 * (0.3 * t).sin());
+            let s = with_compass(&mut emulator, board.step(w, dt));
+            f.update(&s).unwrap();
+            assert!(!f.at_rest());
+            if t > 180.0 {
+                late.0 += heading_error_deg(&f, &board.q).powi(2);
+                late.1 += 1;
+            }
+        }
+        let b = Vector3::from(f.bias());
+        (
+            (b.z - bias.z).abs().to_degrees(),
+            (late.0 / late.1 as f32).sqrt(),
+        )
+    };
+    let (with_err, with_rms) = run(true);
+    let (without_err, without_rms) = run(false);
+    println!(
+        "vertical bias error {with_err:.3} °/s, heading rms {with_rms:.2}° (without: \
+         {without_err:.3} °/s, {without_rms:.2}°)"
+    );
+    assert!(
+        with_err < 0.2,
+        "vertical bias error {with_err:.3} °/s with heading measurements"
+    );
+    assert!(
+        without_err > 0.5,
+        "without them it should stay unobserved: {without_err:.3} °/s"
+    );
+    assert!(
+        with_rms < 0.5 * without_rms,
+        "heading rms {with_rms:.2}° with, {without_rms:.2}° without"
+    );
+}

@@ -56,16 +56,16 @@ pub struct CalibrateArgs {
     #[arg(long, default_value = "calib.toml")]
     pub out: PathBuf,
     /// Accelerometer model: 6 (sensitivity, offset) or 9 (plus cross-axis terms).
-    #[arg(long, default_value_t = 6)]
+    #[arg(long, default_value_t = crate::commands::calibrate::DEFAULT_PARAMS)]
     pub params: u8,
     /// Still window, s.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = crate::commands::calibrate::DEFAULT_WINDOW_S)]
     pub window: f64,
     /// Largest 4x gyro standard deviation in a still window, counts.
-    #[arg(long, default_value_t = 1.5)]
+    #[arg(long, default_value_t = crate::commands::calibrate::DEFAULT_GYRO_SD)]
     pub gyro_sd: f64,
     /// Largest accelerometer standard deviation in a still window, counts.
-    #[arg(long, default_value_t = 3.0)]
+    #[arg(long, default_value_t = crate::commands::calibrate::DEFAULT_ACCEL_SD)]
     pub accel_sd: f64,
     /// Packet rate of a capture without times, Hz (default: the announced rate, else 60).
     #[arg(long)]
@@ -159,6 +159,12 @@ pub struct SimulateArgs {
     /// Suit configuration (defaults to the built-in nine-sensor garment).
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// Calibrate the garment first, as the thesis does (sec. 3.4, 5.4): simulate the
+    /// calibration-poses jig with the same seed (to OUT with extension `poses.mcap`), fit every
+    /// board's accelerometer, gyros and compass as `tier2 calibrate` does (to OUT with
+    /// extension `calib.toml`), and run the motion with that calibration.
+    #[arg(long)]
+    pub calibrated: bool,
     /// Print the summary as one JSON object on stdout instead of a table.
     #[arg(long)]
     pub json: bool,

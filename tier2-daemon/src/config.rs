@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use fusion::body::{BodyDimensions, Segment};
-use fusion::calibration::{CalibrationSet, SensorCalibration};
+use fusion::calibration::{AccelCalibration, CalibrationSet, SensorCalibration};
 use fusion::{GyroMapping, KalmanConfig, QuaternionConfig, ThesisConfig};
 use nalgebra::UnitQuaternion;
 use protocol::SensorId;
@@ -153,6 +153,9 @@ struct RawFilter {
     kalman: Option<bool>,
     kalman_q: Option<f64>,
     kalman_r: Option<f64>,
+    // The quaternion filter's parameters (`[filter.quaternion]`, fusion's QuaternionConfig
+    // field names); refused with any other filter.
+    quaternion: Option<QuaternionConfig>,
 }
 
 /// The filter a configuration without `[filter] name` runs: the quaternion filter, far more
@@ -167,6 +170,7 @@ impl Default for RawFilter {
             kalman: None,
             kalman_q: None,
             kalman_r: None,
+            quaternion: None,
         }
     }
 }
@@ -242,6 +246,26 @@ impl FilterChoice {
         match self {
             FilterChoice::Thesis(_) => "thesis",
             FilterChoice::Quaternion(_) => "quaternion",
+        }
+    }
+
+    /// A fresh estimator for a sensor with `calibration`: the quaternion filter takes its
+    /// inclination from an ADXL345 with a fitted calibration (`tier2 calibrate accel`, 0 g
+    /// offsets known to a fraction of a mg) and from the HMC6343's tilt otherwise (datasheet
+    /// values leave up to ≈ 2.3° of offset per axis; `QuaternionConfig::compass_inclination`).
+    pub fn build_for(
+        &self,
+        calibration: &SensorCalibration,
+    ) -> Box<dyn fusion::OrientationEstimator + Send> {
+        match self {
+            FilterChoice::Quaternion(c) if calibration.accel != AccelCalibration::DATASHEET => {
+                let c = QuaternionConfig {
+                    compass_inclination: false,
+                    ..*c
+                };
+                Box::new(fusion::QuaternionFilter::new(c).unwrap_or_default())
+            }
+            _ => self.build(),
         }
     }
 
@@ -447,6 +471,15 @@ impl SuitConfig {
         }
 
         let f = &raw.filter;
+        if f.quaternion.is_some() && f.name != "quaternion" {
+            return Err(bad(
+                "filter.quaternion".into(),
+                format!(
+                    "applies to the quaternion filter only, and filter.name is {:?}",
+                    f.name
+                ),
+            ));
+        }
         if f.name != "thesis" {
             for (key, set) in [
                 ("mapping", f.mapping.is_some()),
@@ -497,7 +530,19 @@ impl SuitConfig {
                     kalman: use_kalman.then_some(kalman),
                 })
             }
-            "quaternion" => FilterChoice::Quaternion(QuaternionConfig::default()),
+            "quaternion" => {
+                let q = f.quaternion.unwrap_or_default();
+                if !q.is_valid() {
+                    return Err(bad(
+                        "filter.quaternion".into(),
+                        "every time constant, threshold and standard deviation must be finite \
+                         and positive, mag_rejection_factor at least 1 and compass_dip_deg \
+                         within ±85°"
+                            .into(),
+                    ));
+                }
+                FilterChoice::Quaternion(q)
+            }
             other => {
                 return Err(bad(
                     "filter.name".into(),

@@ -59,10 +59,11 @@ impl Pipeline {
     pub fn new(config: SuitConfig, sources: usize, recorder: Option<Recorder>) -> Pipeline {
         let mut trackers: Vec<Option<Tracker>> = (0..MAX_SENSORS).map(|_| None).collect();
         for placement in &config.sensors {
+            let calibration = config.calibration.get_or_datasheet(placement.id);
             trackers[placement.id.index()] = Some(Tracker::new(
                 *placement,
-                config.calibration.get_or_datasheet(placement.id),
-                config.filter.build(),
+                calibration,
+                config.filter.build_for(&calibration),
                 config.sample_rate_hz,
             ));
         }

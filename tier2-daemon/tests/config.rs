@@ -74,6 +74,21 @@ fn bad_values_name_the_key_and_the_reason() {
             "R > 0",
         ),
         ("[filter]\nmapping = \"thesis\"\n", "filter.mapping", "thesis filter only"),
+        (
+            "[filter]\nname = \"thesis\"\n[filter.quaternion]\ntau_acc = 3.0\n",
+            "filter.quaternion",
+            "quaternion filter only",
+        ),
+        (
+            "[filter.quaternion]\ntau_compass = -1.0\n",
+            "filter.quaternion",
+            "finite and positive",
+        ),
+        (
+            "[filter.quaternion]\ncompass_dip_deg = 90.0\n",
+            "filter.quaternion",
+            "compass_dip_deg",
+        ),
     ];
     for (text, key, reason) in cases {
         let e = parse(text).unwrap_err();
@@ -126,4 +141,24 @@ fn settings_are_taken() {
     assert!(t.kalman.is_none());
     let cal = c.calibration.get(s.id).unwrap();
     assert_eq!(cal.accel.sensitivity_mg, [3.8, 3.9, 4.0]);
+}
+
+#[test]
+fn quaternion_parameters_are_taken_and_unknown_ones_refused() {
+    let c = parse("[filter.quaternion]\ntau_compass = 2.5\ncompass_dip_deg = 58.0\n").unwrap();
+    let FilterChoice::Quaternion(q) = c.filter else {
+        panic!("expected the quaternion filter, got {:?}", c.filter)
+    };
+    assert_eq!(q.tau_compass, 2.5);
+    assert_eq!(q.compass_dip_deg, 58.0);
+    // The rest keep their defaults.
+    assert_eq!(q.tau_acc, fusion::QuaternionConfig::DEFAULT.tau_acc);
+
+    let msg = parse("[filter.quaternion]\ntau_compas = 2.5\n")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.contains("tau_compas") && msg.contains("line 2"),
+        "{msg}"
+    );
 }

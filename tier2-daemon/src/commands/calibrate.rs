@@ -42,6 +42,15 @@ pub enum CalibrateKind {
     Compass,
 }
 
+/// Default still window, s (`--window`).
+pub const DEFAULT_WINDOW_S: f64 = 1.0;
+/// Default largest 4× gyro standard deviation in a still window, counts (`--gyro-sd`).
+pub const DEFAULT_GYRO_SD: f64 = 1.5;
+/// Default largest accelerometer standard deviation in a still window, counts (`--accel-sd`).
+pub const DEFAULT_ACCEL_SD: f64 = 3.0;
+/// Default accelerometer model parameters (`--params`).
+pub const DEFAULT_PARAMS: u8 = 6;
+
 /// Options of a calibration run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CalibrateOptions {
@@ -63,6 +72,24 @@ pub struct CalibrateOptions {
     pub accel_sd: f64,
     /// Packet rate for captures without times, Hz (default: the announced rate, else 60).
     pub rate_hz: Option<f64>,
+}
+
+impl CalibrateOptions {
+    /// `tier2 calibrate KIND --input INPUT --sensor SENSOR --out OUT` with every other option
+    /// at its default.
+    pub fn new(kind: CalibrateKind, input: PathBuf, sensor: u8, out: PathBuf) -> CalibrateOptions {
+        CalibrateOptions {
+            kind,
+            input,
+            sensor,
+            out,
+            params: DEFAULT_PARAMS,
+            window_s: DEFAULT_WINDOW_S,
+            gyro_sd: DEFAULT_GYRO_SD,
+            accel_sd: DEFAULT_ACCEL_SD,
+            rate_hz: None,
+        }
+    }
 }
 
 /// One data sample of the sensor.

@@ -74,6 +74,34 @@ pub struct SegmentAccuracy {
     pub rms_deg: f64,
     /// Worst error angle, degrees.
     pub max_deg: f64,
+    /// Estimates scored while the true limb was within 15° of vertical (board x straight up
+    /// or down: pitch ±90°, the thesis' gimbal-lock case, sec. 4.2.3).
+    pub vertical_samples: u64,
+    /// RMS error angle over those, degrees (NaN, `null` in JSON, without any).
+    pub vertical_rms_deg: f64,
+    /// RMS error angle over the others, degrees (NaN without any).
+    pub other_rms_deg: f64,
+}
+
+/// |limb z| above this counts as near vertical: sin 75°.
+const NEAR_VERTICAL_Z: f32 = 0.965_925_8;
+
+/// Running sums of one segment's error angles.
+#[derive(Debug, Clone, Copy, Default)]
+struct Score {
+    sq: f64,
+    max: f64,
+    n: u64,
+    vertical_sq: f64,
+    vertical_n: u64,
+}
+
+fn rms(sq: f64, n: u64) -> f64 {
+    if n > 0 {
+        (sq / n as f64).sqrt()
+    } else {
+        f64::NAN
+    }
 }
 
 /// Link and decoder counters of the run.
@@ -108,6 +136,9 @@ pub struct SimSummary {
     pub filter: &'static str,
     /// Simulated seconds.
     pub duration_s: f64,
+    /// Sensors the configuration carries a calibration for (`--calibrated`: all of them);
+    /// the others run on datasheet values.
+    pub calibrated_sensors: Vec<u8>,
     /// Per segment.
     pub segments: Vec<SegmentAccuracy>,
     /// Counters.
@@ -296,6 +327,12 @@ pub fn simulate(
         config.filter = f;
     }
     let filter_name = config.filter.name();
+    let calibrated_sensors: Vec<u8> = config
+        .sensors
+        .iter()
+        .filter(|p| config.calibration.get(p.id).is_some())
+        .map(|p| p.id.get())
+        .collect();
     let out = recorder
         .as_ref()
         .map(|r| r.path().display().to_string())
@@ -304,7 +341,7 @@ pub fn simulate(
     let placed = config.sensors.clone();
     let mut pipeline = Pipeline::new(config, 1, recorder);
 
-    let mut scores: Vec<(f64, f64, u64)> = vec![(0.0, 0.0, 0); bodies];
+    let mut scores: Vec<Score> = vec![Score::default(); bodies];
     let mut truth_segments: [Option<UnitQuaternion<f32>>; 9] = [None; 9];
     let mut estimates = Vec::new();
     let wall = std::time::Instant::now();
@@ -341,9 +378,13 @@ pub fn simulate(
                     ) {
                         let d = f64::from(err.to_degrees());
                         let s = &mut scores[i];
-                        s.0 += d * d;
-                        s.1 = s.1.max(d);
-                        s.2 += 1;
+                        s.sq += d * d;
+                        s.max = s.max.max(d);
+                        s.n += 1;
+                        if true_limb.z.abs() > NEAR_VERTICAL_Z {
+                            s.vertical_sq += d * d;
+                            s.vertical_n += 1;
+                        }
                     }
                 }
                 record_truth(
@@ -368,16 +409,15 @@ pub fn simulate(
     let segments = placed
         .iter()
         .zip(&scores)
-        .map(|(p, &(sq, max, n))| SegmentAccuracy {
+        .map(|(p, s)| SegmentAccuracy {
             sensor: p.id.get(),
             segment: segment_name(p.segment),
-            samples: n,
-            rms_deg: if n > 0 {
-                (sq / n as f64).sqrt()
-            } else {
-                f64::NAN
-            },
-            max_deg: max,
+            samples: s.n,
+            rms_deg: rms(s.sq, s.n),
+            max_deg: s.max,
+            vertical_samples: s.vertical_n,
+            vertical_rms_deg: rms(s.vertical_sq, s.vertical_n),
+            other_rms_deg: rms(s.sq - s.vertical_sq, s.n - s.vertical_n),
         })
         .collect();
     Ok(SimSummary {
@@ -385,6 +425,7 @@ pub fn simulate(
         seed,
         filter: filter_name,
         duration_s,
+        calibrated_sensors,
         segments,
         packets: SimPackets {
             bytes: run.bytes,
@@ -470,6 +511,51 @@ fn record_truth(
     Ok(())
 }
 
+/// The simulated garment of `seed` calibrated as the thesis prescribes: the calibration-poses
+/// jig recorded to `poses` (with `config`'s placements and filter, which the fits do not use),
+/// then every board's accelerometer (6 parameters), gyro zero rates and compass misalignment
+/// fitted by `tier2 calibrate` with its defaults, in that order (the compass fit uses the
+/// accelerometer's), into a fresh `file`.
+pub fn calibrate_garment(
+    seed: u64,
+    config: &SuitConfig,
+    poses: &std::path::Path,
+    file: &std::path::Path,
+) -> Result<fusion::calibration::CalibrationSet> {
+    use crate::commands::calibrate::{calibrate, CalibrateKind, CalibrateOptions};
+    let motion = sim_bus::calibration_poses::CalibrationPoses::default();
+    let duration = motion.duration();
+    let recorder = Recorder::create(poses)?;
+    let options = SimOptions {
+        config: Some(config.clone()),
+        ..SimOptions::default()
+    };
+    simulate("calibration-poses", seed, duration, options, Some(recorder))?;
+    match std::fs::remove_file(file) {
+        Ok(()) => {}
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+        Err(e) => return Err(e).with_context(|| format!("removing the old {}", file.display())),
+    }
+    for sensor in 0..motion.body_count().min(9) as u8 {
+        for kind in [
+            CalibrateKind::Accel,
+            CalibrateKind::Gyro,
+            CalibrateKind::Compass,
+        ] {
+            calibrate(&CalibrateOptions::new(
+                kind,
+                poses.to_path_buf(),
+                sensor,
+                file.to_path_buf(),
+            ))
+            .with_context(|| format!("calibrating sensor {sensor} ({kind:?}) for --calibrated"))?;
+        }
+    }
+    let text = std::fs::read_to_string(file)
+        .with_context(|| format!("reading back {}", file.display()))?;
+    toml::from_str(&text).with_context(|| format!("parsing {}", file.display()))
+}
+
 /// `tier2 simulate` from the command line: run, then print the table (or the JSON).
 pub fn simulate_command(args: &SimulateArgs) -> Result<()> {
     if args.motion == "list" {
@@ -478,10 +564,24 @@ pub fn simulate_command(args: &SimulateArgs) -> Result<()> {
         }
         return Ok(());
     }
-    let config = match &args.config {
+    let mut config = match &args.config {
         Some(p) => Some(SuitConfig::load(p)?),
         None => None,
     };
+    let mut calibration_note = None;
+    if args.calibrated {
+        let poses = args.out.with_extension("poses.mcap");
+        let file = args.out.with_extension("calib.toml");
+        let mut c = config.unwrap_or_default();
+        c.calibration = calibrate_garment(args.seed, &c, &poses, &file)?;
+        calibration_note = Some(format!(
+            "calibrated on {} (seed {}), calibration in {}",
+            poses.display(),
+            args.seed,
+            file.display()
+        ));
+        config = Some(c);
+    }
     let filter = match &args.filter {
         Some(name) => Some(FilterChoice::by_name(name).with_context(|| {
             format!(
@@ -521,16 +621,36 @@ pub fn simulate_command(args: &SimulateArgs) -> Result<()> {
         "{} s of `{}` (seed {}), filter `{}`, recorded to {}",
         s.duration_s, s.motion, s.seed, s.filter, s.out
     );
+    if let Some(note) = calibration_note {
+        println!("{note}");
+    }
     println!(
-        "{:<3} {:<16} {:>8} {:>9} {:>9}",
-        "id", "segment", "samples", "rms (°)", "max (°)"
+        "{:<3} {:<16} {:>8} {:>9} {:>9}   {:>8} {:>6} {:>6}",
+        "id", "segment", "samples", "rms (°)", "max (°)", "vert. n", "rms", "other"
     );
     for seg in &s.segments {
+        let angle = |v: f64| {
+            if v.is_finite() {
+                format!("{v:>6.2}")
+            } else {
+                format!("{:>6}", "-")
+            }
+        };
+        let vertical = format!(
+            "{:>8} {} {}",
+            seg.vertical_samples,
+            angle(seg.vertical_rms_deg),
+            angle(seg.other_rms_deg)
+        );
         println!(
-            "{:<3} {:<16} {:>8} {:>9.2} {:>9.2}",
+            "{:<3} {:<16} {:>8} {:>9.2} {:>9.2}   {vertical}",
             seg.sensor, seg.segment, seg.samples, seg.rms_deg, seg.max_deg
         );
     }
+    println!(
+        "vert.: estimates while the true limb was within 15° of straight up or down, rms over \
+         them and over the others"
+    );
     let p = &s.packets;
     println!(
         "link: {} bytes, {} frames decoded, {} rejected ({} CRC), {} lost, bridge overflow {} B",

@@ -1,0 +1,128 @@
+//! The quaternion filter against the thesis filter in `tier2 simulate` (issue 9): the same
+//! seed and motion through the whole garment (firmware nodes, bus, bridge, pipeline), on boards
+//! calibrated as the thesis prescribes (`simulate --calibrated`) and on datasheet values.
+
+use std::path::PathBuf;
+
+use tier2_daemon::commands::simulate::{calibrate_garment, simulate, SimOptions, SimSummary};
+use tier2_daemon::config::{FilterChoice, SuitConfig};
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("tier2-q9-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn run(motion: &str, seconds: f64, filter: &str, config: &SuitConfig) -> SimSummary {
+    let options = SimOptions {
+        config: Some(config.clone()),
+        filter: Some(FilterChoice::by_name(filter).unwrap()),
+        ..SimOptions::default()
+    };
+    simulate(motion, 1, seconds, options, None).unwrap()
+}
+
+fn calibrated(name: &str) -> SuitConfig {
+    let dir = scratch(name);
+    let mut config = SuitConfig::default();
+    config.calibration =
+        calibrate_garment(1, &config, &dir.join("poses.mcap"), &dir.join("calib.toml")).unwrap();
+    assert_eq!(config.calibration.sensor.len(), 9, "every board calibrated");
+    let _ = std::fs::remove_dir_all(&dir);
+    config
+}
+
+fn table(q: &SimSummary, t: &SimSummary) -> Vec<(&'static str, f64, f64)> {
+    assert_eq!(q.segments.len(), t.segments.len());
+    let rows: Vec<_> = q
+        .segments
+        .iter()
+        .zip(&t.segments)
+        .map(|(a, b)| {
+            assert_eq!(a.segment, b.segment);
+            assert!(
+                a.samples > 3000 && b.samples > 3000,
+                "{}: too few estimates",
+                a.segment
+            );
+            (a.segment, a.rms_deg, b.rms_deg)
+        })
+        .collect();
+    println!("segment            quaternion  thesis  ratio");
+    for (s, a, b) in &rows {
+        println!("{s:<18} {a:>10.2} {b:>7.2} {:>6.1}", b / a);
+    }
+    rows
+}
+
+#[test]
+fn calibrated_limbs_are_three_times_better_than_the_thesis_filter() {
+    let config = calibrated("natural");
+    let q = run("natural", 60.0, "quaternion", &config);
+    let t = run("natural", 60.0, "thesis", &config);
+    assert_eq!(q.calibrated_sensors.len(), 9);
+    for (segment, ours, thesis) in table(&q, &t) {
+        if segment == "torso" {
+            // The torso hardly turns, so the thesis filter's compass tilt is already close to what
+            // these sensors allow (fusion/README.md: 0.6° with ideal sensors): better, not 3×.
+            assert!(ours < thesis, "torso: {ours:.2}° against {thesis:.2}°");
+        } else {
+            assert!(
+                thesis >= 3.0 * ours,
+                "{segment}: {ours:.2}° is not a third of the thesis filter's {thesis:.2}°"
+            );
+        }
+    }
+}
+
+#[test]
+fn datasheet_boards_are_better_than_the_thesis_filter_everywhere() {
+    let config = SuitConfig::default();
+    let q = run("natural", 60.0, "quaternion", &config);
+    let t = run("natural", 60.0, "thesis", &config);
+    assert!(q.calibrated_sensors.is_empty());
+    for (segment, ours, thesis) in table(&q, &t) {
+        assert!(ours < thesis, "{segment}: {ours:.2}° against {thesis:.2}°");
+        if segment != "torso" {
+            assert!(
+                thesis >= 2.5 * ours,
+                "{segment}: {ours:.2}° against {thesis:.2}°"
+            );
+        }
+    }
+}
+
+#[test]
+fn no_degradation_pitching_straight_up_and_over() {
+    // One board swung through straight up, over and back (sim-bus OverTheTop): the error
+    // while the limb is within 15° of vertical against the rest of the swing.
+    let config = calibrated("over");
+    let q = run("over-the-top", 16.0, "quaternion", &config);
+    let t = run("over-the-top", 16.0, "thesis", &config);
+    let (a, b) = (&q.segments[0], &t.segments[0]);
+    println!(
+        "near vertical ({} estimates): quaternion {:.2}° (elsewhere {:.2}°), thesis {:.2}° \
+         (elsewhere {:.2}°)",
+        a.vertical_samples,
+        a.vertical_rms_deg,
+        a.other_rms_deg,
+        b.vertical_rms_deg,
+        b.other_rms_deg
+    );
+    assert!(a.vertical_samples >= 50, "the swing reaches vertical");
+    assert!(
+        a.vertical_rms_deg <= a.other_rms_deg,
+        "quaternion degrades near vertical: {:.2}° against {:.2}°",
+        a.vertical_rms_deg,
+        a.other_rms_deg
+    );
+    // The check can fail: the thesis filter, Euler angles with a compass frame switch, does
+    // degrade there.
+    assert!(
+        b.vertical_rms_deg > 1.2 * b.other_rms_deg,
+        "thesis filter near vertical {:.2}°, elsewhere {:.2}°",
+        b.vertical_rms_deg,
+        b.other_rms_deg
+    );
+    assert!(3.0 * a.vertical_rms_deg < b.vertical_rms_deg);
+}
