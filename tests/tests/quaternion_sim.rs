@@ -25,8 +25,14 @@ fn run(motion: &str, seconds: f64, filter: &str, config: &SuitConfig) -> SimSumm
 fn calibrated(name: &str) -> SuitConfig {
     let dir = scratch(name);
     let mut config = SuitConfig::default();
-    config.calibration =
-        calibrate_garment(1, &config, &dir.join("poses.mcap"), &dir.join("calib.toml")).unwrap();
+    config.calibration = calibrate_garment(
+        1,
+        &config,
+        &dir.join("poses.mcap"),
+        &dir.join("calib.toml"),
+        false,
+    )
+    .unwrap();
     assert_eq!(config.calibration.sensor.len(), 9, "every board calibrated");
     let _ = std::fs::remove_dir_all(&dir);
     config

@@ -165,6 +165,10 @@ pub struct SimulateArgs {
     /// extension `calib.toml`), and run the motion with that calibration.
     #[arg(long)]
     pub calibrated: bool,
+    /// Perfect sensors (no offsets, scale errors, noise, misalignment or hard iron): what the
+    /// filters themselves leave, the floor under the table with real chips.
+    #[arg(long)]
+    pub ideal_sensors: bool,
     /// Print the summary as one JSON object on stdout instead of a table.
     #[arg(long)]
     pub json: bool,

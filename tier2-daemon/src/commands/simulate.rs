@@ -139,6 +139,8 @@ pub struct SimSummary {
     /// Sensors the configuration carries a calibration for (`--calibrated`: all of them);
     /// the others run on datasheet values.
     pub calibrated_sensors: Vec<u8>,
+    /// Perfect sensors (`--ideal-sensors`).
+    pub ideal_sensors: bool,
     /// Per segment.
     pub segments: Vec<SegmentAccuracy>,
     /// Counters.
@@ -214,11 +216,14 @@ pub struct GarmentRun {
 /// The simulated garment as a byte source: boots one real firmware node per body of `motion`
 /// (at most nine), runs `duration_s` of ticks after boot, and hands the bridge's UART output to
 /// `on_chunk` as serial-port-sized reads, in time order, with the garment for truth queries.
+/// `ideal_sensors`: every chip without errors (sim-bus `GarmentConfig::ideal`), for an error
+/// budget of the filters themselves.
 pub fn run_garment(
     motion: &dyn Motion,
     seed: u64,
     duration_s: f64,
     noise: Option<LineNoise>,
+    ideal_sensors: bool,
     on_chunk: &mut dyn FnMut(&Chunk, &SimGarment) -> Result<()>,
 ) -> Result<GarmentRun> {
     if !(duration_s.is_finite() && duration_s > 0.0 && duration_s <= 24.0 * 3600.0) {
@@ -226,6 +231,9 @@ pub fn run_garment(
     }
     let bodies = motion.body_count().clamp(1, 9);
     let mut gc = sim_bus::tier1::after_boot(GarmentConfig::<9>::new(seed));
+    if ideal_sensors {
+        gc = gc.ideal();
+    }
     for (i, b) in gc.boards.iter_mut().enumerate() {
         b.body = i.min(bodies - 1);
     }
@@ -301,6 +309,8 @@ pub struct SimOptions {
     pub noise: Option<LineNoise>,
     /// Pace the simulation in real time (for the live view).
     pub real_time: bool,
+    /// Perfect sensors (`--ideal-sensors`).
+    pub ideal_sensors: bool,
 }
 
 /// Run a simulation through the pipeline into `recorder`.
@@ -352,6 +362,7 @@ pub fn simulate(
         seed,
         duration_s,
         options.noise,
+        options.ideal_sensors,
         &mut |chunk, g| {
             progress
                 .set_position(chunk.t_host_ns.saturating_sub(sim_bus::tier1::BOOT_NS) / 1_000_000);
@@ -426,6 +437,7 @@ pub fn simulate(
         filter: filter_name,
         duration_s,
         calibrated_sensors,
+        ideal_sensors: options.ideal_sensors,
         segments,
         packets: SimPackets {
             bytes: run.bytes,
@@ -515,12 +527,13 @@ fn record_truth(
 /// jig recorded to `poses` (with `config`'s placements and filter, which the fits do not use),
 /// then every board's accelerometer (6 parameters), gyro zero rates and compass misalignment
 /// fitted by `tier2 calibrate` with its defaults, in that order (the compass fit uses the
-/// accelerometer's), into a fresh `file`.
+/// accelerometer's), into a fresh `file`. `ideal_sensors` as for [`SimOptions`].
 pub fn calibrate_garment(
     seed: u64,
     config: &SuitConfig,
     poses: &std::path::Path,
     file: &std::path::Path,
+    ideal_sensors: bool,
 ) -> Result<fusion::calibration::CalibrationSet> {
     use crate::commands::calibrate::{calibrate, CalibrateKind, CalibrateOptions};
     let motion = sim_bus::calibration_poses::CalibrationPoses::default();
@@ -528,6 +541,7 @@ pub fn calibrate_garment(
     let recorder = Recorder::create(poses)?;
     let options = SimOptions {
         config: Some(config.clone()),
+        ideal_sensors,
         ..SimOptions::default()
     };
     simulate("calibration-poses", seed, duration, options, Some(recorder))?;
@@ -573,7 +587,7 @@ pub fn simulate_command(args: &SimulateArgs) -> Result<()> {
         let poses = args.out.with_extension("poses.mcap");
         let file = args.out.with_extension("calib.toml");
         let mut c = config.unwrap_or_default();
-        c.calibration = calibrate_garment(args.seed, &c, &poses, &file)?;
+        c.calibration = calibrate_garment(args.seed, &c, &poses, &file, args.ideal_sensors)?;
         calibration_note = Some(format!(
             "calibrated on {} (seed {}), calibration in {}",
             poses.display(),
@@ -605,6 +619,7 @@ pub fn simulate_command(args: &SimulateArgs) -> Result<()> {
         filter,
         noise: None,
         real_time: live.is_some(),
+        ideal_sensors: args.ideal_sensors,
     };
     let s = simulate(
         &args.motion,
