@@ -117,7 +117,8 @@ pub struct QuaternionConfig {
     /// HMC6343's pitch and roll, low-pass filtered in the almost-inertial frame like the
     /// accelerometer, instead of from the accelerometer. The compass' tilt is factory
     /// calibrated; the ADXL345's 0 g offsets (40 mg, ≈ 2.3°, 1σ per axis) are not removed by
-    /// datasheet calibration. The accelerometer still drives rest detection. Default true.
+    /// datasheet calibration. The accelerometer still drives rest detection. Default true; the
+    /// daemon turns it off for a sensor whose accelerometer has a fitted calibration.
     pub compass_inclination: bool,
     /// Time constant of that low-pass filter, s (the garment's 10-bit gyros drift faster than
     /// a raw-magnetometer IMU's, so it is shorter than `tau_acc`). Default 1 s (tuned on
