@@ -6,7 +6,9 @@
 //! a tick does is bounded so it ends before the next one:
 //!
 //! - device work is fixed: one ADXL345 burst, ten conversions, on compass ticks one HMC6343
-//!   post (1 ms) — or, for a compass being recovered, its 10 ms presence check instead;
+//!   post (1 ms) — or, for a compass being recovered, its 10 ms presence check instead — and
+//!   on the one tick that ends a hard-iron calibration a one-byte command on top, not waited
+//!   for (see below);
 //! - arbitration losses on the link are retried after a randomised, growing backoff
 //!   ([`Backoff`]) only while the time spent in the tick so far (read from the board's
 //!   [`Clock`]: it includes waits for a busy bus, which no estimate could know) plus the next
@@ -27,6 +29,26 @@
 //! value, the other devices are read and the packet goes out. A faulty device is re-initialised
 //! on each later tick it would be read on (the accelerometer every tick, the compass on compass
 //! ticks, the gyros need no set-up), and the bit clears on the first good reading.
+//!
+//! ## Hard-iron calibration
+//! With [`NodeConfig::hard_iron_calibration_ms`] set, the node runs the HMC6343's user
+//! calibration (thesis sec. 3.4.3: the wearer turns the board steadily twice; SENSORS.md): it
+//! sends 0x71 at boot once the compass is up (inside [`Node::start`], 1 ms), keeps ticking as
+//! usual — packets, compass readings and frame switches go on — and sends 0x7E once, right
+//! after the compass reading of the first compass tick at least that long later on the node's
+//! [`Clock`] (time is summed tick by tick, so the clock's 71-minute wrap does not matter).
+//! That tick costs one more one-byte write (two bytes with the address: 0.2 ms at 100 kHz) and
+//! does not wait for it: the part's 50 ms of storing the offsets overlap the gap to the next
+//! compass tick, at least 100 ms as [`NodeConfig::validate`] keeps the compass at 10 Hz or
+//! less. It is never a recovery tick (a fault ends the calibration), so the worst-case tick is
+//! unchanged.
+//!
+//! Any compass fault while calibrating (a failed post, orientation or exit command) abandons
+//! the calibration and 0x7E is never sent: the node cannot tell a missed transfer from a part
+//! that reset and started its sweep over, and a half sweep must not overwrite the offsets in
+//! its EEPROM. A part that only missed a transfer stays in calibration mode until its next
+//! reset; it keeps answering posts, and its stored offsets change only on 0x7E. A compass
+//! absent at boot is not calibrated.
 //!
 //! No heap: a frame is encoded into a [`protocol::MAX_FRAME_LEN`] buffer on the stack.
 
@@ -139,6 +161,10 @@ pub struct NodeConfig {
     pub gyro: GyroConfig,
     /// Retry policy on the link.
     pub backoff: Backoff,
+    /// HMC6343 hard-iron user calibration at boot, ms of node clock from its start to its end
+    /// (module docs); 0: never. The wearer turns the board steadily twice in that time (about
+    /// 20 s: `fusion`'s `HARD_IRON_SEQUENCE`).
+    pub hard_iron_calibration_ms: u32,
 }
 
 /// The bridge's default 7-bit address on the Tier-2 link (the thesis does not give the Gumstix
@@ -147,7 +173,7 @@ pub const DEFAULT_BRIDGE_ADDRESS: u8 = 0x42;
 
 impl NodeConfig {
     /// The garment's settings for board `sensor`: 60 Hz, compass every 6th packet (10 Hz),
-    /// an announce every 10 s.
+    /// an announce every 10 s, no hard-iron calibration.
     pub const fn garment(sensor: SensorId) -> NodeConfig {
         NodeConfig {
             sensor,
@@ -176,6 +202,7 @@ impl NodeConfig {
                 budget_percent: 75,
                 frame_time_us: 2_500,
             },
+            hard_iron_calibration_ms: 0,
         }
     }
 
@@ -192,7 +219,8 @@ impl NodeConfig {
         (1 + self.sensor.get() as u32 * every / protocol::MAX_SENSORS as u32) % every
     }
 
-    /// Refuse settings the node cannot keep.
+    /// Refuse settings the node cannot keep. Every [`NodeConfig::hard_iron_calibration_ms`]
+    /// is fine: the node sums its time tick by tick, past the clock's wrap.
     pub fn validate(&self) -> Result<(), ConfigError> {
         let rate = self.sample_rate.hz();
         if self.compass_every == 0 || rate > MAX_COMPASS_HZ * self.compass_every as u16 {
@@ -328,6 +356,14 @@ struct Readings {
     compass: CompassWords,
 }
 
+/// A hard-iron calibration in progress: node-clock time spent in it so far, summed per tick
+/// (the clock wraps after 71 minutes, the setting does not), and the reading last added.
+#[derive(Debug, Clone, Copy)]
+struct HardIronRun {
+    elapsed_us: u64,
+    last_us: u32,
+}
+
 /// One Tier-1 board: its three drivers, the Tier-2 link, a delay and a clock.
 ///
 /// `AI` and `CI` are the accelerometer's and the compass's handles on the local bus (two
@@ -352,6 +388,8 @@ pub struct Node<AI, CI, G, L, D, T> {
     next_vref: GyroChip,
     jitter: Jitter,
     stats: NodeStats,
+    /// `Some` while the compass is in user calibration.
+    hard_iron: Option<HardIronRun>,
 }
 
 /// Clamp into the 13-bit accelerometer slot: a corrupted read must not stop the packet.
@@ -395,6 +433,7 @@ where
             next_vref: GyroChip::A,
             jitter: Jitter::new(config.sensor),
             stats: NodeStats::default(),
+            hard_iron: None,
             config,
         })
     }
@@ -412,6 +451,12 @@ where
     /// Devices faulty now.
     pub fn faults(&self) -> Faults {
         self.faults
+    }
+
+    /// Whether the compass is in its hard-iron user calibration now (module docs): from boot
+    /// until the exit command, or until a compass fault abandoned it.
+    pub fn hard_iron_calibrating(&self) -> bool {
+        self.hard_iron.is_some()
     }
 
     /// The frame the compass is in now.
@@ -436,11 +481,14 @@ where
         )
     }
 
-    /// Boot: initialise the devices (a failing one is flagged, the others go on), read the
-    /// gyro references and send the announce. Returns the announce's fate. Called by the first
-    /// `tick` if the board did not; may take longer than a tick (the compass EEPROM check).
+    /// Boot: initialise the devices (a failing one is flagged, the others go on), enter the
+    /// compass's hard-iron calibration if configured, read the gyro references and send the
+    /// announce. Returns the announce's fate. Called by the first `tick` if the board did not;
+    /// may take longer than a tick (the compass EEPROM check).
     pub fn start(&mut self) -> Delivery {
         self.started = true;
+        // A second boot starts any calibration over: the old sweep's exit must not follow it.
+        self.hard_iron = None;
         self.faults.accel = self.accel.init().is_err();
         self.faults.compass = self.compass.init(&mut self.delay).is_err();
         if self.faults.accel {
@@ -452,6 +500,9 @@ where
             // Pick the frame before the first full packet: a limb hanging down (|pitch| ≈ 90°)
             // would otherwise send its first words from the level frame at gimbal lock.
             self.choose_frame_at_boot();
+            if !self.faults.compass && self.config.hard_iron_calibration_ms != 0 {
+                self.enter_hard_iron_calibration();
+            }
         }
         self.read_gyros();
         // Boot has no tick to stay inside: the announce gets a budget of its own.
@@ -468,6 +519,10 @@ where
             Some(self.start())
         };
         self.tick_start_us = self.clock.now_us();
+        if let Some(run) = &mut self.hard_iron {
+            run.elapsed_us += u64::from(self.tick_start_us.wrapping_sub(run.last_us));
+            run.last_us = self.tick_start_us;
+        }
 
         // Accelerometer: re-initialise first if it was lost.
         if self.faults.accel && self.accel.init().is_ok() {
@@ -605,8 +660,47 @@ where
         }
     }
 
+    /// The compass failed: flag it and abandon a hard-iron calibration in progress (module
+    /// docs: no exit command after a fault).
+    fn fault_compass(&mut self) {
+        if !self.faults.compass {
+            self.stats.device_faults += 1;
+        }
+        self.faults.compass = true;
+        self.hard_iron = None;
+    }
+
+    fn enter_hard_iron_calibration(&mut self) {
+        match self.compass.enter_user_calibration(&mut self.delay) {
+            Ok(()) => {
+                self.hard_iron = Some(HardIronRun {
+                    elapsed_us: 0,
+                    last_us: self.clock.now_us(),
+                })
+            }
+            Err(_) => self.fault_compass(),
+        }
+    }
+
+    /// On a compass tick after a good reading: send the exit once the calibration's time is up.
+    /// Not waited for: the next compass transaction is a whole compass period (≥ 100 ms) away,
+    /// longer than the part's 50 ms (module docs).
+    fn finish_hard_iron_calibration(&mut self) {
+        let Some(run) = self.hard_iron else {
+            return;
+        };
+        if run.elapsed_us < u64::from(self.config.hard_iron_calibration_ms) * 1_000 {
+            return;
+        }
+        // Exactly once: a failed exit is a compass fault like any other, not retried.
+        self.hard_iron = None;
+        if self.compass.send_exit_user_calibration().is_err() {
+            self.fault_compass();
+        }
+    }
+
     /// Compass tick: recover the part if it was lost, post heading, then decide the frame
-    /// for the following readings.
+    /// for the following readings (and end a hard-iron calibration whose time is up).
     fn read_compass(&mut self) {
         let delay = &mut self.delay;
         if self.faults.compass {
@@ -621,8 +715,7 @@ where
         let heading = match self.compass.read_heading(delay) {
             Ok(h) => h,
             Err(_) => {
-                self.stats.device_faults += 1;
-                self.faults.compass = true;
+                self.fault_compass();
                 return;
             }
         };
@@ -637,18 +730,18 @@ where
             if self.compass.set_orientation(wanted, delay).is_ok() {
                 self.stats.frame_switches += 1;
             } else {
-                self.stats.device_faults += 1;
-                self.faults.compass = true;
+                self.fault_compass();
+                return;
             }
         }
+        self.finish_hard_iron_calibration();
     }
 
     fn choose_frame_at_boot(&mut self) {
         let heading = match self.compass.read_heading(&mut self.delay) {
             Ok(h) => h,
             Err(_) => {
-                self.stats.device_faults += 1;
-                self.faults.compass = true;
+                self.fault_compass();
                 return;
             }
         };
@@ -661,8 +754,7 @@ where
             {
                 self.stats.frame_switches += 1;
             } else {
-                self.stats.device_faults += 1;
-                self.faults.compass = true;
+                self.fault_compass();
             }
         }
     }

@@ -1,7 +1,8 @@
 //! Honeywell HMC6343 tilt-compensated compass on I²C (thesis sec. 3.1.3; SENSORS.md).
 //!
 //! The part computes heading, pitch and roll itself; the driver posts a command, waits the
-//! part's response time on a [`DelayNs`] and reads the three big-endian words back.
+//! part's response time on a [`DelayNs`] and reads the three big-endian words back. It also
+//! runs the part's own hard-iron user calibration (0x71 … 0x7E, thesis sec. 3.4.3).
 //!
 //! ```
 //! # use embedded_hal_mock::eh1::i2c::{Mock, Transaction};
@@ -186,6 +187,37 @@ impl<I2C: I2c> Hmc6343<I2C> {
         delay.delay_us(ORIENT_DELAY_US);
         self.orientation = orientation;
         Ok(())
+    }
+
+    /// Start the hard-iron user calibration (thesis sec. 3.4.3; SENSORS.md): until
+    /// [`Hmc6343::exit_user_calibration`] the part records each magnetometer axis' extremes
+    /// while the board is turned steadily, twice. Posts keep answering meanwhile.
+    pub fn enter_user_calibration<D: DelayNs>(
+        &mut self,
+        delay: &mut D,
+    ) -> Result<(), Error<I2C::Error>> {
+        self.command(ENTER_USER_CALIBRATION)?;
+        delay.delay_us(ENTER_CALIBRATION_DELAY_US);
+        Ok(())
+    }
+
+    /// End the user calibration: the part stores the extremes' midpoints as its hard-iron
+    /// offsets in EEPROM (0x0E–0x13), then uses them. Waits the 50 ms this takes.
+    pub fn exit_user_calibration<D: DelayNs>(
+        &mut self,
+        delay: &mut D,
+    ) -> Result<(), Error<I2C::Error>> {
+        self.send_exit_user_calibration()?;
+        delay.delay_us(EXIT_CALIBRATION_DELAY_US);
+        Ok(())
+    }
+
+    /// The exit command of [`Hmc6343::exit_user_calibration`] without its wait, for a caller
+    /// with other work for those 50 ms (the node's tick is shorter): the part must not be
+    /// addressed again before [`EXIT_CALIBRATION_DELAY_US`] have passed, as it is still
+    /// storing the offsets.
+    pub fn send_exit_user_calibration(&mut self) -> Result<(), Error<I2C::Error>> {
+        self.command(EXIT_USER_CALIBRATION)
     }
 
     /// Post heading data, wait the 1 ms response time, read heading, pitch and roll.
@@ -423,6 +455,54 @@ mod tests {
             .set_orientation(Orientation::UprightFront, &mut delay)
             .is_err());
         assert_eq!(dev.orientation(), Orientation::Level);
+        dev.release().done();
+        delay.done();
+    }
+
+    #[test]
+    fn user_calibration_commands_wait_their_response_times() {
+        // Enter 1 ms, exit 50 ms while the part stores the offsets (registers.rs).
+        let mut delay = CheckedDelay::new(&[D::delay_us(1_000), D::delay_us(50_000)]);
+        let mut dev = Hmc6343::new(
+            Mock::new(&[T::write(A, vec![0x71]), T::write(A, vec![0x7E])]),
+            Config::default(),
+        );
+        dev.enter_user_calibration(&mut delay).unwrap();
+        dev.exit_user_calibration(&mut delay).unwrap();
+        // Calibration does not touch the orientation shadow.
+        assert_eq!(dev.orientation(), Orientation::Level);
+        dev.release().done();
+        delay.done();
+    }
+
+    #[test]
+    fn send_exit_user_calibration_leaves_the_wait_to_the_caller() {
+        let mut dev = Hmc6343::new(Mock::new(&[T::write(A, vec![0x7E])]), Config::default());
+        dev.send_exit_user_calibration().unwrap();
+        dev.release().done();
+    }
+
+    #[test]
+    fn failed_calibration_commands_are_bus_errors_without_a_wait() {
+        let nack = ErrorKind::NoAcknowledge(NoAcknowledgeSource::Address);
+        let mut delay = CheckedDelay::new(&[]);
+        let mut dev = Hmc6343::new(
+            Mock::new(&[
+                T::write(A, vec![0x71]).with_error(nack),
+                T::write(A, vec![0x7E]).with_error(nack),
+                T::write(A, vec![0x7E]).with_error(ErrorKind::Bus),
+            ]),
+            Config::default(),
+        );
+        assert_eq!(
+            dev.enter_user_calibration(&mut delay),
+            Err(Error::Bus(nack))
+        );
+        assert_eq!(dev.exit_user_calibration(&mut delay), Err(Error::Bus(nack)));
+        assert_eq!(
+            dev.send_exit_user_calibration(),
+            Err(Error::Bus(ErrorKind::Bus))
+        );
         dev.release().done();
         delay.done();
     }

@@ -584,3 +584,245 @@ fn out_of_range_accel_counts_are_clamped_not_fatal() {
     assert_eq!((p.accel.x, p.accel.y), (4095, -4096));
     finish(n);
 }
+
+/// 60 Hz: the tick timer's period, ns.
+const PERIOD_NS: u64 = 16_666_000;
+
+/// Tick `n` `ticks` times as the board's timer would: tick k starts at `t0_ns + k·period`, or
+/// when the previous one ended if that was later. Returns each tick's start (ns), its report
+/// and whether the calibration was still running after it.
+fn timed_ticks(n: &mut TestNode, t0_ns: u64, ticks: u64) -> Vec<(u64, TickReport, bool)> {
+    (0..ticks)
+        .map(|k| {
+            let now = &n.delay.now_ns;
+            now.set(now.get().max(t0_ns + k * PERIOD_NS));
+            let start = now.get();
+            let report = n.tick();
+            (start, report, n.hard_iron_calibrating())
+        })
+        .collect()
+}
+
+fn hard_iron_config(ms: u32) -> NodeConfig {
+    let mut config = NodeConfig::garment(id(1));
+    config.hard_iron_calibration_ms = ms;
+    config
+}
+
+/// The compass tick the 2 s calibration ends on, booted at t0 with ticks from t0 + 30 ms:
+/// boot takes 23 ms (two 10 ms EEPROM reads, level, the frame-choosing post, 0x71), so
+/// compass tick k starts 7 ms + k · 16.666 ms into the calibration; k = 114 is at 1907 ms,
+/// k = 120 at 2007 ms.
+const EXIT_TICK: u64 = 120;
+
+/// Boot at `t0_ns` with a 2 s calibration and run 132 ticks (22 compass readings, the
+/// heading word = the tick number) that switch to upright front at tick 60 and back at 66;
+/// `exit` follows the post of [`EXIT_TICK`], `then` precedes the next post. Returns the node,
+/// the calibration's start (ns) and the ticks.
+fn calibrating_run(
+    t0_ns: u64,
+    exit: T,
+    then: &[T],
+) -> (TestNode, u64, Vec<(u64, TickReport, bool)>) {
+    let ticks = 132;
+    let mut accel = accel_init();
+    accel.extend((0..ticks).map(|_| accel_read(0, 0, 256)));
+    let mut compass = compass_init();
+    compass.push(T::write(CMP, vec![0x71]));
+    for k in (0..ticks).step_by(6) {
+        match k {
+            // Level words at 61° → upright front; then upright-front words of a board at 45°
+            // (roll 0: board |pitch| = 90° − |pitch_v|) → back to level.
+            60 => {
+                compass.extend(heading(k as u16, 610, 0));
+                compass.push(T::write(CMP, vec![0x74]));
+            }
+            66 => {
+                compass.extend(heading(k as u16, 450, 0));
+                compass.push(T::write(CMP, vec![0x72]));
+            }
+            k if k == EXIT_TICK + 6 => {
+                compass.extend_from_slice(then);
+                compass.extend(heading(k as u16, 0, 0));
+            }
+            _ => compass.extend(heading(k as u16, 0, 0)),
+        }
+        if k == EXIT_TICK {
+            compass.push(exit.clone());
+        }
+    }
+    let mut n = node(hard_iron_config(2_000), &accel, &compass);
+    n.delay.now_ns.set(t0_ns);
+    assert!(n.start().sent());
+    assert!(
+        n.hard_iron_calibrating(),
+        "0x71 right after the compass init"
+    );
+    let cal_start_ns = n.delay.now_ns.get();
+    assert_eq!(cal_start_ns - t0_ns, 23_000_000);
+    let log = timed_ticks(&mut n, t0_ns + 30_000_000, ticks);
+    (n, cal_start_ns, log)
+}
+
+/// The calibration ran until tick [`EXIT_TICK`] and no longer, about 2 s of node clock after
+/// it started, while every tick sent its packet and every compass tick read the compass.
+fn check_calibrating_run(n: TestNode, cal_start_ns: u64, log: &[(u64, TickReport, bool)]) {
+    let calibrating: Vec<bool> = log.iter().map(|(_, _, c)| *c).collect();
+    let exit = calibrating.iter().position(|c| !c).unwrap() as u64;
+    assert_eq!(exit, EXIT_TICK);
+    assert!(
+        calibrating[exit as usize..].iter().all(|c| !c),
+        "exactly one exit"
+    );
+    let after_ms = (log[exit as usize].0 - cal_start_ns) / 1_000_000;
+    assert!(
+        (2_000..2_100).contains(&after_ms),
+        "exit {after_ms} ms after entry: the first compass tick past 2 s"
+    );
+    assert!(log
+        .iter()
+        .all(|(_, r, _)| r.delivery.sent() && r.faults.none()));
+    // The exit is not waited for (50 ms would be three ticks): every tick stays in budget.
+    assert!(n.stats().max_busy_us < SampleRate::Hz60.period_us() * 75 / 100);
+    let frames: Vec<CompassFrame> = log.iter().map(|(_, r, _)| r.compass_frame).collect();
+    use CompassFrame::{Level as L, UprightFront as U};
+    assert_eq!(&frames[59..68], [L, L, U, U, U, U, U, U, L]);
+    assert_eq!(n.stats().frame_switches, 2);
+    let data: Vec<Packet> = decoded(&n)
+        .into_iter()
+        .filter(|p| p.kind() != PacketKind::Announce)
+        .collect();
+    assert_eq!(data.len(), log.len(), "a packet every tick");
+    for (k, p) in data.iter().enumerate() {
+        assert_eq!(p.header().seq, k as u8);
+        if let Packet::Full(f) = p {
+            assert_eq!(f.compass.heading, k as u16, "tick {k} read the compass");
+        } else {
+            assert_ne!(k % 6, 0);
+        }
+    }
+    finish(n);
+}
+
+#[test]
+fn hard_iron_calibration_enters_after_boot_and_exits_once_after_its_time() {
+    let (n, start, log) = calibrating_run(0, T::write(CMP, vec![0x7E]), &[]);
+    check_calibrating_run(n, start, &log);
+}
+
+#[test]
+fn hard_iron_calibration_time_is_summed_across_the_clock_wrap() {
+    // The µs clock wraps 1 s into the calibration; the time in it must come out the same.
+    let t0 = (u64::from(u32::MAX) + 1 - 1_000_000) * 1_000;
+    let (n, start, log) = calibrating_run(t0, T::write(CMP, vec![0x7E]), &[]);
+    check_calibrating_run(n, start, &log);
+}
+
+#[test]
+fn without_a_calibration_time_the_compass_never_gets_0x71_or_0x7e() {
+    let config = NodeConfig::garment(id(1));
+    assert_eq!(config.hard_iron_calibration_ms, 0, "the garment default");
+    let ticks = 150;
+    let mut accel = accel_init();
+    accel.extend((0..ticks).map(|_| accel_read(0, 0, 256)));
+    let mut compass = compass_init();
+    for k in (0..ticks).step_by(6) {
+        compass.extend(heading(k as u16, 0, 0));
+    }
+    let mut n = node(config, &accel, &compass);
+    assert!(!n.hard_iron_calibrating());
+    let log = timed_ticks(&mut n, 30_000_000, ticks);
+    assert!(log.iter().all(|(_, r, c)| !c && r.delivery.sent()));
+    // 2.5 s of ticks, and the compass saw only its init and the posts.
+    assert!(log.last().unwrap().0 > 2_500_000_000);
+    finish(n);
+}
+
+#[test]
+fn a_compass_fault_abandons_the_calibration_without_an_exit() {
+    let ticks = 150;
+    let mut accel = accel_init();
+    accel.extend((0..ticks).map(|_| accel_read(0, 0, 256)));
+    let mut compass = compass_init();
+    compass.push(T::write(CMP, vec![0x71]));
+    for k in (0..ticks).step_by(6) {
+        match k {
+            // Tick 6: the post is refused; tick 12: recovered (presence, level), read.
+            6 => compass.push(T::write(CMP, vec![0x50]).with_error(NACK)),
+            12 => {
+                compass.extend([
+                    T::write(CMP, vec![0xE1, 0x00]),
+                    T::read(CMP, vec![0x32]),
+                    T::write(CMP, vec![0x72]),
+                ]);
+                compass.extend(heading(k as u16, 0, 0));
+            }
+            // Past the 2 s mark only posts follow: a 0x7E would not match the script.
+            _ => compass.extend(heading(k as u16, 0, 0)),
+        }
+    }
+    let mut n = node(hard_iron_config(2_000), &accel, &compass);
+    n.start();
+    let log = timed_ticks(&mut n, 30_000_000, ticks);
+    let calibrating: Vec<bool> = log.iter().map(|(_, _, c)| *c).collect();
+    assert!(calibrating[..6].iter().all(|c| *c));
+    assert!(
+        calibrating[6..].iter().all(|c| !c),
+        "abandoned at the fault"
+    );
+    let faulty: Vec<bool> = log.iter().map(|(_, r, _)| r.faults.compass).collect();
+    assert!(faulty[6..12].iter().all(|f| *f) && faulty[12..].iter().all(|f| !f));
+    assert!(log.iter().all(|(_, r, _)| r.delivery.sent()));
+    assert!(log.last().unwrap().0 > 2_500_000_000);
+    assert_eq!((n.stats().device_faults, n.stats().recoveries), (1, 1));
+    finish(n);
+}
+
+#[test]
+fn a_refused_enter_command_flags_the_compass_and_skips_the_calibration() {
+    let ticks = 150;
+    let mut accel = accel_init();
+    accel.extend((0..ticks).map(|_| accel_read(0, 0, 256)));
+    let mut compass = compass_init();
+    compass.push(T::write(CMP, vec![0x71]).with_error(NACK));
+    // Tick 0 recovers the part; no calibration follows.
+    compass.extend([
+        T::write(CMP, vec![0xE1, 0x00]),
+        T::read(CMP, vec![0x32]),
+        T::write(CMP, vec![0x72]),
+    ]);
+    for k in (0..ticks).step_by(6) {
+        compass.extend(heading(k as u16, 0, 0));
+    }
+    let mut n = node(hard_iron_config(2_000), &accel, &compass);
+    n.start();
+    assert!(n.faults().compass && !n.hard_iron_calibrating());
+    let log = timed_ticks(&mut n, 30_000_000, ticks);
+    assert!(log.iter().all(|(_, r, c)| !c && !r.faults.compass));
+    assert_eq!((n.stats().device_faults, n.stats().recoveries), (1, 1));
+    finish(n);
+}
+
+#[test]
+fn a_refused_exit_is_a_compass_fault_and_not_sent_again() {
+    // The 0x7E is refused; tick 126 recovers the part (presence, level) before its post, and
+    // only posts follow.
+    let recovery = [
+        T::write(CMP, vec![0xE1, 0x00]),
+        T::read(CMP, vec![0x32]),
+        T::write(CMP, vec![0x72]),
+    ];
+    let (n, _, log) = calibrating_run(0, T::write(CMP, vec![0x7E]).with_error(NACK), &recovery);
+    let calibrating: Vec<bool> = log.iter().map(|(_, _, c)| *c).collect();
+    assert_eq!(
+        calibrating.iter().position(|c| !c),
+        Some(EXIT_TICK as usize)
+    );
+    assert!(calibrating[EXIT_TICK as usize..].iter().all(|c| !c));
+    let faulty: Vec<bool> = log.iter().map(|(_, r, _)| r.faults.compass).collect();
+    assert!(faulty[..120].iter().all(|f| !f));
+    assert!(faulty[120..126].iter().all(|f| *f) && faulty[126..].iter().all(|f| !f));
+    assert!(log.iter().all(|(_, r, _)| r.delivery.sent()));
+    assert_eq!((n.stats().device_faults, n.stats().recoveries), (1, 1));
+    finish(n);
+}
