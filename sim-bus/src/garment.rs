@@ -14,7 +14,7 @@
 use crate::adxl345::{self, Adxl345, Adxl345ErrorSpec, Adxl345Errors};
 use crate::clock::{SimClock, SimDelay, NS_PER_S};
 use crate::fault::FaultKnobs;
-use crate::hmc6343::{Hmc6343, Hmc6343ErrorSpec, Hmc6343Errors};
+use crate::hmc6343::{Hmc6343, Hmc6343ErrorSpec, Hmc6343Errors, FACTORY_EEPROM};
 use crate::i2c::SensorBus;
 use crate::link::{LinkBus, LinkConfig, Tier2Link, UartSink};
 use crate::lpr530al::{
@@ -97,6 +97,11 @@ pub struct BoardConfig {
     pub gyro_spec: Lpr530ErrorSpec,
     /// HMC6343 error distribution.
     pub compass_spec: Hmc6343ErrorSpec,
+    /// The HMC6343's stored EEPROM at power-up, as [`Hmc6343::eeprom`] returns it — e.g. taken
+    /// at the end of an earlier run with the same seed after a user calibration (the offsets
+    /// belong to that seed's drawn unit), since the real part keeps its EEPROM across power
+    /// cycles. `None`: [`FACTORY_EEPROM`]. Taken as is (see [`crate::hmc6343`]).
+    pub compass_eeprom: Option<[u8; 0x20]>,
     /// ADC.
     pub adc: AdcConfig,
     /// Perfect sensors (errors `ideal()`), for tests that need exact readings.
@@ -122,6 +127,7 @@ impl BoardConfig {
             accel_spec: Adxl345ErrorSpec::default(),
             gyro_spec: Lpr530ErrorSpec::default(),
             compass_spec: Hmc6343ErrorSpec::default(),
+            compass_eeprom: None,
             adc: AdcConfig::default(),
             ideal: false,
             faults: BoardFaults::default(),
@@ -248,11 +254,12 @@ impl Board {
                 cfg.faults.accel,
                 rng::derive(bseed, 1),
             )),
-            compass: RefCell::new(Hmc6343::new(
+            compass: RefCell::new(Hmc6343::with_eeprom(
                 ce,
                 cfg.faults.compass,
                 rng::derive(bseed, 2),
                 0,
+                cfg.compass_eeprom.unwrap_or(FACTORY_EEPROM),
             )),
             gyros: RefCell::new(Lpr530Pair::new(
                 Lpr530::new(ge_a, cfg.faults.gyro_a, rng::derive(bseed, 3)),

@@ -30,6 +30,14 @@
 //!   by less than [`CAL_MIN_SPAN_UT`] (z, when the turns were level) keep their old offset.
 //! - The EEPROM deviation and variation words (0x0A–0x0D, tenths of a degree) are added to the
 //!   heading, as on the part. The IIR filter (OP mode 1 bit 5) is not modelled.
+//! - The EEPROM survives power cycles, as on the part: [`Hmc6343::with_eeprom`] powers a unit
+//!   up with an image saved by [`Hmc6343::eeprom`] (e.g. after a user calibration in an earlier
+//!   run), [`Hmc6343::new`] with [`FACTORY_EEPROM`]. The image is taken as is, exactly as if its
+//!   bytes had been written with `0xF1` and the part reset: rate from OP mode 2, offsets,
+//!   deviation and variation from then on; the stored OP mode 1 (0x04) and slave address (0x00)
+//!   read back but, as for written ones, do not act — the model always comes up in run mode,
+//!   level, answering at [`ADDRESS`] (the datasheet's address change after power-up is not
+//!   modelled). Nothing in the image is validated: the datasheet documents no check.
 //! - Accel words are mg, mag words 0.1 µT (1 mG), both in the current orientation frame's axes;
 //!   tilt data is pitch, roll (0.1°) and temperature (0.1 °C, fixed 25.0 °C).
 //!
@@ -103,6 +111,17 @@ pub mod ee {
     /// Hard-iron X offset, LSB (Y at 0x10, Z at 0x12).
     pub const X_OFFSET_LSB: u8 = 0x0E;
 }
+
+/// The EEPROM as shipped: address 0x32, software version 0x05, OP mode 1 0x11 (level, run),
+/// OP mode 2 0x01 (5 Hz); deviation, variation and hard-iron offsets zero.
+pub const FACTORY_EEPROM: [u8; 0x20] = {
+    let mut e = [0u8; 0x20];
+    e[ee::SLAVE_ADDRESS as usize] = 0x32;
+    e[ee::SW_VERSION as usize] = 0x05;
+    e[ee::OP_MODE1 as usize] = 0x11;
+    e[ee::OP_MODE2 as usize] = 0x01; // 5 Hz, the factory default
+    e
+};
 
 /// Processing times (datasheet).
 pub mod timing {
@@ -247,14 +266,21 @@ pub struct Hmc6343 {
 }
 
 impl Hmc6343 {
-    /// A unit with `errors`, seeded by `seed`, powered up and ready at `ready_at_ns`
-    /// (`0` = powered before the simulation started).
+    /// A unit with `errors` and the [`FACTORY_EEPROM`], seeded by `seed`, powered up and ready
+    /// at `ready_at_ns` (`0` = powered before the simulation started).
     pub fn new(errors: Hmc6343Errors, faults: FaultKnobs, seed: u64, ready_at_ns: u64) -> Hmc6343 {
-        let mut eeprom = [0u8; 0x20];
-        eeprom[ee::SLAVE_ADDRESS as usize] = 0x32;
-        eeprom[ee::SW_VERSION as usize] = 0x05;
-        eeprom[ee::OP_MODE1 as usize] = 0x11;
-        eeprom[ee::OP_MODE2 as usize] = 0x01; // 5 Hz, the factory default
+        Hmc6343::with_eeprom(errors, faults, seed, ready_at_ns, FACTORY_EEPROM)
+    }
+
+    /// As [`Hmc6343::new`], but powering up with `eeprom` as its stored EEPROM (an image from
+    /// [`Hmc6343::eeprom`]; taken as is, see the module docs).
+    pub fn with_eeprom(
+        errors: Hmc6343Errors,
+        faults: FaultKnobs,
+        seed: u64,
+        ready_at_ns: u64,
+        eeprom: [u8; 0x20],
+    ) -> Hmc6343 {
         let mut h = Hmc6343 {
             errors,
             faults: FaultState::new(faults, rng::derive(seed, 1)),

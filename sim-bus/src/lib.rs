@@ -76,6 +76,7 @@ pub mod clock;
 pub mod emitter;
 pub mod fault;
 pub mod garment;
+pub mod hard_iron_turns;
 pub mod hmc6343;
 pub mod i2c;
 pub mod link;
