@@ -11,7 +11,7 @@ use tier2_daemon::source::Chunk;
 pub fn garment_reads(motion: &str, seed: u64, seconds: f64) -> anyhow::Result<Vec<Chunk>> {
     let motion = motion_by_name(motion).ok_or_else(|| anyhow::anyhow!("no motion {motion}"))?;
     let mut reads = Vec::new();
-    run_garment(&*motion, seed, seconds, None, false, &mut |c, _| {
+    run_garment(&*motion, seed, seconds, &Default::default(), &mut |c, _| {
         reads.push(c.clone());
         Ok(())
     })?;

@@ -4,7 +4,9 @@
 
 use std::path::PathBuf;
 
-use tier2_daemon::commands::simulate::{calibrate_garment, simulate, SimOptions, SimSummary};
+use tier2_daemon::commands::simulate::{
+    calibrate_garment, simulate, CompassEeproms, SimOptions, SimSummary,
+};
 use tier2_daemon::config::{FilterChoice, SuitConfig};
 
 fn scratch(name: &str) -> PathBuf {
@@ -13,19 +15,24 @@ fn scratch(name: &str) -> PathBuf {
     dir
 }
 
-fn run(motion: &str, seconds: f64, filter: &str, config: &SuitConfig) -> SimSummary {
+/// A calibrated garment: the suit configuration with the fitted file, and the compasses'
+/// EEPROMs with their hard-iron offsets (`None`: datasheet boards, factory compasses).
+type Garment = (SuitConfig, Option<CompassEeproms>);
+
+fn run(motion: &str, seconds: f64, filter: &str, garment: &Garment) -> SimSummary {
     let options = SimOptions {
-        config: Some(config.clone()),
+        config: Some(garment.0.clone()),
         filter: Some(FilterChoice::by_name(filter).unwrap()),
+        compass_eeproms: garment.1,
         ..SimOptions::default()
     };
     simulate(motion, 1, seconds, options, None).unwrap()
 }
 
-fn calibrated(name: &str) -> SuitConfig {
+fn calibrated(name: &str) -> Garment {
     let dir = scratch(name);
     let mut config = SuitConfig::default();
-    config.calibration = calibrate_garment(
+    let calibration = calibrate_garment(
         1,
         &config,
         &dir.join("poses.mcap"),
@@ -33,9 +40,10 @@ fn calibrated(name: &str) -> SuitConfig {
         false,
     )
     .unwrap();
+    config.calibration = calibration.set;
     assert_eq!(config.calibration.sensor.len(), 9, "every board calibrated");
     let _ = std::fs::remove_dir_all(&dir);
-    config
+    (config, Some(calibration.compass_eeproms))
 }
 
 fn table(q: &SimSummary, t: &SimSummary) -> Vec<(&'static str, f64, f64)> {
@@ -83,9 +91,9 @@ fn calibrated_limbs_are_three_times_better_than_the_thesis_filter() {
 
 #[test]
 fn datasheet_boards_are_better_than_the_thesis_filter_everywhere() {
-    let config = SuitConfig::default();
-    let q = run("natural", 60.0, "quaternion", &config);
-    let t = run("natural", 60.0, "thesis", &config);
+    let garment = (SuitConfig::default(), None);
+    let q = run("natural", 60.0, "quaternion", &garment);
+    let t = run("natural", 60.0, "thesis", &garment);
     assert!(q.calibrated_sensors.is_empty());
     for (segment, ours, thesis) in table(&q, &t) {
         assert!(ours < thesis, "{segment}: {ours:.2}° against {thesis:.2}°");
@@ -102,13 +110,13 @@ fn datasheet_boards_are_better_than_the_thesis_filter_everywhere() {
 fn no_degradation_pitching_straight_up_and_over() {
     // One board swung through straight up, over and back (sim-bus OverTheTop): the error
     // while the limb is within 15° of vertical against the rest of the swing.
-    let config = calibrated("over");
-    let q = run("over-the-top", 16.0, "quaternion", &config);
-    let t = run("over-the-top", 16.0, "thesis", &config);
+    let garment = calibrated("over");
+    let q = run("over-the-top", 16.0, "quaternion", &garment);
+    let t = run("over-the-top", 16.0, "thesis", &garment);
     let (a, b) = (&q.segments[0], &t.segments[0]);
     println!(
-        "near vertical ({} estimates): quaternion {:.2}° (elsewhere {:.2}°), thesis {:.2}° \
-         (elsewhere {:.2}°)",
+        "calibrated, near vertical ({} estimates): quaternion {:.2}° (elsewhere {:.2}°), thesis \
+         {:.2}° (elsewhere {:.2}°)",
         a.vertical_samples,
         a.vertical_rms_deg,
         a.other_rms_deg,
@@ -122,13 +130,24 @@ fn no_degradation_pitching_straight_up_and_over() {
         a.vertical_rms_deg,
         a.other_rms_deg
     );
-    // The check can fail: the thesis filter, Euler angles with a compass frame switch, does
-    // degrade there.
-    assert!(
-        b.vertical_rms_deg > 1.2 * b.other_rms_deg,
-        "thesis filter near vertical {:.2}°, elsewhere {:.2}°",
-        b.vertical_rms_deg,
-        b.other_rms_deg
+    assert!(a.vertical_rms_deg < b.vertical_rms_deg);
+    // The split can show a degradation: the thesis filter on datasheet boards (compasses
+    // without their hard-iron calibration) has one.
+    let d = run(
+        "over-the-top",
+        16.0,
+        "thesis",
+        &(SuitConfig::default(), None),
     );
-    assert!(3.0 * a.vertical_rms_deg < b.vertical_rms_deg);
+    let d = &d.segments[0];
+    println!(
+        "datasheet boards, thesis filter: {:.2}° near vertical, {:.2}° elsewhere",
+        d.vertical_rms_deg, d.other_rms_deg
+    );
+    assert!(
+        d.vertical_rms_deg > 1.2 * d.other_rms_deg,
+        "thesis filter on datasheet boards: {:.2}° near vertical, {:.2}° elsewhere",
+        d.vertical_rms_deg,
+        d.other_rms_deg
+    );
 }

@@ -35,7 +35,7 @@ pub fn rss_mib() -> Option<f64> {
 pub fn recorded_stream(seconds: f64) -> Result<Vec<Chunk>> {
     let motion = motion_by_name("natural").context("natural motion")?;
     let mut reads = Vec::new();
-    run_garment(&*motion, 11, seconds, None, false, &mut |c, _| {
+    run_garment(&*motion, 11, seconds, &Default::default(), &mut |c, _| {
         reads.push(c.clone());
         Ok(())
     })?;
@@ -185,7 +185,7 @@ fn memory_over(seconds: f64, out: &std::path::Path) -> Result<(f64, f64, f64)> {
     let start = rss_mib().unwrap_or(f64::NAN);
     let mut max = start;
     let mut n = 0u64;
-    run_garment(&*motion, 12, seconds, None, false, &mut |c, _| {
+    run_garment(&*motion, 12, seconds, &Default::default(), &mut |c, _| {
         p.feed(c, &mut |_| {})?;
         n += 1;
         if n % 1000 == 0 {

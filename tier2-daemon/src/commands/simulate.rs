@@ -24,7 +24,7 @@ use crate::record::{topics, Recorder};
 use crate::source::Chunk;
 
 /// Motions `--motion` accepts, with what they are.
-pub const MOTIONS: [(&str, &str); 7] = [
+pub const MOTIONS: [(&str, &str); 8] = [
     (
         "natural",
         "64 s whole body: stand, walk with arm swing, arm raises, squat (9 sensors)",
@@ -45,6 +45,10 @@ pub const MOTIONS: [(&str, &str); 7] = [
     (
         "heading-sweeps",
         "thesis sec. 5.2.3 repeated heading sweeps, held level (1 sensor)",
+    ),
+    (
+        "hard-iron-turns",
+        "34 s: the HMC6343 user calibration's two steady turns on a jig, roll then level (9 sensors)",
     ),
     (
         "calibration-poses",
@@ -159,6 +163,7 @@ pub fn motion_by_name(name: &str) -> Option<Box<dyn Motion>> {
         "yardstick" => Box::new(Yardstick::new(YardstickTest::PitchSweep)),
         "heading-sweeps" => Box::new(Yardstick::new(YardstickTest::HeadingSweeps)),
         "calibration-poses" => Box::new(sim_bus::calibration_poses::CalibrationPoses::default()),
+        "hard-iron-turns" => Box::new(sim_bus::hard_iron_turns::HardIronTurns::default()),
         _ => return None,
     })
 }
@@ -211,19 +216,37 @@ pub struct GarmentRun {
     pub bridge_overflow_bytes: u64,
     /// Boards simulated.
     pub boards: usize,
+    /// Every board's HMC6343 EEPROM at the end (hard-iron offsets after a calibration), to
+    /// power a later run's parts up with, as the real part keeps it.
+    pub compass_eeproms: CompassEeproms,
+}
+
+/// The nine boards' HMC6343 EEPROM images.
+pub type CompassEeproms = [[u8; 0x20]; 9];
+
+/// How the simulated garment is built and booted, beyond motion, seed and duration.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct GarmentOptions {
+    /// Noise on the serial line.
+    pub noise: Option<LineNoise>,
+    /// Perfect chips (sim-bus `GarmentConfig::ideal`): an error budget of the filters
+    /// themselves.
+    pub ideal_sensors: bool,
+    /// Each board's HMC6343 EEPROM at power-up (from an earlier run's [`GarmentRun`]); `None`:
+    /// factory contents.
+    pub compass_eeproms: Option<CompassEeproms>,
+    /// The firmware's hard-iron user calibration at boot, ms (`NodeConfig`; 0: none).
+    pub hard_iron_calibration_ms: u32,
 }
 
 /// The simulated garment as a byte source: boots one real firmware node per body of `motion`
 /// (at most nine), runs `duration_s` of ticks after boot, and hands the bridge's UART output to
 /// `on_chunk` as serial-port-sized reads, in time order, with the garment for truth queries.
-/// `ideal_sensors`: every chip without errors (sim-bus `GarmentConfig::ideal`), for an error
-/// budget of the filters themselves.
 pub fn run_garment(
     motion: &dyn Motion,
     seed: u64,
     duration_s: f64,
-    noise: Option<LineNoise>,
-    ideal_sensors: bool,
+    options: &GarmentOptions,
     on_chunk: &mut dyn FnMut(&Chunk, &SimGarment) -> Result<()>,
 ) -> Result<GarmentRun> {
     if !(duration_s.is_finite() && duration_s > 0.0 && duration_s <= 24.0 * 3600.0) {
@@ -231,16 +254,19 @@ pub fn run_garment(
     }
     let bodies = motion.body_count().clamp(1, 9);
     let mut gc = sim_bus::tier1::after_boot(GarmentConfig::<9>::new(seed));
-    if ideal_sensors {
+    if options.ideal_sensors {
         gc = gc.ideal();
     }
     for (i, b) in gc.boards.iter_mut().enumerate() {
         b.body = i.min(bodies - 1);
+        b.compass_eeprom = options.compass_eeproms.map(|e| e[i]);
     }
     let g = Garment::new(motion, gc);
     let mut nodes = Vec::with_capacity(bodies);
     for i in 0..bodies {
-        let node = sim_bus::tier1::boot_node(&g, i, sim_bus::tier1::garment_node_config(i))
+        let mut node_config = sim_bus::tier1::garment_node_config(i);
+        node_config.hard_iron_calibration_ms = options.hard_iron_calibration_ms;
+        let node = sim_bus::tier1::boot_node(&g, i, node_config)
             .map_err(|e| anyhow::anyhow!("board {i} failed to boot: {e:?}"))?;
         nodes.push(node);
     }
@@ -252,7 +278,7 @@ pub fn run_garment(
             }
         })
         .collect();
-    let mut rng = noise.map(|n| (n, sim_bus::rng::Rng::new(n.seed)));
+    let mut rng = options.noise.map(|n| (n, sim_bus::rng::Rng::new(n.seed)));
     let mut flip = |uart: &mut Vec<(u64, u8)>| {
         if let Some((n, rng)) = rng.as_mut() {
             for (_, b) in uart.iter_mut() {
@@ -288,10 +314,17 @@ pub fn run_garment(
             on_chunk(&chunk, &g)?;
         }
     }
+    let mut compass_eeproms = [[0u8; 0x20]; 9];
+    for (i, e) in compass_eeproms.iter_mut().enumerate() {
+        if let Some(b) = g.board(i) {
+            *e = *b.compass.borrow().eeprom();
+        }
+    }
     Ok(GarmentRun {
         bytes,
         bridge_overflow_bytes: g.link().stats().fifo_overflow_bytes,
         boards: bodies,
+        compass_eeproms,
     })
 }
 
@@ -311,6 +344,9 @@ pub struct SimOptions {
     pub real_time: bool,
     /// Perfect sensors (`--ideal-sensors`).
     pub ideal_sensors: bool,
+    /// The boards' HMC6343 EEPROM at power-up (`None`: factory), e.g. after
+    /// [`calibrate_garment`]'s hard-iron calibration.
+    pub compass_eeproms: Option<CompassEeproms>,
 }
 
 /// Run a simulation through the pipeline into `recorder`.
@@ -357,59 +393,56 @@ pub fn simulate(
     let wall = std::time::Instant::now();
     // Simulated milliseconds; drawn only when stderr is a terminal.
     let progress = crate::commands::progress::Progress::bar((duration_s * 1e3) as u64, "simulate");
-    let run = run_garment(
-        &*motion,
-        seed,
-        duration_s,
-        options.noise,
-        options.ideal_sensors,
-        &mut |chunk, g| {
-            progress
-                .set_position(chunk.t_host_ns.saturating_sub(sim_bus::tier1::BOOT_NS) / 1_000_000);
-            if options.real_time {
-                let due = std::time::Duration::from_nanos(chunk.t_host_ns);
-                if let Some(wait) = due.checked_sub(wall.elapsed()) {
-                    std::thread::sleep(wait);
-                }
+    let garment = GarmentOptions {
+        noise: options.noise,
+        ideal_sensors: options.ideal_sensors,
+        compass_eeproms: options.compass_eeproms,
+        hard_iron_calibration_ms: 0,
+    };
+    let run = run_garment(&*motion, seed, duration_s, &garment, &mut |chunk, g| {
+        progress.set_position(chunk.t_host_ns.saturating_sub(sim_bus::tier1::BOOT_NS) / 1_000_000);
+        if options.real_time {
+            let due = std::time::Duration::from_nanos(chunk.t_host_ns);
+            if let Some(wait) = due.checked_sub(wall.elapsed()) {
+                std::thread::sleep(wait);
             }
-            estimates.clear();
-            pipeline.feed(chunk, &mut |e| estimates.push(*e))?;
-            for e in &estimates {
-                let i = e.sensor.index();
-                if i >= bodies {
-                    continue;
-                }
-                let truth = g.motion().body(i, e.t_ns as f64 * 1e-9);
-                let q = to_quaternion(&truth.rotation);
-                let true_limb = q * Vector3::x();
-                if e.t_ns >= SCORE_FROM_NS {
-                    if let Some(err) = fusion::metrics::error_angle(
-                        e.limb,
-                        [true_limb.x, true_limb.y, true_limb.z],
-                    ) {
-                        let d = f64::from(err.to_degrees());
-                        let s = &mut scores[i];
-                        s.sq += d * d;
-                        s.max = s.max.max(d);
-                        s.n += 1;
-                        if true_limb.z.abs() > NEAR_VERTICAL_Z {
-                            s.vertical_sq += d * d;
-                            s.vertical_n += 1;
-                        }
+        }
+        estimates.clear();
+        pipeline.feed(chunk, &mut |e| estimates.push(*e))?;
+        for e in &estimates {
+            let i = e.sensor.index();
+            if i >= bodies {
+                continue;
+            }
+            let truth = g.motion().body(i, e.t_ns as f64 * 1e-9);
+            let q = to_quaternion(&truth.rotation);
+            let true_limb = q * Vector3::x();
+            if e.t_ns >= SCORE_FROM_NS {
+                if let Some(err) =
+                    fusion::metrics::error_angle(e.limb, [true_limb.x, true_limb.y, true_limb.z])
+                {
+                    let d = f64::from(err.to_degrees());
+                    let s = &mut scores[i];
+                    s.sq += d * d;
+                    s.max = s.max.max(d);
+                    s.n += 1;
+                    if true_limb.z.abs() > NEAR_VERTICAL_Z {
+                        s.vertical_sq += d * d;
+                        s.vertical_n += 1;
                     }
                 }
-                record_truth(
-                    &mut pipeline,
-                    &placed[i],
-                    e.t_ns,
-                    q,
-                    &mut truth_segments,
-                    &body,
-                )?;
             }
-            Ok(())
-        },
-    )?;
+            record_truth(
+                &mut pipeline,
+                &placed[i],
+                e.t_ns,
+                q,
+                &mut truth_segments,
+                &body,
+            )?;
+        }
+        Ok(())
+    })?;
     progress.finish();
 
     let stats = *pipeline
@@ -523,28 +556,74 @@ fn record_truth(
     Ok(())
 }
 
-/// The simulated garment of `seed` calibrated as the thesis prescribes: the calibration-poses
-/// jig recorded to `poses` (with `config`'s placements and filter, which the fits do not use),
-/// then every board's accelerometer (6 parameters), gyro zero rates and compass misalignment
-/// fitted by `tier2 calibrate` with its defaults, in that order (the compass fit uses the
-/// accelerometer's), into a fresh `file`. `ideal_sensors` as for [`SimOptions`].
+/// What [`calibrate_garment`] leaves: the calibration file's contents, and the boards'
+/// HMC6343 EEPROMs holding their new hard-iron offsets (the parts keep them; a later run
+/// powers its parts up with them through [`SimOptions::compass_eeproms`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct GarmentCalibration {
+    /// Accelerometer, gyro and compass-misalignment fits per board.
+    pub set: fusion::calibration::CalibrationSet,
+    /// The compasses' EEPROMs after their hard-iron calibration.
+    pub compass_eeproms: CompassEeproms,
+}
+
+/// Margin after the jig's last turn before the firmware ends the hard-iron calibration, s
+/// (the jig is holding still then).
+const HARD_IRON_EXIT_MARGIN_S: f64 = 1.0;
+
+/// The simulated garment of `seed` calibrated as the thesis prescribes (sec. 3.4, 5.4):
+/// 1. the HMC6343s' hard-iron user calibration (sec. 3.4.3): every node runs it from boot
+///    (`NodeConfig::hard_iron_calibration_ms`) while sim-bus' `HardIronTurns` jig gives the
+///    datasheet's two steady turns, and the parts store their offsets;
+/// 2. with those EEPROMs, the calibration-poses jig recorded to `poses` (with `config`'s
+///    placements and filter, which the fits do not use);
+/// 3. every board's accelerometer (6 parameters), gyro zero rates and compass misalignment
+///    fitted by `tier2 calibrate` with its defaults, in that order (the compass fit uses the
+///    accelerometer's), into a fresh `file`.
+///
+/// `ideal_sensors` as for [`SimOptions`].
 pub fn calibrate_garment(
     seed: u64,
     config: &SuitConfig,
     poses: &std::path::Path,
     file: &std::path::Path,
     ideal_sensors: bool,
-) -> Result<fusion::calibration::CalibrationSet> {
+) -> Result<GarmentCalibration> {
     use crate::commands::calibrate::{calibrate, CalibrateKind, CalibrateOptions};
+    let turns = sim_bus::hard_iron_turns::HardIronTurns::default();
+    // The nodes enter calibration at boot (after the compass' 500 ms reset), before the first
+    // turn starts; they leave it in the still hold after the last.
+    let (first, last) = turns.turns_window();
+    if sim_bus::tier1::BOOT_NS as f64 * 1e-9 >= first {
+        bail!("the hard-iron jig starts turning before the boards have booted");
+    }
+    let exit_s = last + HARD_IRON_EXIT_MARGIN_S;
+    let hard_iron = GarmentOptions {
+        ideal_sensors,
+        hard_iron_calibration_ms: (exit_s * 1e3) as u32,
+        ..GarmentOptions::default()
+    };
+    let run = run_garment(&turns, seed, turns.duration(), &hard_iron, &mut |_, _| {
+        Ok(())
+    })
+    .context("the hard-iron calibration run")?;
+    let compass_eeproms = run.compass_eeproms;
+
     let motion = sim_bus::calibration_poses::CalibrationPoses::default();
-    let duration = motion.duration();
     let recorder = Recorder::create(poses)?;
     let options = SimOptions {
         config: Some(config.clone()),
         ideal_sensors,
+        compass_eeproms: Some(compass_eeproms),
         ..SimOptions::default()
     };
-    simulate("calibration-poses", seed, duration, options, Some(recorder))?;
+    simulate(
+        "calibration-poses",
+        seed,
+        motion.duration(),
+        options,
+        Some(recorder),
+    )?;
     match std::fs::remove_file(file) {
         Ok(()) => {}
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
@@ -567,7 +646,11 @@ pub fn calibrate_garment(
     }
     let text = std::fs::read_to_string(file)
         .with_context(|| format!("reading back {}", file.display()))?;
-    toml::from_str(&text).with_context(|| format!("parsing {}", file.display()))
+    let set = toml::from_str(&text).with_context(|| format!("parsing {}", file.display()))?;
+    Ok(GarmentCalibration {
+        set,
+        compass_eeproms,
+    })
 }
 
 /// `tier2 simulate` from the command line: run, then print the table (or the JSON).
@@ -583,11 +666,14 @@ pub fn simulate_command(args: &SimulateArgs) -> Result<()> {
         None => None,
     };
     let mut calibration_note = None;
+    let mut compass_eeproms = None;
     if args.calibrated {
         let poses = args.out.with_extension("poses.mcap");
         let file = args.out.with_extension("calib.toml");
         let mut c = config.unwrap_or_default();
-        c.calibration = calibrate_garment(args.seed, &c, &poses, &file, args.ideal_sensors)?;
+        let calibration = calibrate_garment(args.seed, &c, &poses, &file, args.ideal_sensors)?;
+        c.calibration = calibration.set;
+        compass_eeproms = Some(calibration.compass_eeproms);
         calibration_note = Some(format!(
             "calibrated on {} (seed {}), calibration in {}",
             poses.display(),
@@ -620,6 +706,7 @@ pub fn simulate_command(args: &SimulateArgs) -> Result<()> {
         noise: None,
         real_time: live.is_some(),
         ideal_sensors: args.ideal_sensors,
+        compass_eeproms,
     };
     let s = simulate(
         &args.motion,
