@@ -105,6 +105,11 @@ impl GyroAdc for BoardAdc {
 /// Core clock in MHz (set in `main`).
 const SYSCLK_MHZ: u32 = 84;
 
+/// Length of the hard-iron calibration the PB12 strap asks for, ms: the datasheet's two steady
+/// 360° turns (one about a horizontal axis, one level) at a comfortable ≈ 30 °/s, with time to
+/// start and to change the grip (sim-bus `HardIronTurns` takes 32 s).
+const HARD_IRON_CALIBRATION_MS: u32 = 40_000;
+
 /// The DWT cycle counter as the node's microsecond clock. CYCCNT wraps every 51 s at 84 MHz;
 /// the node reads it at least once per tick, so accumulating the wrapped differences is exact.
 struct CycleClock {
@@ -154,6 +159,11 @@ fn main() -> ! {
     let gpiob = dp.GPIOB.split(&mut rcc);
     let gpioc = dp.GPIOC.split(&mut rcc);
     let mut led = gpioc.pc13.into_push_pull_output();
+    // Calibration strap: PB12 tied to GND at power-up runs the HMC6343's hard-iron user
+    // calibration (thesis sec. 3.4.3) for the first HARD_IRON_CALIBRATION_MS; the wearer turns
+    // the board steadily twice meanwhile (README). Read once, before anything else starts.
+    let strap = gpiob.pb12.into_pull_up_input();
+    let hard_iron = strap.is_low();
 
     let sensors = I2c::new(
         dp.I2C1,
@@ -198,7 +208,14 @@ fn main() -> ! {
     let Some(id) = SensorId::new(SENSOR_ID) else {
         unreachable!("parse_sensor_id keeps it below 16");
     };
-    let config = NodeConfig::garment(id);
+    let config = NodeConfig {
+        hard_iron_calibration_ms: if hard_iron {
+            HARD_IRON_CALIBRATION_MS
+        } else {
+            0
+        },
+        ..NodeConfig::garment(id)
+    };
     let Ok(mut node) = Node::new(
         config,
         RefCellDevice::new(&sensors),
@@ -226,8 +243,14 @@ fn main() -> ! {
         node.tick();
         watchdog.feed();
         ticks = ticks.wrapping_add(1);
-        // Heartbeat: the on-board LED (PC13, active low) toggles once a second.
-        if ticks % rate == 0 {
+        // Heartbeat: the on-board LED (PC13, active low) toggles once a second, five times a
+        // second while the compass is in its hard-iron calibration (keep turning).
+        let blink = if node.hard_iron_calibrating() {
+            (rate / 5).max(1)
+        } else {
+            rate
+        };
+        if ticks % blink == 0 {
             led.toggle();
         }
     }
