@@ -110,8 +110,8 @@ fn natural_recording() -> &'static Path {
 }
 
 /// What the fit should find for board `i` of the calibration run: (sensitivity mg/LSB,
-/// offset mg, 4× zero-rate counts).
-fn truth(i: usize) -> ([f64; 3], [f64; 3], [f64; 4]) {
+/// offset mg, 4× zero-rate counts, gyro sensitivity ÷ datasheet per board axis x, y, z).
+fn truth(i: usize) -> ([f64; 3], [f64; 3], [f64; 4], [f64; 3]) {
     let motion = CalibrationPoses::default();
     // The same garment `tier2 simulate` builds (error models are seeded by seed and board).
     let g = Garment::new(
@@ -127,6 +127,13 @@ fn truth(i: usize) -> ([f64; 3], [f64; 3], [f64; 4]) {
         // floor(V/ref·1024 + noise) has mean V/ref·1024 − ½.
         v / gy.adc.reference_v * 1024.0 - 0.5
     };
+    // sim-bus: V = V_zr + S·scale·(chip-axis rate + bias), the chip-axis rate being the board
+    // rate turned by the mounting and a 0.5° (1σ) solder tilt. So a count is S·scale per unit
+    // rate about the chip's own axis; about the board axis cos(tilt) of that (1 − 4·10⁻⁵,
+    // negligible), the tilt's cross-axis part being misalignment, which the scale fit does not
+    // model. Board x is chip A's x, y chip B's x; z is the mean of the two 4× z outputs, so the
+    // fit sees (and can only see) the mean of the two chips' z scales.
+    let (a, b) = (gy.a.errors.scale, gy.b.errors.scale);
     (
         adxl.sensitivity_mg_per_lsb,
         adxl.offset_mg,
@@ -136,7 +143,23 @@ fn truth(i: usize) -> ([f64; 3], [f64; 3], [f64; 4]) {
             zero(&gy.b.errors, 0),
             zero(&gy.b.errors, 1),
         ],
+        [a[0], b[0], 0.5 * (a[1] + b[1])],
     )
+}
+
+/// The two rms gravity-prediction errors (datasheet, fitted), degrees, from `tier2 calibrate
+/// gyro`'s report.
+fn gravity_rms(text: &str) -> (f64, f64) {
+    let line = text
+        .lines()
+        .find(|l| l.contains("rms gravity-prediction error"))
+        .unwrap_or_else(|| panic!("no sensitivity fit in {text}"));
+    let degrees: Vec<f64> = line
+        .split_whitespace()
+        .filter_map(|w| w.strip_suffix('°').and_then(|v| v.parse().ok()))
+        .collect();
+    assert_eq!(degrees.len(), 2, "{line}");
+    (degrees[0], degrees[1])
 }
 
 /// The compass misalignment the fit should find for board `i`: the mean, over the poses the
@@ -219,7 +242,7 @@ fn calibration_recovers_the_simulated_boards() {
             "{text}"
         );
         println!("{text}");
-        ok(&[
+        let text = ok(&[
             "calibrate",
             "gyro",
             "--input",
@@ -229,6 +252,19 @@ fn calibration_recovers_the_simulated_boards() {
             "--out",
             s(&out),
         ]);
+        println!("{text}");
+        // 18 poses, 17 turns; every one clean in this recording.
+        assert!(
+            text.contains("rms gravity-prediction error over 17 turns:"),
+            "{text}"
+        );
+        let (datasheet, fitted) = gravity_rms(&text);
+        // Measured (boards 0, 5): 2.89° → 1.80°, 3.60° → 0.47°; with ideal sensors 0.27° is
+        // left, the rest being noise, drift and misalignment, which scales cannot take up.
+        assert!(
+            fitted < 0.8 * datasheet,
+            "sensor {sensor}: gravity rms {fitted}° fitted vs {datasheet}° datasheet"
+        );
         let text = ok(&[
             "calibrate",
             "compass",
@@ -249,7 +285,7 @@ fn calibration_recovers_the_simulated_boards() {
     assert_eq!(set.get(SensorId::new(12).unwrap()), Some(&keep));
     for i in [0usize, 5] {
         let cal = set.get(SensorId::new(i as u8).unwrap()).unwrap();
-        let (sens, offset, zero) = truth(i);
+        let (sens, offset, zero, gyro_scale) = truth(i);
         for k in 0..3 {
             let ds = cal.accel.sensitivity_mg[k] / sens[k] - 1.0;
             let dof = cal.accel.offset_mg[k] - offset[k];
@@ -283,6 +319,30 @@ fn calibration_recovers_the_simulated_boards() {
                 "board {i} gyro output {k}: zero off by {d} counts"
             );
         }
+        // Fitted sensitivity ÷ datasheet per board axis, against the chips' drawn scale. Measured
+        // on 54 boards (seeds 1–5 and 11): |error| at most 0.47 / 0.36 / 0.77 % (x / y / z), rms
+        // 0.17 / 0.16 / 0.39 % (boards 0 and 5 here: +0.27 −0.09 +0.06 %, +0.01 −0.11 +0.06 %),
+        // the fit's own 1σ consistent with them. z is looser: the poses turn it mostly about
+        // gravity, so it is seen through ~120° of rotation against ~480° for x.
+        let ds = fusion::calibration::GyroCalibration::DATASHEET;
+        for (axis, (out, bound)) in [(0usize, 0.006), (2, 0.006), (1, 0.010)].iter().enumerate() {
+            let fitted = f64::from(cal.gyro.sens_4x[*out] / ds.sens_4x[*out]);
+            let fitted_1x = f64::from(cal.gyro.sens_1x[*out] / ds.sens_1x[*out]);
+            let e = fitted / gyro_scale[axis] - 1.0;
+            println!(
+                "board {i} gyro axis {axis}: sensitivity × {fitted:.4} vs × {:.4} ({:+.3} %)",
+                gyro_scale[axis],
+                e * 100.0
+            );
+            assert!(
+                e.abs() < *bound,
+                "board {i} gyro axis {axis}: sensitivity off by {:+.3} %",
+                e * 100.0
+            );
+            assert!((fitted_1x - fitted).abs() < 1e-6, "1× scaled as 4×");
+        }
+        // Both z outputs carry the one z scale.
+        assert_eq!(cal.gyro.sens_4x[1], cal.gyro.sens_4x[3]);
         let (pitch, roll) = compass_truth(i);
         let (dp, dr) = (
             f64::from(cal.compass.pitch).to_degrees() - pitch,
@@ -315,6 +375,45 @@ fn calibration_recovers_the_simulated_boards() {
         .collect();
     std::fs::write(&raw, bytes).unwrap();
     let raw_out = dir().join("calib_raw.toml");
+    let text = ok(&[
+        "calibrate",
+        "gyro",
+        "--input",
+        s(&raw),
+        "--sensor",
+        "0",
+        "--out",
+        s(&raw_out),
+    ]);
+    // No accelerometer entry in the fresh file: zero rates only, datasheet sensitivities.
+    assert!(
+        text.contains("datasheet values kept (run `tier2 calibrate accel` first"),
+        "{text}"
+    );
+    let from_raw = load_set(&raw_out);
+    let raw_gyro = from_raw.get(SensorId::new(0).unwrap()).unwrap().gyro;
+    let ds = fusion::calibration::GyroCalibration::DATASHEET;
+    assert_eq!(
+        (raw_gyro.sens_4x, raw_gyro.sens_1x),
+        (ds.sens_4x, ds.sens_1x)
+    );
+    let a = raw_gyro.zero_4x;
+    let b = set.get(SensorId::new(0).unwrap()).unwrap().gyro.zero_4x;
+    for k in 0..4 {
+        assert!((a[k] - b[k]).abs() < 0.1, "raw {a:?} vs mcap {b:?}");
+    }
+    // With the accelerometer entry, the raw capture (times from the announced rate) gives the
+    // same sensitivities as the recording.
+    ok(&[
+        "calibrate",
+        "accel",
+        "--input",
+        s(&raw),
+        "--sensor",
+        "0",
+        "--out",
+        s(&raw_out),
+    ]);
     ok(&[
         "calibrate",
         "gyro",
@@ -325,16 +424,43 @@ fn calibration_recovers_the_simulated_boards() {
         "--out",
         s(&raw_out),
     ]);
-    let from_raw = load_set(&raw_out);
-    let a = from_raw
+    let raw_gyro = load_set(&raw_out)
         .get(SensorId::new(0).unwrap())
         .unwrap()
-        .gyro
-        .zero_4x;
-    let b = set.get(SensorId::new(0).unwrap()).unwrap().gyro.zero_4x;
+        .gyro;
+    let mcap_gyro = set.get(SensorId::new(0).unwrap()).unwrap().gyro;
     for k in 0..4 {
-        assert!((a[k] - b[k]).abs() < 0.1, "raw {a:?} vs mcap {b:?}");
+        let d = raw_gyro.sens_4x[k] / mcap_gyro.sens_4x[k] - 1.0;
+        assert!(d.abs() < 1e-3, "output {k}: raw vs mcap sensitivity {d:+e}");
     }
+
+    // Turns that cannot give the sensitivities (standing, then walking) keep the entry's
+    // fitted ones and still write the zero rates.
+    let walk_out = dir().join("calib_walk.toml");
+    std::fs::copy(&out, &walk_out).unwrap();
+    let text = ok(&[
+        "calibrate",
+        "gyro",
+        "--input",
+        s(natural_recording()),
+        "--sensor",
+        "0",
+        "--out",
+        s(&walk_out),
+    ]);
+    assert!(
+        text.contains("the previous entry's values kept: "),
+        "{text}"
+    );
+    let walk = load_set(&walk_out)
+        .get(SensorId::new(0).unwrap())
+        .unwrap()
+        .gyro;
+    assert_eq!(
+        (walk.sens_4x, walk.sens_1x),
+        (mcap_gyro.sens_4x, mcap_gyro.sens_1x)
+    );
+    assert_ne!(walk.zero_4x, mcap_gyro.zero_4x);
 }
 
 #[test]

@@ -1,5 +1,6 @@
-//! Sensor calibration (thesis sec. 3.4, 5.4): accelerometer fits, gyro zero-rate levels and the
-//! z combination, compass misalignment and hard-iron procedure, and (with `std`) a serde
+//! Sensor calibration (thesis sec. 3.4, 5.4): accelerometer fits, gyro zero-rate levels, the
+//! z combination and per-axis sensitivities from the turns between still poses, compass
+//! misalignment and hard-iron procedure, and (with `std`) a serde
 //! calibration file keyed by sensor id.
 //!
 //! Fits are `f64` (see the crate docs on precision); applying a calibration yields `f32` SI
@@ -19,8 +20,9 @@ pub use compass::{
     CMD_EXIT_USER_CALIBRATION, HARD_IRON_SEQUENCE,
 };
 pub use gyro::{
-    GyroCalibration, GyroError, ADC_COUNTS_PER_VOLT, SENSITIVITY_1X_V_PER_RAD_S,
-    SENSITIVITY_4X_V_PER_RAD_S, ZERO_RATE_V,
+    GyroCalibration, GyroError, GyroScaleError, GyroScaleFit, GyroTurn, TurnSample,
+    ADC_COUNTS_PER_VOLT, MAX_SCALE_ERROR, MIN_OBSERVED_ROTATION_RAD, MIN_TURNS,
+    SENSITIVITY_1X_V_PER_RAD_S, SENSITIVITY_4X_V_PER_RAD_S, ZERO_RATE_V,
 };
 pub use sensor::{InvalidCalibration, PacketError, SensorCalibration};
 #[cfg(feature = "std")]

@@ -10,10 +10,14 @@
 //! 2. The fit: `accel` — [`AccelCalibration::fit_6`] (or `fit_9` with `--params 9`) on the mean
 //!    counts of each pose, then Table 5.4's min / max / mean |a| over every still sample, with
 //!    the datasheet values (method A) for comparison; `gyro` —
-//!    [`GyroCalibration::fit_zero_rate`] over every still sample, with the residual rates;
-//!    `compass` — [`CompassMisalignment::fit`] from the level-frame compass words of still full
-//!    packets against the accelerometer's gravity direction (calibrated with the accelerometer
-//!    entry already in `--out`, if any, else datasheet values: calibrate `accel` first).
+//!    [`GyroCalibration::fit_zero_rate`] over every still sample, with the residual rates, then
+//!    (with a fitted accelerometer entry already in `--out`) the sensitivity per board axis by
+//!    [`GyroCalibration::fit_sensitivity`] from the turns between consecutive stretches, each
+//!    integrated from half a window inside one to half a window inside the next, the
+//!    sensitivities kept when that is not possible; `compass` — [`CompassMisalignment::fit`]
+//!    from the level-frame compass words of still full packets against the accelerometer's
+//!    gravity direction (calibrated with the accelerometer entry already in `--out`, if any,
+//!    else datasheet values: calibrate `accel` first).
 //! 3. The result is merged into `--out` (a [`CalibrationSet`] TOML, `[[sensor]]` tables, which the
 //!    suit config reads through `[calibration] file = ...`): only this sensor's part is
 //!    replaced, other sensors and parts are kept.
@@ -23,10 +27,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use fusion::calibration::{
-    AccelCalibration, CalibrationSet, CompassMisalignment, GyroCalibration, MagnitudeStats,
-    SensorCalibration, DATASHEET_SENSITIVITY_MG,
+    AccelCalibration, CalibrationSet, CompassMisalignment, GyroCalibration, GyroScaleFit, GyroTurn,
+    MagnitudeStats, SensorCalibration, TurnSample, DATASHEET_SENSITIVITY_MG,
 };
-use protocol::{CompassWords, GyroCounts, SensorId};
+use protocol::{CompassWords, GyroCounts, Saturation, SensorId};
 
 use crate::commands::export::recording::{self, PacketSample, Want};
 use crate::commands::progress::Progress;
@@ -36,7 +40,8 @@ use crate::commands::progress::Progress;
 pub enum CalibrateKind {
     /// ADXL345 sensitivity and offset per axis.
     Accel,
-    /// LPR530AL zero-rate levels of the four 4× outputs.
+    /// LPR530AL zero-rate levels, and the sensitivity per board axis from the turns between
+    /// the poses (needs `accel` first).
     Gyro,
     /// HMC6343 pitch/roll misalignment against the board.
     Compass,
@@ -98,6 +103,8 @@ struct Sample {
     t_s: f64,
     accel: Option<[f64; 3]>,
     gyro: Option<GyroCounts>,
+    /// Gyro outputs sent from the 1× output.
+    saturation: Saturation,
     compass: Option<(CompassWords, bool)>,
     /// No fault or saturation flag.
     clean: bool,
@@ -123,7 +130,13 @@ pub struct CalibrationReport {
     pub text: String,
 }
 
-fn load_samples(opts: &CalibrateOptions) -> Result<(Vec<Sample>, f64)> {
+/// The sensor's data samples, the packet rate (Hz) from their times (or `--rate`, the
+/// announced rate, 60), and the boards' own sample rate for integrating the gyros: `--rate`,
+/// else the announced rate when the times agree with it to 2 %, else the packet rate. The
+/// announced rate is the board's timer (a crystal, tens of ppm); arrival times carry the
+/// bridge's latency, and the packets queued at boot arrive at once, which put the rate from the
+/// times 0.06 % high on the simulated garment, as much again on the fitted sensitivities.
+fn load_samples(opts: &CalibrateOptions) -> Result<(Vec<Sample>, f64, f64)> {
     let path = &opts.input;
     let is_mcap = crate::commands::run::is_mcap(path)
         .with_context(|| format!("cannot read {}", path.display()))?;
@@ -217,6 +230,15 @@ fn load_samples(opts: &CalibrateOptions) -> Result<(Vec<Sample>, f64)> {
                     b_y: g[2],
                     b_z: g[3],
                 }),
+                saturation: {
+                    let sat = |name: &str| p.saturated.iter().any(|s| s == name);
+                    Saturation {
+                        a_x: sat("a_x"),
+                        a_z: sat("a_z"),
+                        b_y: sat("b_y"),
+                        b_z: sat("b_z"),
+                    }
+                },
                 compass: p
                     .compass
                     .filter(|_| !p.faults.iter().any(|f| f == "compass"))
@@ -234,7 +256,12 @@ fn load_samples(opts: &CalibrateOptions) -> Result<(Vec<Sample>, f64)> {
             }
         })
         .collect();
-    Ok((samples, rate))
+    let sample_rate = match (opts.rate_hz, announced) {
+        (Some(r), _) => r,
+        (None, Some(a)) if a > 0.0 && (rate / a - 1.0).abs() <= 0.02 => a,
+        _ => rate,
+    };
+    Ok((samples, rate, sample_rate))
 }
 
 /// Running sums for windowed standard deviations.
@@ -344,6 +371,149 @@ fn mean3(v: &[[f64; 3]]) -> [f64; 3] {
     s.map(|x| x / v.len().max(1) as f64)
 }
 
+/// How far inside each still stretch a turn starts and ends, in still windows. The stretch
+/// finder lets the first samples of a move into a stretch (their spread is still under
+/// `--gyro-sd`), and a turn that missed them would be short of its rotation; inside the
+/// stretch the board is still, so the extra samples add only rate noise.
+const TURN_MARGIN_WINDOWS: f64 = 0.5;
+
+/// Why the samples between two still stretches were not used as a turn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum TurnSkip {
+    /// A gyro chip was flagged faulty (or the packet had no gyro counts).
+    GyroFault,
+    /// Packets are missing: the packet times, less one period per packet, moved between the
+    /// two stretches.
+    Gap,
+    /// The stretches lie too close for a turn between their still parts.
+    Overlap,
+}
+
+impl TurnSkip {
+    fn describe(self) -> &'static str {
+        match self {
+            TurnSkip::GyroFault => "a gyro fault",
+            TurnSkip::Gap => "lost packets",
+            TurnSkip::Overlap => "stretches too close",
+        }
+    }
+}
+
+/// The board turning between two consecutive still stretches (sensitivity fit, after Tedaldi
+/// et al., ICRA 2014).
+#[derive(Debug, Clone, PartialEq)]
+struct TurnData {
+    /// Samples integrated, `[start, end)`.
+    range: (usize, usize),
+    samples: Vec<TurnSample>,
+    /// Calibrated accelerometer means of the still parts before and after, g.
+    before: [f64; 3],
+    after: [f64; 3],
+    /// 4× zero levels for this turn: the mean of the two still parts' counts, which follows
+    /// the bias random walk better than the whole recording's mean (thesis sec. 3.4.4).
+    zero_4x: [f64; 4],
+}
+
+impl TurnData {
+    /// The turn for the fit. Its 1× zero levels follow its 4× ones: the datasheet level would
+    /// leave the chip's whole bias in the samples a fast turn sends from 1×; on the simulated
+    /// garment that put x's fitted scale 0.25 % high on average (27 boards), 0.15 % this way.
+    fn turn(&self, dt_s: f64, cal: &GyroCalibration) -> GyroTurn<'_> {
+        GyroTurn {
+            gravity_before: self.before,
+            gravity_after: self.after,
+            samples: &self.samples,
+            dt_s,
+            zero_4x: Some(self.zero_4x),
+            zero_1x: Some(cal.zero_1x_following(self.zero_4x)),
+        }
+    }
+}
+
+/// The turns between consecutive still stretches: integrated from `margin` samples before the
+/// end of one to `margin` after the start of the next, gravity and zero levels from each
+/// stretch's still part (the stretch less `margin` at both ends). Turns with a faulted gyro
+/// sample or lost packets are skipped, with the reason.
+///
+/// Lost packets: the recording's packet times arrive in bursts (the bridge and UART batch them,
+/// up to ±1.5 periods off the board's even ticks), so one step between packets says little.
+/// But `t·rate − index` (`rate` the boards' sample rate) keeps its median over a still part
+/// unless packets were lost, when it steps up by one per lost packet; a turn across which it
+/// rises by over 0.8 is skipped. The bursts' pattern alone shifts it by up to ±0.63 (once per
+/// recording on the simulated garment, as the boards' clocks drift through each other), so a
+/// loss hidden by such a shift goes unseen, as does any loss in a raw capture without times:
+/// the header's sequence number would show them, but the decoded samples do not carry it.
+fn gyro_turns(
+    samples: &[Sample],
+    stretches: &[Stretch],
+    margin: usize,
+    rate: f64,
+    accel: &AccelCalibration,
+) -> (Vec<TurnData>, Vec<TurnSkip>) {
+    let still_part = |s: &Stretch| {
+        if s.end - s.start > 2 * margin {
+            s.start + margin..s.end - margin
+        } else {
+            s.start..s.end
+        }
+    };
+    let means = |s: &Stretch| {
+        let part = &samples[still_part(s)];
+        let a: Vec<[f64; 3]> = part.iter().filter_map(|x| x.accel).collect();
+        let g: Vec<GyroCounts> = part.iter().filter_map(|x| x.gyro).collect();
+        let mut z = [0.0; 4];
+        for c in &g {
+            for (zk, v) in z.iter_mut().zip([c.a_x, c.a_z, c.b_y, c.b_z]) {
+                *zk += f64::from(v) / g.len() as f64;
+            }
+        }
+        (accel.apply_g(mean3(&a)), z)
+    };
+    let clock_offset = |s: &Stretch| {
+        let mut r: Vec<f64> = still_part(s)
+            .map(|i| samples[i].t_s * rate - i as f64)
+            .collect();
+        r.sort_by(f64::total_cmp);
+        r[r.len() / 2]
+    };
+    let (mut turns, mut skipped) = (Vec::new(), Vec::new());
+    for pair in stretches.windows(2) {
+        let (a, b) = (pair[0], pair[1]);
+        let start = a.end.saturating_sub(margin).max(a.start);
+        let end = (b.start + margin).min(b.end);
+        if end <= start + 1 {
+            skipped.push(TurnSkip::Overlap);
+            continue;
+        }
+        let span = &samples[start..end];
+        if span.iter().any(|x| x.gyro.is_none()) {
+            skipped.push(TurnSkip::GyroFault);
+            continue;
+        }
+        if clock_offset(&b) - clock_offset(&a) > 0.8 {
+            skipped.push(TurnSkip::Gap);
+            continue;
+        }
+        let ((before, za), (after, zb)) = (means(&a), means(&b));
+        turns.push(TurnData {
+            range: (start, end),
+            samples: span
+                .iter()
+                .filter_map(|x| {
+                    Some(TurnSample {
+                        counts: x.gyro?,
+                        saturation: x.saturation,
+                    })
+                })
+                .collect(),
+            before,
+            after,
+            zero_4x: core::array::from_fn(|k| 0.5 * (za[k] + zb[k])),
+        });
+    }
+    (turns, skipped)
+}
+
 fn table_5_4(out: &mut String, name: &str, s: &MagnitudeStats) {
     let _ = writeln!(
         out,
@@ -396,7 +566,7 @@ pub fn calibrate(opts: &CalibrateOptions) -> Result<CalibrationReport> {
     // Read (and check) the file first: a bad --out is reported before any work.
     let mut set = load_set(&opts.out)?;
     let previous = set.get_or_datasheet(id);
-    let (samples, rate) = load_samples(opts)?;
+    let (samples, rate, sample_rate) = load_samples(opts)?;
     let window = (opts.window_s * rate).round().max(3.0) as usize;
     let progress = Progress::spinner("finding still stretches");
     let stretches = still_stretches(&samples, window, opts.gyro_sd, opts.accel_sd);
@@ -596,6 +766,60 @@ pub fn calibrate(opts: &CalibrateOptions) -> Result<CalibrationReport> {
                 );
             }
             entry.gyro = fit;
+            let _ = writeln!(
+                text,
+                "\nsensitivities from the turns between the still poses:"
+            );
+            let ds = GyroCalibration::DATASHEET;
+            let kept = if (fit.sens_4x, fit.sens_1x) == (ds.sens_4x, ds.sens_1x) {
+                "datasheet values kept"
+            } else {
+                "the previous entry's values kept"
+            };
+            // The fit starts from the datasheet, so its result depends on this recording only.
+            let start = GyroCalibration {
+                sens_4x: ds.sens_4x,
+                sens_1x: ds.sens_1x,
+                ..fit
+            };
+            if previous.accel == AccelCalibration::DATASHEET {
+                let _ = writeln!(
+                    text,
+                    "  {kept} (run `tier2 calibrate accel` first: the turns need the \
+                     accelerometer's gravity direction)"
+                );
+            } else {
+                let margin = (TURN_MARGIN_WINDOWS * window as f64).round() as usize;
+                let (turns, skipped) =
+                    gyro_turns(&samples, &stretches, margin, sample_rate, &previous.accel);
+                let skip_note = if skipped.is_empty() {
+                    String::new()
+                } else {
+                    let mut why: Vec<&str> = skipped.iter().map(|s| s.describe()).collect();
+                    why.sort_unstable();
+                    why.dedup();
+                    format!(", {} skipped ({})", skipped.len(), why.join(", "))
+                };
+                let dt = 1.0 / sample_rate;
+                let gyro_turns: Vec<GyroTurn> = turns.iter().map(|t| t.turn(dt, &start)).collect();
+                match start.fit_sensitivity(&gyro_turns) {
+                    Ok(scale_fit) => {
+                        sensitivity_report(
+                            &mut text,
+                            &samples,
+                            &turns,
+                            &gyro_turns,
+                            &start,
+                            &scale_fit,
+                            &skip_note,
+                        );
+                        entry.gyro = scale_fit.calibration;
+                    }
+                    Err(e) => {
+                        let _ = writeln!(text, "  {kept}: {e} ({} turns{skip_note})", turns.len());
+                    }
+                }
+            }
         }
         CalibrateKind::Compass => {
             let accel_cal = previous.accel;
@@ -686,6 +910,70 @@ pub fn calibrate(opts: &CalibrateOptions) -> Result<CalibrationReport> {
     })
 }
 
+/// The sensitivity fit's part of the report: per turn, per axis, and the rms prediction errors.
+fn sensitivity_report(
+    text: &mut String,
+    samples: &[Sample],
+    turns: &[TurnData],
+    gyro_turns: &[GyroTurn],
+    datasheet: &GyroCalibration,
+    fit: &GyroScaleFit,
+    skip_note: &str,
+) {
+    let angle = |a: [f64; 3], b: [f64; 3]| {
+        let (a, b) = (nalgebra::Vector3::from(a), nalgebra::Vector3::from(b));
+        a.cross(&b).norm().atan2(a.dot(&b)).to_degrees()
+    };
+    let _ = writeln!(
+        text,
+        "  {:>3} {:>15} {:>6} {:>14} {:>11} {:>11}",
+        "#", "t (s)", "n", "gravity (°)", "err ds (°)", "err fit (°)"
+    );
+    for (k, (t, g)) in turns.iter().zip(gyro_turns).enumerate() {
+        let err = |c: &GyroCalibration| {
+            c.gravity_prediction_error(g)
+                .map_or(f64::NAN, f64::to_degrees)
+        };
+        let _ = writeln!(
+            text,
+            "  {k:>3} {:>7.2}–{:<7.2} {:>6} {:>14.1} {:>11.2} {:>11.2}",
+            samples[t.range.0].t_s,
+            samples[t.range.1 - 1].t_s,
+            t.range.1 - t.range.0,
+            angle(t.before, t.after),
+            err(datasheet),
+            err(&fit.calibration)
+        );
+    }
+    let _ = writeln!(
+        text,
+        "  {:<12} {:>16} {:>13} {:>8} {:>13}",
+        "axis", "LSB per °/s (4×)", "vs datasheet", "± 1σ", "seen through"
+    );
+    // Board axis → its 4× output (z: both chips share one scale; only their mean is seen).
+    for (j, (name, out)) in [("x (A x)", 0), ("y (B y)", 2), ("z (A z, B z)", 1)]
+        .iter()
+        .enumerate()
+    {
+        let _ = writeln!(
+            text,
+            "  {name:<12} {:>16.4} {:>+12.3} % {:>6.3} % {:>12.0}°",
+            f64::from(fit.calibration.sens_4x[*out]).to_radians(),
+            (fit.scale[j] - 1.0) * 100.0,
+            fit.scale_sd[j] * 100.0,
+            fit.observed_rad[j].to_degrees()
+        );
+    }
+    let _ = writeln!(
+        text,
+        "  rms gravity-prediction error over {} turns{skip_note}: {:.3}° with datasheet \
+         sensitivities, {:.3}° fitted",
+        fit.turns,
+        fit.rms_start_rad.to_degrees(),
+        fit.rms_fit_rad.to_degrees()
+    );
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -700,6 +988,7 @@ mod tests {
                 b_y: g,
                 b_z: g,
             }),
+            saturation: Saturation::default(),
             compass: None,
             clean: true,
         }
@@ -726,5 +1015,59 @@ mod tests {
         assert!(st[1].start >= 139 && st[1].end <= 200 && st[2].start > 200);
         assert_eq!(st[2].end, 330);
         assert!(still_stretches(&s[..10], 60, 1.5, 3.0).is_empty());
+    }
+
+    /// Three still poses (gravity along z, then x, then y) with moves of 40 samples between,
+    /// at 60 Hz; `drop` removes that sample (a lost packet: later times keep their place).
+    fn three_poses(drop: Option<usize>) -> Vec<Sample> {
+        let mut s = Vec::new();
+        for i in 0..440usize {
+            if Some(i) == drop {
+                continue;
+            }
+            let t = i as f64 / 60.0;
+            let (a, g) = match i {
+                0..=119 => ([0.0, 0.0, 256.0], 380),
+                120..=159 => ([0.0, 128.0, 128.0], 420 + (i % 5) as u16 * 9),
+                160..=279 => ([256.0, 0.0, 0.0], 381),
+                280..=319 => ([128.0, 128.0, 0.0], 340 + (i % 5) as u16 * 9),
+                _ => ([0.0, 256.0, 0.0], 380),
+            };
+            s.push(sample(t, a, g));
+        }
+        s
+    }
+
+    #[test]
+    fn turns_lie_between_stretches_and_skip_faults_and_lost_packets() {
+        let accel = AccelCalibration::DATASHEET;
+        let s = three_poses(None);
+        let st = still_stretches(&s, 60, 1.5, 3.0);
+        assert_eq!(st.len(), 3, "{st:?}");
+        let (turns, skipped) = gyro_turns(&s, &st, 30, 60.0, &accel);
+        assert!(skipped.is_empty(), "{skipped:?}");
+        assert_eq!(turns.len(), 2);
+        // Each turn reaches half a window into both stretches and covers the whole move.
+        let (t0, t1) = (&turns[0], &turns[1]);
+        assert_eq!(t0.range, (st[0].end - 30, st[1].start + 30));
+        assert!(t0.range.0 < 120 && t0.range.1 > 160, "{:?}", t0.range);
+        assert_eq!(t0.samples.len(), t0.range.1 - t0.range.0);
+        // Gravity and zero levels from the still parts.
+        assert!(t0.before[2] > 0.9 && t0.after[0] > 0.9 && t1.after[1] > 0.9);
+        for z in t0.zero_4x {
+            assert!((z - 380.5).abs() < 1e-9, "{:?}", t0.zero_4x);
+        }
+        // A gyro fault in the first move skips that turn.
+        let mut faulty = s.clone();
+        faulty[140].gyro = None;
+        let (turns, skipped) = gyro_turns(&faulty, &st, 30, 60.0, &accel);
+        assert_eq!((turns.len(), skipped), (1, vec![TurnSkip::GyroFault]));
+        assert_eq!(turns[0].range, t1.range);
+        // One packet lost in the second move: the packet times step by a period there.
+        let lost = three_poses(Some(300));
+        let st = still_stretches(&lost, 60, 1.5, 3.0);
+        let (turns, skipped) = gyro_turns(&lost, &st, 30, 60.0, &accel);
+        assert_eq!((turns.len(), skipped), (1, vec![TurnSkip::Gap]));
+        assert_eq!(turns[0].range, t0.range);
     }
 }
