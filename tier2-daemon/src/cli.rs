@@ -159,10 +159,11 @@ pub struct SimulateArgs {
     /// Suit configuration (defaults to the built-in nine-sensor garment).
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// Calibrate the garment first, as the thesis does (sec. 3.4, 5.4): simulate the
-    /// calibration-poses jig with the same seed (to OUT with extension `poses.mcap`), fit every
-    /// board's accelerometer, gyros and compass as `tier2 calibrate` does (to OUT with
-    /// extension `calib.toml`), and run the motion with that calibration.
+    /// Calibrate the garment first, as the thesis does (sec. 3.4, 5.4), with the same seed: the
+    /// HMC6343s' hard-iron user calibration on the hard-iron-turns jig (the parts keep the
+    /// offsets), then the calibration-poses jig (to OUT with extension `poses.mcap`) and every
+    /// board's accelerometer, gyros and compass fitted as `tier2 calibrate` does (to OUT with
+    /// extension `calib.toml`); then the motion on those boards with that calibration.
     #[arg(long)]
     pub calibrated: bool,
     /// Perfect sensors (no offsets, scale errors, noise, misalignment or hard iron): what the

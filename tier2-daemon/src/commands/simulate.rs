@@ -657,7 +657,7 @@ pub fn calibrate_garment(
 pub fn simulate_command(args: &SimulateArgs) -> Result<()> {
     if args.motion == "list" {
         for (name, what) in MOTIONS {
-            println!("{name:<14} {what}");
+            println!("{name:<18} {what}");
         }
         return Ok(());
     }
