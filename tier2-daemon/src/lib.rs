@@ -16,6 +16,39 @@ pub mod source;
 pub mod status;
 pub mod tracker;
 
+/// `println!` that returns the write's error instead of panicking: a reader that has gone
+/// (`tier2 simulate --motion list | head -1`) must not make the binary panic; `main` ends
+/// quietly on a broken pipe.
+#[macro_export]
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout().lock(), $($arg)*)
+    }};
+}
+
+/// `print!` as [`outln!`].
+#[macro_export]
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        write!(std::io::stdout().lock(), $($arg)*)
+    }};
+}
+
+/// Whether `e` comes from writing to a reader that has gone (a closed pipe): not a failure of
+/// the command, which `main` then ends quietly.
+pub fn is_broken_pipe(e: &anyhow::Error) -> bool {
+    let pipe = Some(std::io::ErrorKind::BrokenPipe);
+    e.chain().any(|c| {
+        // serde_json's writer keeps the I/O error inside its own.
+        c.downcast_ref::<std::io::Error>().map(|io| io.kind()) == pipe
+            || c.downcast_ref::<serde_json::Error>()
+                .and_then(|j| j.io_error_kind())
+                == pipe
+    })
+}
+
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
@@ -109,10 +142,10 @@ pub fn run(cli: Cli) -> Result<()> {
             progress.finish();
             let figures = figures?;
             if args.json {
-                println!("{}", serde_json::to_string(&figures)?);
+                crate::outln!("{}", serde_json::to_string(&figures)?)?;
             } else {
                 for (k, v) in &figures {
-                    println!("{k:<32} {v:>16.1}");
+                    crate::outln!("{k:<32} {v:>16.1}")?;
                 }
             }
             Ok(())
@@ -130,7 +163,7 @@ pub fn run(cli: Cli) -> Result<()> {
                 accel_sd: args.accel_sd,
                 rate_hz: args.rate,
             })?;
-            print!("{}", report.text);
+            crate::out!("{}", report.text)?;
             Ok(())
         }
         Command::Export(args) => {
@@ -147,7 +180,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Plot(args) => {
             let s = commands::plot::plot(&args.input, &args.out, &args.at, args.config.as_ref())?;
             for f in &s.files {
-                println!("{}", f.display());
+                crate::outln!("{}", f.display())?;
             }
             for (id, rms, max) in &s.errors {
                 eprintln!("sensor {id}: error angle rms {rms:.2}°, max {max:.2}°");

@@ -16,6 +16,8 @@ fn main() -> ExitCode {
         .init();
     match tier2_daemon::run(cli) {
         Ok(()) => ExitCode::SUCCESS,
+        // `tier2 decode capture.bin | head`: the reader left, nothing it wanted was lost.
+        Err(e) if tier2_daemon::is_broken_pipe(&e) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("tier2: {e:#}");
             ExitCode::FAILURE

@@ -155,3 +155,43 @@ fn replay_and_decode_read_a_capture_on_stdin() {
         "{text}"
     );
 }
+
+#[test]
+fn a_reader_that_goes_away_ends_the_output_quietly() {
+    // `tier2 simulate --motion list | head -1`, `tier2 bench --json | jq …` that quits early:
+    // the closed pipe is the reader's choice, not a failure, and must not be a panic.
+    for args in [
+        &["simulate", "--motion", "list"][..],
+        &["decode", "-", "--json"][..],
+    ] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_tier2"))
+            .args(args)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Close our end of stdout before the program writes anything.
+        drop(child.stdout.take());
+        if let Some(mut stdin) = child.stdin.take() {
+            use std::io::Write;
+            // A capture of a few frames for `decode -`, then end of input.
+            let frames = protocol_frames();
+            let _ = stdin.write_all(&frames);
+        }
+        let o = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            o.status.success(),
+            "{args:?}: {:?}, stderr: {err}",
+            o.status
+        );
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+}
+
+/// A few encoded data frames (a short simulated garment's bridge bytes).
+fn protocol_frames() -> Vec<u8> {
+    let reads = tests::garment_reads("still", 1, 0.5).unwrap();
+    reads.iter().flat_map(|c| c.bytes.iter().copied()).collect()
+}

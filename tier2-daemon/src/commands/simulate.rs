@@ -657,7 +657,7 @@ pub fn calibrate_garment(
 pub fn simulate_command(args: &SimulateArgs) -> Result<()> {
     if args.motion == "list" {
         for (name, what) in MOTIONS {
-            println!("{name:<18} {what}");
+            crate::outln!("{name:<18} {what}")?;
         }
         return Ok(());
     }
@@ -716,20 +716,31 @@ pub fn simulate_command(args: &SimulateArgs) -> Result<()> {
         Some(recorder),
     )?;
     if args.json {
-        println!("{}", serde_json::to_string(&s)?);
+        crate::outln!("{}", serde_json::to_string(&s)?)?;
         return Ok(());
     }
-    println!(
+    crate::outln!(
         "{} s of `{}` (seed {}), filter `{}`, recorded to {}",
-        s.duration_s, s.motion, s.seed, s.filter, s.out
-    );
+        s.duration_s,
+        s.motion,
+        s.seed,
+        s.filter,
+        s.out
+    )?;
     if let Some(note) = calibration_note {
-        println!("{note}");
+        crate::outln!("{note}")?;
     }
-    println!(
+    crate::outln!(
         "{:<3} {:<16} {:>8} {:>9} {:>9}   {:>8} {:>6} {:>6}",
-        "id", "segment", "samples", "rms (°)", "max (°)", "vert. n", "rms", "other"
-    );
+        "id",
+        "segment",
+        "samples",
+        "rms (°)",
+        "max (°)",
+        "vert. n",
+        "rms",
+        "other"
+    )?;
     for seg in &s.segments {
         let angle = |v: f64| {
             if v.is_finite() {
@@ -744,17 +755,21 @@ pub fn simulate_command(args: &SimulateArgs) -> Result<()> {
             angle(seg.vertical_rms_deg),
             angle(seg.other_rms_deg)
         );
-        println!(
+        crate::outln!(
             "{:<3} {:<16} {:>8} {:>9.2} {:>9.2}   {vertical}",
-            seg.sensor, seg.segment, seg.samples, seg.rms_deg, seg.max_deg
-        );
+            seg.sensor,
+            seg.segment,
+            seg.samples,
+            seg.rms_deg,
+            seg.max_deg
+        )?;
     }
-    println!(
+    crate::outln!(
         "vert.: estimates while the true limb was within 15° of straight up or down, rms over \
          them and over the others"
-    );
+    )?;
     let p = &s.packets;
-    println!(
+    crate::outln!(
         "link: {} bytes, {} frames decoded, {} rejected ({} CRC), {} lost, bridge overflow {} B",
         p.bytes,
         p.frames_accepted,
@@ -762,6 +777,6 @@ pub fn simulate_command(args: &SimulateArgs) -> Result<()> {
         p.crc_errors,
         p.lost,
         p.bridge_overflow_bytes
-    );
+    )?;
     Ok(())
 }
