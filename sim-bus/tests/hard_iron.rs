@@ -12,9 +12,9 @@ use sim_bus::hmc6343::{
     cmd, ee, timing, Hmc6343, Hmc6343ErrorSpec, Hmc6343Errors, ADDRESS, CAL_MIN_SPAN_UT,
     FACTORY_EEPROM,
 };
-use sim_bus::math::{Mat3, Quat, Vec3};
+use sim_bus::math::{Mat3, Vec3};
 use sim_bus::rng::Rng;
-use sim_bus::truth::{BoardInputs, BodyState, MagneticEnvironment, Motion, STANDARD_GRAVITY};
+use sim_bus::truth::{BoardInputs, MagneticEnvironment, Motion, STANDARD_GRAVITY};
 use sim_bus::{Garment, GarmentConfig};
 
 const MS: u64 = 1_000_000;
@@ -27,39 +27,8 @@ fn wrap180(d: f64) -> f64 {
     (d + 540.0).rem_euclid(360.0) - 180.0
 }
 
-/// Board state (mount applied) of body `b` at `t`.
-fn board<M: Motion>(m: &M, b: usize, t: f64) -> BodyState {
-    m.default_mount(b).board_state(&m.body(b, t))
-}
-
-/// q̇ = ½ q ⊗ (0, ω_body): RK4 over [t0, t1] at step `h`, ω from the truth (as tests/truth.rs).
-fn integrate<M: Motion>(m: &M, b: usize, t0: f64, t1: f64, h: f64) -> Quat {
-    let f = |t: f64, q: Quat| {
-        let w = board(m, b, t).omega_body();
-        let d = q.mul_quat(Quat::new(0.0, w.x, w.y, w.z));
-        Quat::new(0.5 * d.w, 0.5 * d.x, 0.5 * d.y, 0.5 * d.z)
-    };
-    let add = |q: Quat, d: Quat, k: f64| {
-        Quat::new(q.w + k * d.w, q.x + k * d.x, q.y + k * d.y, q.z + k * d.z)
-    };
-    let mut q = board(m, b, t0).quat();
-    let steps = ((t1 - t0) / h).round() as usize;
-    for i in 0..steps {
-        let t = t0 + i as f64 * h;
-        let k1 = f(t, q);
-        let k2 = f(t + h / 2.0, add(q, k1, h / 2.0));
-        let k3 = f(t + h / 2.0, add(q, k2, h / 2.0));
-        let k4 = f(t + h, add(q, k3, h));
-        q = Quat::new(
-            q.w + h / 6.0 * (k1.w + 2.0 * k2.w + 2.0 * k3.w + k4.w),
-            q.x + h / 6.0 * (k1.x + 2.0 * k2.x + 2.0 * k3.x + k4.x),
-            q.y + h / 6.0 * (k1.y + 2.0 * k2.y + 2.0 * k3.y + k4.y),
-            q.z + h / 6.0 * (k1.z + 2.0 * k2.z + 2.0 * k3.z + k4.z),
-        )
-        .normalized();
-    }
-    q
-}
+mod support;
+use support::{board, integrate};
 
 /// Min and max of each board-axis field component over the turns, µT (20 ms grid).
 fn sweep(m: &HardIronTurns, b: usize) -> ([f64; 3], [f64; 3]) {

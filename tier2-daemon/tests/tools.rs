@@ -63,6 +63,21 @@ fn fails_with(args: &[&str], needle: &str) {
     );
 }
 
+/// `tier2 calibrate KIND --input INPUT --sensor SENSOR --out OUT`, which must succeed: its
+/// output.
+fn calibrate(kind: &str, input: &str, sensor: &str, out: &str) -> String {
+    ok(&[
+        "calibrate",
+        kind,
+        "--input",
+        input,
+        "--sensor",
+        sensor,
+        "--out",
+        out,
+    ])
+}
+
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
@@ -226,32 +241,14 @@ fn calibration_recovers_the_simulated_boards() {
     std::fs::write(&out, toml::to_string(&pre).unwrap()).unwrap();
 
     for sensor in ["0", "5"] {
-        let text = ok(&[
-            "calibrate",
-            "accel",
-            "--input",
-            s(rec),
-            "--sensor",
-            sensor,
-            "--out",
-            s(&out),
-        ]);
+        let text = calibrate("accel", s(rec), sensor, s(&out));
         assert!(text.contains("18 still stretches"), "{text}");
         assert!(
             text.contains("Table 5.4") && text.contains("A (datasheet)"),
             "{text}"
         );
         println!("{text}");
-        let text = ok(&[
-            "calibrate",
-            "gyro",
-            "--input",
-            s(rec),
-            "--sensor",
-            sensor,
-            "--out",
-            s(&out),
-        ]);
+        let text = calibrate("gyro", s(rec), sensor, s(&out));
         println!("{text}");
         // 18 poses, 17 turns; every one clean in this recording.
         assert!(
@@ -265,16 +262,7 @@ fn calibration_recovers_the_simulated_boards() {
             fitted < 0.8 * datasheet,
             "sensor {sensor}: gravity rms {fitted}° fitted vs {datasheet}° datasheet"
         );
-        let text = ok(&[
-            "calibrate",
-            "compass",
-            "--input",
-            s(rec),
-            "--sensor",
-            sensor,
-            "--out",
-            s(&out),
-        ]);
+        let text = calibrate("compass", s(rec), sensor, s(&out));
         assert!(
             text.contains("the accel entry of the calibration file"),
             "{text}"
@@ -375,16 +363,7 @@ fn calibration_recovers_the_simulated_boards() {
         .collect();
     std::fs::write(&raw, bytes).unwrap();
     let raw_out = dir().join("calib_raw.toml");
-    let text = ok(&[
-        "calibrate",
-        "gyro",
-        "--input",
-        s(&raw),
-        "--sensor",
-        "0",
-        "--out",
-        s(&raw_out),
-    ]);
+    let text = calibrate("gyro", s(&raw), "0", s(&raw_out));
     // No accelerometer entry in the fresh file: zero rates only, datasheet sensitivities.
     assert!(
         text.contains("datasheet values kept (run `tier2 calibrate accel` first"),
@@ -404,26 +383,8 @@ fn calibration_recovers_the_simulated_boards() {
     }
     // With the accelerometer entry, the raw capture (times from the announced rate) gives the
     // same sensitivities as the recording.
-    ok(&[
-        "calibrate",
-        "accel",
-        "--input",
-        s(&raw),
-        "--sensor",
-        "0",
-        "--out",
-        s(&raw_out),
-    ]);
-    ok(&[
-        "calibrate",
-        "gyro",
-        "--input",
-        s(&raw),
-        "--sensor",
-        "0",
-        "--out",
-        s(&raw_out),
-    ]);
+    calibrate("accel", s(&raw), "0", s(&raw_out));
+    calibrate("gyro", s(&raw), "0", s(&raw_out));
     let raw_gyro = load_set(&raw_out)
         .get(SensorId::new(0).unwrap())
         .unwrap()
@@ -438,16 +399,7 @@ fn calibration_recovers_the_simulated_boards() {
     // fitted ones and still write the zero rates.
     let walk_out = dir().join("calib_walk.toml");
     std::fs::copy(&out, &walk_out).unwrap();
-    let text = ok(&[
-        "calibrate",
-        "gyro",
-        "--input",
-        s(natural_recording()),
-        "--sensor",
-        "0",
-        "--out",
-        s(&walk_out),
-    ]);
+    let text = calibrate("gyro", s(natural_recording()), "0", s(&walk_out));
     assert!(
         text.contains("the previous entry's values kept: "),
         "{text}"
