@@ -162,8 +162,9 @@ pub struct NodeConfig {
     /// Retry policy on the link.
     pub backoff: Backoff,
     /// HMC6343 hard-iron user calibration at boot, ms of node clock from its start to its end
-    /// (module docs); 0: never. The wearer turns the board steadily twice in that time (about
-    /// 20 s: `fusion`'s `HARD_IRON_SEQUENCE`).
+    /// (module docs); 0: never. The wearer turns the board steadily twice in that time: 360°
+    /// about a horizontal axis and 360° level (the datasheet's turns; sim-bus `HardIronTurns`
+    /// takes 32 s, the stm32f411 board's strap gives 40 s).
     pub hard_iron_calibration_ms: u32,
 }
 

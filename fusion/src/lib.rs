@@ -24,7 +24,7 @@
 //! - [`emulate`]: an emulated HMC6343 from accel + mag, for sources without the part (BROAD).
 //! - [`angles`]: heading/pitch/roll ↔ quaternions, frame conversion, the limb vector.
 //! - [`calibration`]: accelerometer 6/9-parameter fits, gyro zero rates, z combination and
-//!   sensitivities from turns between still poses, compass misalignment and hard-iron procedure, per-sensor calibration files (`std`).
+//!   sensitivities from turns between still poses, compass misalignment, per-sensor calibration files (`std`).
 //! - [`body`]: the nine-segment stick figure of sec. 4.8.
 //! - [`metrics`]: the thesis' error angle; BROAD's total/heading/inclination errors.
 //!

@@ -1,7 +1,7 @@
 //! Sensor calibration (thesis sec. 3.4, 5.4): accelerometer fits, gyro zero-rate levels, the
 //! z combination and per-axis sensitivities from the turns between still poses, compass
-//! misalignment and hard-iron procedure, and (with `std`) a serde
-//! calibration file keyed by sensor id.
+//! misalignment (the hard-iron user calibration runs on the Tier-1 board), and (with `std`) a
+//! serde calibration file keyed by sensor id.
 //!
 //! Fits are `f64` (see the crate docs on precision); applying a calibration yields `f32` SI
 //! values for the filters.
@@ -15,10 +15,7 @@ mod sensor;
 mod set;
 
 pub use accel::{AccelCalibration, MagnitudeStats, DATASHEET_SENSITIVITY_MG, STANDARD_GRAVITY};
-pub use compass::{
-    CompassMisalignment, HardIronProcedure, HardIronStep, CMD_ENTER_USER_CALIBRATION,
-    CMD_EXIT_USER_CALIBRATION, HARD_IRON_SEQUENCE,
-};
+pub use compass::CompassMisalignment;
 pub use gyro::{
     GyroCalibration, GyroError, GyroScaleError, GyroScaleFit, GyroTurn, TurnSample,
     ADC_COUNTS_PER_VOLT, MAX_SCALE_ERROR, MIN_OBSERVED_ROTATION_RAD, MIN_TURNS,
