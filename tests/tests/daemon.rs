@@ -9,7 +9,9 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use tier2_daemon::cli::RunArgs;
-use tier2_daemon::commands::simulate::{simulate, LineNoise, SimOptions, SimSummary};
+use tier2_daemon::commands::simulate::{
+    simulate, GarmentOptions, LineNoise, SimOptions, SimSummary,
+};
 use tier2_daemon::config::FilterChoice;
 use tier2_daemon::record::Recorder;
 
@@ -69,7 +71,10 @@ fn tmp(name: &str) -> std::path::PathBuf {
 
 fn run_sim(motion: &str, seconds: f64, noise: Option<LineNoise>, out: &Path) -> SimSummary {
     let options = SimOptions {
-        noise,
+        garment: GarmentOptions {
+            noise,
+            ..GarmentOptions::default()
+        },
         ..SimOptions::default()
     };
     simulate(

@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 
 use tier2_daemon::commands::simulate::{
-    calibrate_garment, simulate, CompassEeproms, SimOptions, SimSummary,
+    calibrate_garment, simulate, CompassEeproms, GarmentOptions, SimOptions, SimSummary,
 };
 use tier2_daemon::config::{FilterChoice, SuitConfig};
 
@@ -23,7 +23,10 @@ fn run(motion: &str, seconds: f64, filter: &str, garment: &Garment) -> SimSummar
     let options = SimOptions {
         config: Some(garment.0.clone()),
         filter: Some(FilterChoice::by_name(filter).unwrap()),
-        compass_eeproms: garment.1,
+        garment: GarmentOptions {
+            compass_eeproms: garment.1,
+            ..GarmentOptions::default()
+        },
         ..SimOptions::default()
     };
     simulate(motion, 1, seconds, options, None).unwrap()

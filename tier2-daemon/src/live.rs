@@ -27,7 +27,7 @@ use tracing::{info, warn};
 use tungstenite::handshake::server::{ErrorResponse, Request, Response};
 use tungstenite::{Message, WebSocket};
 
-use crate::record::{Channel, Tap};
+use crate::record::{Channel, Recorder, Tap};
 
 /// The subprotocol name.
 pub const SUBPROTOCOL: &str = "foxglove.websocket.v1";
@@ -141,6 +141,21 @@ impl LiveServer {
     /// The bound address (useful with port 0).
     pub fn local_addr(&self) -> SocketAddr {
         self.addr
+    }
+
+    /// `--live ADDR` for a command recording into `recorder`: bind (as [`LiveServer::bind`])
+    /// and tap the recorder, so the live topics are the recording's. `None` without an address.
+    pub fn serve_recording(
+        addr: Option<&str>,
+        allow_remote: bool,
+        recorder: &mut Recorder,
+    ) -> Result<Option<LiveServer>> {
+        let Some(addr) = addr else {
+            return Ok(None);
+        };
+        let server = LiveServer::bind(addr, allow_remote)?;
+        recorder.set_tap(server.tap());
+        Ok(Some(server))
     }
 
     /// A tap for the recorder.

@@ -55,14 +55,11 @@ pub fn run(args: &RunArgs, shutdown: Arc<AtomicBool>) -> Result<RunSummary> {
         rotation.max_duration_ns = Some((min * 60e9) as u64);
     }
     let mut recorder = Recorder::with_rotation(&out, rotation)?;
-    let live = match &args.live {
-        Some(addr) => {
-            let server = crate::live::LiveServer::bind(addr, args.live_allow_remote)?;
-            recorder.set_tap(server.tap());
-            Some(server)
-        }
-        None => None,
-    };
+    let live = crate::live::LiveServer::serve_recording(
+        args.live.as_deref(),
+        args.live_allow_remote,
+        &mut recorder,
+    )?;
     info!(out = %recorder.path().display(), ports = args.ports.len(), "recording");
     let mut pipeline = Pipeline::new(config, args.ports.len(), Some(recorder));
 

@@ -338,15 +338,11 @@ pub struct SimOptions {
     pub config: Option<SuitConfig>,
     /// Filter, overriding the configuration's.
     pub filter: Option<FilterChoice>,
-    /// Noise on the serial line.
-    pub noise: Option<LineNoise>,
     /// Pace the simulation in real time (for the live view).
     pub real_time: bool,
-    /// Perfect sensors (`--ideal-sensors`).
-    pub ideal_sensors: bool,
-    /// The boards' HMC6343 EEPROM at power-up (`None`: factory), e.g. after
-    /// [`calibrate_garment`]'s hard-iron calibration.
-    pub compass_eeproms: Option<CompassEeproms>,
+    /// How the garment is built: line noise, `--ideal-sensors`, the compasses' EEPROM at
+    /// power-up (e.g. after [`calibrate_garment`]'s hard-iron calibration).
+    pub garment: GarmentOptions,
 }
 
 /// Run a simulation through the pipeline into `recorder`.
@@ -393,56 +389,58 @@ pub fn simulate(
     let wall = std::time::Instant::now();
     // Simulated milliseconds; drawn only when stderr is a terminal.
     let progress = crate::commands::progress::Progress::bar((duration_s * 1e3) as u64, "simulate");
-    let garment = GarmentOptions {
-        noise: options.noise,
-        ideal_sensors: options.ideal_sensors,
-        compass_eeproms: options.compass_eeproms,
-        hard_iron_calibration_ms: 0,
-    };
-    let run = run_garment(&*motion, seed, duration_s, &garment, &mut |chunk, g| {
-        progress.set_position(chunk.t_host_ns.saturating_sub(sim_bus::tier1::BOOT_NS) / 1_000_000);
-        if options.real_time {
-            let due = std::time::Duration::from_nanos(chunk.t_host_ns);
-            if let Some(wait) = due.checked_sub(wall.elapsed()) {
-                std::thread::sleep(wait);
-            }
-        }
-        estimates.clear();
-        pipeline.feed(chunk, &mut |e| estimates.push(*e))?;
-        for e in &estimates {
-            let i = e.sensor.index();
-            if i >= bodies {
-                continue;
-            }
-            let truth = g.motion().body(i, e.t_ns as f64 * 1e-9);
-            let q = to_quaternion(&truth.rotation);
-            let true_limb = q * Vector3::x();
-            if e.t_ns >= SCORE_FROM_NS {
-                if let Some(err) =
-                    fusion::metrics::error_angle(e.limb, [true_limb.x, true_limb.y, true_limb.z])
-                {
-                    let d = f64::from(err.to_degrees());
-                    let s = &mut scores[i];
-                    s.sq += d * d;
-                    s.max = s.max.max(d);
-                    s.n += 1;
-                    if true_limb.z.abs() > NEAR_VERTICAL_Z {
-                        s.vertical_sq += d * d;
-                        s.vertical_n += 1;
-                    }
+    let run = run_garment(
+        &*motion,
+        seed,
+        duration_s,
+        &options.garment,
+        &mut |chunk, g| {
+            progress
+                .set_position(chunk.t_host_ns.saturating_sub(sim_bus::tier1::BOOT_NS) / 1_000_000);
+            if options.real_time {
+                let due = std::time::Duration::from_nanos(chunk.t_host_ns);
+                if let Some(wait) = due.checked_sub(wall.elapsed()) {
+                    std::thread::sleep(wait);
                 }
             }
-            record_truth(
-                &mut pipeline,
-                &placed[i],
-                e.t_ns,
-                q,
-                &mut truth_segments,
-                &body,
-            )?;
-        }
-        Ok(())
-    })?;
+            estimates.clear();
+            pipeline.feed(chunk, &mut |e| estimates.push(*e))?;
+            for e in &estimates {
+                let i = e.sensor.index();
+                if i >= bodies {
+                    continue;
+                }
+                let truth = g.motion().body(i, e.t_ns as f64 * 1e-9);
+                let q = to_quaternion(&truth.rotation);
+                let true_limb = q * Vector3::x();
+                if e.t_ns >= SCORE_FROM_NS {
+                    if let Some(err) = fusion::metrics::error_angle(
+                        e.limb,
+                        [true_limb.x, true_limb.y, true_limb.z],
+                    ) {
+                        let d = f64::from(err.to_degrees());
+                        let s = &mut scores[i];
+                        s.sq += d * d;
+                        s.max = s.max.max(d);
+                        s.n += 1;
+                        if true_limb.z.abs() > NEAR_VERTICAL_Z {
+                            s.vertical_sq += d * d;
+                            s.vertical_n += 1;
+                        }
+                    }
+                }
+                record_truth(
+                    &mut pipeline,
+                    &placed[i],
+                    e.t_ns,
+                    q,
+                    &mut truth_segments,
+                    &body,
+                )?;
+            }
+            Ok(())
+        },
+    )?;
     progress.finish();
 
     let stats = *pipeline
@@ -470,7 +468,7 @@ pub fn simulate(
         filter: filter_name,
         duration_s,
         calibrated_sensors,
-        ideal_sensors: options.ideal_sensors,
+        ideal_sensors: options.garment.ideal_sensors,
         segments,
         packets: SimPackets {
             bytes: run.bytes,
@@ -558,7 +556,7 @@ fn record_truth(
 
 /// What [`calibrate_garment`] leaves: the calibration file's contents, and the boards'
 /// HMC6343 EEPROMs holding their new hard-iron offsets (the parts keep them; a later run
-/// powers its parts up with them through [`SimOptions::compass_eeproms`]).
+/// powers its parts up with them through [`GarmentOptions::compass_eeproms`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct GarmentCalibration {
     /// Accelerometer, gyro and compass-misalignment fits per board.
@@ -581,7 +579,7 @@ const HARD_IRON_EXIT_MARGIN_S: f64 = 1.0;
 ///    fitted by `tier2 calibrate` with its defaults, in that order (the compass fit uses the
 ///    accelerometer's), into a fresh `file`.
 ///
-/// `ideal_sensors` as for [`SimOptions`].
+/// `ideal_sensors` as for [`GarmentOptions`].
 pub fn calibrate_garment(
     seed: u64,
     config: &SuitConfig,
@@ -613,8 +611,11 @@ pub fn calibrate_garment(
     let recorder = Recorder::create(poses)?;
     let options = SimOptions {
         config: Some(config.clone()),
-        ideal_sensors,
-        compass_eeproms: Some(compass_eeproms),
+        garment: GarmentOptions {
+            ideal_sensors,
+            compass_eeproms: Some(compass_eeproms),
+            ..GarmentOptions::default()
+        },
         ..SimOptions::default()
     };
     simulate(
@@ -692,21 +693,20 @@ pub fn simulate_command(args: &SimulateArgs) -> Result<()> {
         None => None,
     };
     let mut recorder = Recorder::create(&args.out)?;
-    let live = match &args.live {
-        Some(addr) => {
-            let server = crate::live::LiveServer::bind(addr, args.live_allow_remote)?;
-            recorder.set_tap(server.tap());
-            Some(server)
-        }
-        None => None,
-    };
+    let live = crate::live::LiveServer::serve_recording(
+        args.live.as_deref(),
+        args.live_allow_remote,
+        &mut recorder,
+    )?;
     let options = SimOptions {
         config,
         filter,
-        noise: None,
         real_time: live.is_some(),
-        ideal_sensors: args.ideal_sensors,
-        compass_eeproms,
+        garment: GarmentOptions {
+            ideal_sensors: args.ideal_sensors,
+            compass_eeproms,
+            ..GarmentOptions::default()
+        },
     };
     let s = simulate(
         &args.motion,
