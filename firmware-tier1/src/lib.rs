@@ -8,21 +8,9 @@
 //! - [`time`]: the clock trait its tick budget reads.
 //!
 //! A board hands the node its buses, ADC, delay and clock, boots it, then calls
-//! [`Node::tick`] from its timer. Here on one simulated board (`sim-bus` wires the handles):
-//!
-//! ```
-//! use protocol::PacketKind;
-//! use sim_bus::motions::StillPose;
-//! use sim_bus::{tier1, Garment, GarmentConfig};
-//!
-//! let garment = Garment::new(StillPose::default(), tier1::after_boot(GarmentConfig::<1>::new(1)));
-//! // NodeConfig::garment: 60 Hz, compass every 6th packet, announce every 600.
-//! let mut node = tier1::boot_node(&garment, 0, tier1::garment_node_config(0)).unwrap();
-//! let first = node.tick();
-//! assert_eq!(first.kind, PacketKind::Full);
-//! assert!(first.delivery.sent() && first.faults.none());
-//! assert_eq!(node.tick().kind, PacketKind::Half);
-//! ```
+//! [`Node::tick`] from its timer. On the simulated garment that wiring is `sim-garment`'s
+//! (its crate docs run a node on a simulated board); the tests here script the exact bus
+//! transactions with `embedded-hal-mock`.
 //!
 //! Boards: `boards/stm32f411` (WeAct Black Pill) and `boards/qemu-an386` (the whole garment
 //! on an emulated Cortex-M4F); `cargo xtask size` checks the real board's footprint.

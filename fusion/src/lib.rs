@@ -40,7 +40,6 @@
 pub mod angles;
 pub mod body;
 pub mod calibration;
-pub mod compass;
 pub mod emulate;
 pub mod estimator;
 pub mod kalman;
@@ -49,11 +48,12 @@ pub mod metrics;
 pub mod quaternion;
 pub mod thesis;
 
-pub use compass::HeadingPitchRoll;
 pub use emulate::{CompassEmulator, CompassEmulatorConfig, WithCompassEmulation};
 pub use estimator::{
     CompassReading, FramedAngles, ImuSample, OrientationEstimator, SampleError, MAX_DT, MAX_RATE,
 };
+pub use frames::compass;
+pub use frames::compass::HeadingPitchRoll;
 pub use kalman::KalmanConfig;
 pub use kinematics::GyroMapping;
 pub use quaternion::{InvalidQuaternionConfig, QuaternionConfig, QuaternionFilter};

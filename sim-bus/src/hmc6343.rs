@@ -3,9 +3,9 @@
 //!
 //! The part measures with its own accelerometer and magnetometer at 1, 5 or 10 Hz (EEPROM OP
 //! mode 2, bits 1:0; read at power-up and reset only) and computes heading, pitch and roll by
-//! tilt compensation — here by calling [`fusion::compass::tilt_compensate`] on its simulated,
+//! tilt compensation — here by calling [`frames::compass::tilt_compensate`] on its simulated,
 //! noisy, misaligned, hard-iron-offset readings in the commanded orientation frame, then
-//! [`fusion::compass::to_words`] (0.1° resolution). So linear acceleration tilts its gravity
+//! [`frames::compass::to_words`] (0.1° resolution). So linear acceleration tilts its gravity
 //! estimate and corrupts all three angles, a nearby magnet corrupts heading, and near pitch ±90°
 //! heading and roll are ill-conditioned, all as on the real part.
 //!
@@ -50,7 +50,7 @@ use crate::fault::{FaultKnobs, FaultState};
 use crate::math::{Mat3, Vec3};
 use crate::rng::{self, Rng};
 use crate::truth::{BoardInputs, STANDARD_GRAVITY};
-use fusion::compass::{board_to_frame, tilt_compensate, to_words, HeadingPitchRoll};
+use frames::compass::{board_to_frame, tilt_compensate, to_words, HeadingPitchRoll};
 use protocol::{CompassFrame, CompassWords};
 
 /// 7-bit address (0x32 write / 0x33 read as 8-bit bytes).

@@ -6,7 +6,7 @@
 //! rate (400 kHz by default on the sensor side). An address nobody acknowledges costs START +
 //! address + STOP and fails with `NoAcknowledge(Address)`.
 
-use crate::garment::{Board, TruthSource};
+use crate::board::{Board, TruthSource};
 use embedded_hal::i2c::{ErrorKind, ErrorType, NoAcknowledgeSource, Operation};
 
 /// Error of a simulated I²C transaction: just the [`ErrorKind`], as a bus peripheral reports it.

@@ -12,33 +12,35 @@
 //!   bus-time accounting, [`i2c::SimI2cError`].
 //! - [`link`]: the shared multi-master Tier-2 bus ([`link::LinkBus`] per master), the
 //!   I²C-to-serial bridge's FIFO and UART, timestamped output ([`link::UartSink`]).
+//! - [`board`]: one [`Board`] (clock, parts, mounting, gyro ADC) and the [`TruthSource`] it reads.
 //! - [`garment`]: [`Garment`] of N boards, [`NodeHandles`], the scheduler and [`SimNode`].
 //! - [`truth`], [`skeleton`], [`motions`]: exact kinematics, the nine-segment skeleton and the
 //!   scripted motions (thesis rigs of ch. 5 with [`motions::RigStep`]s, full-body sequences).
-//! - [`emitter`]: a stand-in node that reads the parts and emits frames (until the firmware's
-//!   `Node` plugs in).
 //! - [`math`], [`rng`], [`clock`]: f64 rotations, seeded PRNGs, simulated time.
 //!
 //! # Building a garment and running nodes
+//! The world knows neither the estimator nor the firmware: a node is anything that ticks
+//! ([`SimNode`], any `FnMut()`), and the real firmware's nodes are booted on these boards by
+//! the `sim-garment` crate. Here a node that only reads its accelerometer:
 //! ```
+//! use embedded_hal::i2c::I2c;
 //! use sim_bus::{Garment, GarmentConfig, SimNode};
 //! use sim_bus::motions::FullBodySequence;
-//! use sim_bus::emitter::FrameEmitter;
 //! use sim_bus::link::CountingSink;
 //!
 //! let g = Garment::new(FullBodySequence::default(), GarmentConfig::<9>::new(7));
-//! let bridge = g.link().config().bridge_address;
-//! let mut nodes = core::array::from_fn::<_, 9, _>(|i| {
-//!     let h = g.node(i).unwrap();
-//!     FrameEmitter::new(i as u8, h.sensor_bus, h.gyro_adc, h.link_bus, h.delay, bridge, 6)
-//! });
-//! let mut refs: [&mut dyn SimNode; 9] = nodes.each_mut().map(|n| n as &mut dyn SimNode);
-//! let mut out = CountingSink::default();
-//! g.run_until(2_000_000_000, &mut refs, &mut out); // 2 s of garment
-//! assert!(out.bytes > 0);
+//! let mut bus = g.node(0).unwrap().sensor_bus;
+//! bus.write(0x53, &[0x2D, 0x08]).unwrap(); // ADXL345 POWER_CTL: measure
+//! let mut reads = 0;
+//! let mut node = || {
+//!     let mut xyz = [0u8; 6];
+//!     bus.write_read(0x53, &[0x32], &mut xyz).unwrap();
+//!     reads += 1;
+//! };
+//! let mut nodes: [&mut dyn SimNode; 1] = [&mut node];
+//! let stats = g.run_until(2_000_000_000, &mut nodes, &mut CountingSink::default());
+//! assert_eq!(stats.ticks, 120); // 2 s at 60 Hz
 //! ```
-//! The firmware's `Node` plugs in the same way, wrapped in a closure:
-//! `let mut n = || { let _ = node.tick(); };` — any `FnMut()` is a [`SimNode`].
 //!
 //! # The simulated board
 //! - Sensor I²C at 400 kHz: ADXL345 at 0x53, its axes = board axes; HMC6343 at 0x19, its level
@@ -64,16 +66,15 @@
 //! heading / pitch / roll: perfect part 0.03° / 0.03° / 0.03°; default errors, still
 //! 2.48° / 0.80° / 1.00°; with 2 m/s² of horizontal linear acceleration 18.9° / 8.1° / 9.6°.
 //! On the walking garment the swinging forearm and shin reach 51° and 88° of 3-D error.
-//! Speed: the nine-board garment at 60 Hz runs about 460× real time with stand-in nodes and
-//! 190× with the real firmware node (criterion medians, 2-core machine). Details, commands
-//! and more figures: `sim-bus/README.md`.
+//! Speed of the garment with the firmware on it: `sim-garment`'s bench; figures in
+//! `docs/results.md`.
 #![cfg_attr(not(feature = "std"), no_std)]
 #![warn(missing_docs)]
 
 pub mod adxl345;
+pub mod board;
 pub mod calibration_poses;
 pub mod clock;
-pub mod emitter;
 pub mod fault;
 pub mod garment;
 pub mod hard_iron_turns;
@@ -85,9 +86,7 @@ pub mod math;
 pub mod motions;
 pub mod rng;
 pub mod skeleton;
-pub mod tier1;
 pub mod truth;
 
-pub use garment::{
-    Board, BoardConfig, BoardFaults, Garment, GarmentConfig, NodeHandles, RunStats, SimNode,
-};
+pub use board::{Board, BoardConfig, BoardFaults, GyroPairAdc, Scene, TruthSource};
+pub use garment::{Garment, GarmentConfig, NodeHandles, RunStats, SimNode};

@@ -22,7 +22,7 @@ use crate::truth::{Ang, BodyState, Mount};
 
 /// The nine garment segments — the body model's own type, so truth and estimate index alike;
 /// a segment's index is the body index motions use.
-pub use fusion::body::Segment;
+pub use frames::segment::Segment;
 
 /// Segment dimensions, m. Defaults are rounded adult anthropometric values for about 1.75 m
 /// stature H (Winter, *Biomechanics and Motor Control of Human Movement*, segment-length

@@ -1,43 +1,8 @@
 //! The garment as a whole: determinism, seeds, the scheduler contract, handles.
 
 use embedded_hal::i2c::I2c;
-use sim_bus::emitter::FrameEmitter;
-use sim_bus::link::TimedBytes;
 use sim_bus::motions::{FullBodySequence, StillPose};
 use sim_bus::{Garment, GarmentConfig, SimNode};
-
-fn stream(seed: u64, seconds: u64) -> TimedBytes {
-    let g = Garment::new(FullBodySequence::default(), GarmentConfig::<9>::new(seed));
-    let bridge = g.link().config().bridge_address;
-    let mut nodes = core::array::from_fn::<_, 9, _>(|i| {
-        let h = g.node(i).unwrap();
-        FrameEmitter::new(
-            i as u8,
-            h.sensor_bus,
-            h.gyro_adc,
-            h.link_bus,
-            h.delay,
-            bridge,
-            6,
-        )
-    });
-    let mut refs: [&mut dyn SimNode; 9] = nodes.each_mut().map(|n| n as &mut dyn SimNode);
-    let mut out = TimedBytes::default();
-    // In two calls, to show that runs continue where they stopped.
-    g.run_until(seconds * 500_000_000, &mut refs, &mut out);
-    g.run_until(seconds * 1_000_000_000, &mut refs, &mut out);
-    out
-}
-
-#[test]
-fn same_seed_same_bytes_and_times_different_seed_different_noise() {
-    let a = stream(11, 3);
-    let b = stream(11, 3);
-    assert!(a.bytes.len() > 9 * 60 * 2 * 20, "{} bytes", a.bytes.len());
-    assert_eq!(a, b, "same seed must reproduce the stream bit for bit");
-    let c = stream(12, 3);
-    assert_ne!(a.bytes, c.bytes);
-}
 
 #[test]
 fn different_seeds_draw_different_units_and_noise() {

@@ -2,8 +2,8 @@
 
 use sim_bus::fault::FaultKnobs;
 use sim_bus::lpr530al::{
-    AdcConfig, GyroAdc, GyroChannel, Lpr530, Lpr530ErrorSpec, Lpr530Errors, Lpr530Pair,
-    SimAdcError, SENSITIVITY_1X_V_PER_DPS, SENSITIVITY_4X_V_PER_DPS,
+    AdcConfig, GyroChannel, Lpr530, Lpr530ErrorSpec, Lpr530Errors, Lpr530Pair, SimAdcError,
+    SENSITIVITY_1X_V_PER_DPS, SENSITIVITY_4X_V_PER_DPS,
 };
 use sim_bus::math::Vec3;
 use sim_bus::motions::StillPose;

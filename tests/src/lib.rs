@@ -4,12 +4,14 @@
 
 pub mod pty;
 
-use tier2_daemon::commands::simulate::{motion_by_name, run_garment};
+use tier2_daemon::commands::simulate::{run_garment, MotionChoice};
 use tier2_daemon::source::Chunk;
 
 /// The bridge output of `seconds` of the simulated garment (`motion`, `seed`), as timed reads.
-pub fn garment_reads(motion: &str, seed: u64, seconds: f64) -> anyhow::Result<Vec<Chunk>> {
-    let motion = motion_by_name(motion).ok_or_else(|| anyhow::anyhow!("no motion {motion}"))?;
+pub fn garment_reads(motion: MotionChoice, seed: u64, seconds: f64) -> anyhow::Result<Vec<Chunk>> {
+    let motion = motion
+        .motion()
+        .ok_or_else(|| anyhow::anyhow!("{} is not a motion", motion.name()))?;
     let mut reads = Vec::new();
     run_garment(&*motion, seed, seconds, &Default::default(), &mut |c, _| {
         reads.push(c.clone());

@@ -10,9 +10,9 @@ use std::time::Duration;
 
 use tier2_daemon::cli::RunArgs;
 use tier2_daemon::commands::simulate::{
-    simulate, GarmentOptions, LineNoise, SimOptions, SimSummary,
+    simulate, GarmentOptions, LineNoise, MotionChoice, SimOptions, SimSummary,
 };
-use tier2_daemon::config::FilterChoice;
+use tier2_daemon::config::FilterKind;
 use tier2_daemon::record::Recorder;
 
 /// Per topic: (schema name, schema encoding, message encoding, count).
@@ -69,7 +69,7 @@ fn tmp(name: &str) -> std::path::PathBuf {
     dir.join(name)
 }
 
-fn run_sim(motion: &str, seconds: f64, noise: Option<LineNoise>, out: &Path) -> SimSummary {
+fn run_sim(motion: MotionChoice, seconds: f64, noise: Option<LineNoise>, out: &Path) -> SimSummary {
     let options = SimOptions {
         garment: GarmentOptions {
             noise,
@@ -87,9 +87,9 @@ fn run_sim(motion: &str, seconds: f64, noise: Option<LineNoise>, out: &Path) -> 
     .unwrap()
 }
 
-fn run_thesis(motion: &str, seconds: f64, out: &Path) -> SimSummary {
+fn run_thesis(motion: MotionChoice, seconds: f64, out: &Path) -> SimSummary {
     let options = SimOptions {
-        filter: FilterChoice::by_name("thesis"),
+        filter: Some(FilterKind::Thesis.with_defaults()),
         ..SimOptions::default()
     };
     let recorder = Recorder::create(out).unwrap();
@@ -99,7 +99,7 @@ fn run_thesis(motion: &str, seconds: f64, out: &Path) -> SimSummary {
 #[test]
 fn sixty_seconds_of_natural_motion_into_a_complete_recording() {
     let out = tmp("natural.mcap");
-    let s = run_sim("natural", 60.0, None, &out);
+    let s = run_sim(MotionChoice::Natural, 60.0, None, &out);
     let (channels, samples) = read_channels(&out, false);
 
     // Every channel, with its schema and encodings.
@@ -173,7 +173,7 @@ fn sixty_seconds_of_natural_motion_into_a_complete_recording() {
 
 #[test]
 fn the_thesis_filter_on_natural_motion_within_its_figures() {
-    let s = run_thesis("natural", 60.0, &tmp("natural-thesis.mcap"));
+    let s = run_thesis(MotionChoice::Natural, 60.0, &tmp("natural-thesis.mcap"));
     assert_eq!(s.filter, "thesis");
     // The torso and the proximal segments within the 10° of the thesis' static tests
     // (sec. 5.1); the distal ones, whose compass readings walking corrupts with linear
@@ -196,7 +196,7 @@ fn the_thesis_filter_on_natural_motion_within_its_figures() {
 fn yardstick_pitch_test_within_the_thesis_dynamic_figure() {
     // Thesis sec. 5.2.2: "accurate within 20°" over a 15 s pitch test at 60 Hz.
     let out = tmp("yardstick.mcap");
-    let s = run_thesis("yardstick", 15.0, &out);
+    let s = run_thesis(MotionChoice::Yardstick, 15.0, &out);
     let seg = &s.segments[0];
     println!(
         "yardstick: {:.2}° RMS, {:.2}° worst",
@@ -208,13 +208,13 @@ fn yardstick_pitch_test_within_the_thesis_dynamic_figure() {
 
 #[test]
 fn a_damaged_line_loses_frames_not_the_pipeline() {
-    let clean = run_sim("natural", 20.0, None, &tmp("clean.mcap"));
+    let clean = run_sim(MotionChoice::Natural, 20.0, None, &tmp("clean.mcap"));
     let noise = LineNoise {
         flip_fraction: 0.01,
         seed: 9,
     };
     let out = tmp("noisy.mcap");
-    let noisy = run_sim("natural", 20.0, Some(noise), &out);
+    let noisy = run_sim(MotionChoice::Natural, 20.0, Some(noise), &out);
     let p = &noisy.packets;
     println!(
         "1 % flipped: {} frames decoded, {} rejected ({} CRC), {} lost",
@@ -265,7 +265,7 @@ fn run_daemon(
 
 #[test]
 fn the_same_over_a_real_serial_path() {
-    let reads = tests::garment_reads("natural", 3, 4.0).unwrap();
+    let reads = tests::garment_reads(MotionChoice::Natural, 3, 4.0).unwrap();
     let sent_bytes: usize = reads.iter().map(|c| c.bytes.len()).sum();
     let mut decoder = protocol::Decoder::new();
     let frames = reads
@@ -297,7 +297,7 @@ fn the_same_over_a_real_serial_path() {
 
 #[test]
 fn a_port_that_vanishes_is_reopened() {
-    let reads = tests::garment_reads("still", 4, 2.0).unwrap();
+    let reads = tests::garment_reads(MotionChoice::Still, 4, 2.0).unwrap();
     let dir = tmp("vanish");
     std::fs::create_dir_all(&dir).unwrap();
     let link = dir.join("bridge");
@@ -332,7 +332,7 @@ fn a_port_that_vanishes_is_reopened() {
 #[test]
 fn rotation_splits_a_recording_into_complete_files() {
     let plain = tmp("plain.mcap");
-    run_sim("still", 12.0, None, &plain);
+    run_sim(MotionChoice::Still, 12.0, None, &plain);
     let base = tmp("rotated.mcap");
     let rotation = tier2_daemon::record::Rotation {
         max_bytes: None,
@@ -340,7 +340,7 @@ fn rotation_splits_a_recording_into_complete_files() {
     };
     let options = SimOptions::default();
     let recorder = Recorder::with_rotation(&base, rotation).unwrap();
-    simulate("still", 1, 12.0, options, Some(recorder)).unwrap();
+    simulate(MotionChoice::Still, 1, 12.0, options, Some(recorder)).unwrap();
     let mut total: BTreeMap<String, u64> = BTreeMap::new();
     let mut files = 0;
     for n in 1.. {
@@ -374,7 +374,7 @@ fn rotation_splits_a_recording_into_complete_files() {
 #[test]
 fn two_bridges_at_once() {
     // Split the garment's stream by frame: sensors 0–4 behind one bridge, 5–8 behind another.
-    let reads = tests::garment_reads("natural", 6, 3.0).unwrap();
+    let reads = tests::garment_reads(MotionChoice::Natural, 6, 3.0).unwrap();
     let mut halves: [Vec<tier2_daemon::source::Chunk>; 2] = [Vec::new(), Vec::new()];
     let mut counts = [0u64; 2];
     for c in &reads {

@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use std::net::TcpStream;
 use std::time::{Duration, Instant};
 
-use tier2_daemon::commands::simulate::{simulate, SimOptions};
+use tier2_daemon::commands::simulate::{simulate, MotionChoice, SimOptions};
 use tier2_daemon::live::{LiveServer, SUBPROTOCOL};
 use tier2_daemon::record::Recorder;
 use tungstenite::client::IntoClientRequest;
@@ -44,7 +44,7 @@ fn paced_sim(
             real_time: true,
             ..SimOptions::default()
         };
-        simulate("natural", 2, seconds, options, Some(recorder)).unwrap()
+        simulate(MotionChoice::Natural, 2, seconds, options, Some(recorder)).unwrap()
     })
 }
 

@@ -5,9 +5,10 @@
 use std::path::PathBuf;
 
 use tier2_daemon::commands::simulate::{
-    calibrate_garment, simulate, CompassEeproms, GarmentOptions, SimOptions, SimSummary,
+    calibrate_garment, simulate, CompassEeproms, GarmentOptions, MotionChoice, SimOptions,
+    SimSummary,
 };
-use tier2_daemon::config::{FilterChoice, SuitConfig};
+use tier2_daemon::config::{FilterKind, SuitConfig};
 
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("tier2-q9-{}-{name}", std::process::id()));
@@ -19,10 +20,10 @@ fn scratch(name: &str) -> PathBuf {
 /// EEPROMs with their hard-iron offsets (`None`: datasheet boards, factory compasses).
 type Garment = (SuitConfig, Option<CompassEeproms>);
 
-fn run(motion: &str, seconds: f64, filter: &str, garment: &Garment) -> SimSummary {
+fn run(motion: MotionChoice, seconds: f64, filter: FilterKind, garment: &Garment) -> SimSummary {
     let options = SimOptions {
         config: Some(garment.0.clone()),
-        filter: Some(FilterChoice::by_name(filter).unwrap()),
+        filter: Some(filter.with_defaults()),
         garment: GarmentOptions {
             compass_eeproms: garment.1,
             ..GarmentOptions::default()
@@ -75,8 +76,8 @@ fn table(q: &SimSummary, t: &SimSummary) -> Vec<(&'static str, f64, f64)> {
 #[test]
 fn calibrated_limbs_are_three_times_better_than_the_thesis_filter() {
     let config = calibrated("natural");
-    let q = run("natural", 60.0, "quaternion", &config);
-    let t = run("natural", 60.0, "thesis", &config);
+    let q = run(MotionChoice::Natural, 60.0, FilterKind::Quaternion, &config);
+    let t = run(MotionChoice::Natural, 60.0, FilterKind::Thesis, &config);
     assert_eq!(q.calibrated_sensors.len(), 9);
     for (segment, ours, thesis) in table(&q, &t) {
         if segment == "torso" {
@@ -95,8 +96,13 @@ fn calibrated_limbs_are_three_times_better_than_the_thesis_filter() {
 #[test]
 fn datasheet_boards_are_better_than_the_thesis_filter_everywhere() {
     let garment = (SuitConfig::default(), None);
-    let q = run("natural", 60.0, "quaternion", &garment);
-    let t = run("natural", 60.0, "thesis", &garment);
+    let q = run(
+        MotionChoice::Natural,
+        60.0,
+        FilterKind::Quaternion,
+        &garment,
+    );
+    let t = run(MotionChoice::Natural, 60.0, FilterKind::Thesis, &garment);
     assert!(q.calibrated_sensors.is_empty());
     for (segment, ours, thesis) in table(&q, &t) {
         assert!(ours < thesis, "{segment}: {ours:.2}° against {thesis:.2}°");
@@ -114,8 +120,13 @@ fn no_degradation_pitching_straight_up_and_over() {
     // One board swung through straight up, over and back (sim-bus OverTheTop): the error
     // while the limb is within 15° of vertical against the rest of the swing.
     let garment = calibrated("over");
-    let q = run("over-the-top", 16.0, "quaternion", &garment);
-    let t = run("over-the-top", 16.0, "thesis", &garment);
+    let q = run(
+        MotionChoice::OverTheTop,
+        16.0,
+        FilterKind::Quaternion,
+        &garment,
+    );
+    let t = run(MotionChoice::OverTheTop, 16.0, FilterKind::Thesis, &garment);
     let (a, b) = (&q.segments[0], &t.segments[0]);
     println!(
         "calibrated, near vertical ({} estimates): quaternion {:.2}° (elsewhere {:.2}°), thesis \
@@ -137,9 +148,9 @@ fn no_degradation_pitching_straight_up_and_over() {
     // The split can show a degradation: the thesis filter on datasheet boards (compasses
     // without their hard-iron calibration) has one.
     let d = run(
-        "over-the-top",
+        MotionChoice::OverTheTop,
         16.0,
-        "thesis",
+        FilterKind::Thesis,
         &(SuitConfig::default(), None),
     );
     let d = &d.segments[0];

@@ -21,15 +21,15 @@ use fusion::{
 use nalgebra::{Quaternion, UnitQuaternion};
 use protocol::{AccelCounts, CompassFrame, CompassWords, Faults, GyroCounts, Saturation};
 use sim_bus::clock::{SimClock, SimDelay};
-use sim_bus::garment::GyroPairAdc;
 use sim_bus::i2c::SensorBus;
 use sim_bus::link::CountingSink;
-use sim_bus::lpr530al::{GyroAdc, GyroChannel};
+use sim_bus::lpr530al::GyroChannel;
 use sim_bus::math::{Hpr, Mat3, Vec3};
 use sim_bus::motions::{
     BikeWheelRig, HingedJointRig, OverTheTop, RigStep, Yardstick, YardstickTest,
 };
 use sim_bus::truth::{BodyState, Motion, Mount};
+use sim_bus::GyroPairAdc;
 use sim_bus::{adxl345, hmc6343, Garment, GarmentConfig, NodeHandles, SimNode};
 
 const TICK_HZ: f64 = 60.0;

@@ -130,9 +130,9 @@ pub struct FuseArgs {
     /// Sample rate of the log, Hz.
     #[arg(long)]
     pub rate: f64,
-    /// Orientation filter (`quaternion` or `thesis`).
-    #[arg(long, default_value = crate::config::DEFAULT_FILTER)]
-    pub filter: String,
+    /// Orientation filter.
+    #[arg(long, value_enum, default_value_t = crate::config::DEFAULT_FILTER)]
+    pub filter: crate::config::FilterKind,
     /// Rate of the emulated compass for filters that need compass words, Hz.
     #[arg(long, default_value_t = 10.0)]
     pub compass_rate: f64,
@@ -147,12 +147,12 @@ pub struct SimulateArgs {
     /// Seed of every random process in the simulation.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Motion script (see `--motion list`).
-    #[arg(long, default_value = "natural")]
-    pub motion: String,
-    /// Orientation filter.
-    #[arg(long)]
-    pub filter: Option<String>,
+    /// Motion script (`--motion list` prints them with what they are).
+    #[arg(long, value_enum, default_value_t = crate::commands::simulate::MotionChoice::Natural)]
+    pub motion: crate::commands::simulate::MotionChoice,
+    /// Orientation filter (overrides the config).
+    #[arg(long, value_enum)]
+    pub filter: Option<crate::config::FilterKind>,
     /// Recording to write.
     #[arg(long, default_value = "suit.mcap")]
     pub out: PathBuf,
@@ -223,8 +223,8 @@ pub struct ReplayArgs {
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Orientation filter (overrides the config).
-    #[arg(long)]
-    pub filter: Option<String>,
+    #[arg(long, value_enum)]
+    pub filter: Option<crate::config::FilterKind>,
     /// Recording to write.
     #[arg(long, default_value = "replay.mcap")]
     pub out: PathBuf,

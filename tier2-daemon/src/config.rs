@@ -9,7 +9,7 @@ use fusion::calibration::{AccelCalibration, CalibrationSet, SensorCalibration};
 use fusion::{GyroMapping, KalmanConfig, QuaternionConfig, ThesisConfig};
 use nalgebra::UnitQuaternion;
 use protocol::SensorId;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 /// Why a configuration was refused.
 #[derive(Debug, thiserror::Error)]
@@ -147,7 +147,7 @@ struct RawMounting {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 struct RawFilter {
-    name: String,
+    name: FilterKind,
     // The thesis filter's options; refused with any other filter.
     mapping: Option<String>,
     kalman: Option<bool>,
@@ -159,13 +159,13 @@ struct RawFilter {
 }
 
 /// The filter a configuration without `[filter] name` runs: the quaternion filter, far more
-/// accurate than the thesis' on real data (fusion/README.md: BROAD 1.65° against 46.75°).
-pub const DEFAULT_FILTER: &str = "quaternion";
+/// accurate than the thesis' on real data (docs/results.md, BROAD).
+pub const DEFAULT_FILTER: FilterKind = FilterKind::Quaternion;
 
 impl Default for RawFilter {
     fn default() -> Self {
         RawFilter {
-            name: DEFAULT_FILTER.into(),
+            name: DEFAULT_FILTER,
             mapping: None,
             kalman: None,
             kalman_q: None,
@@ -218,7 +218,36 @@ pub struct SensorPlacement {
     pub board_to_segment: UnitQuaternion<f32>,
 }
 
-/// Orientation filters the daemon can run.
+/// The orientation filters by name (`--filter`, `[filter] name`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Deserialize, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FilterKind {
+    /// The thesis' filter (ch. 4): eq. 4.6 gyro mapping, compass overwrite, Kalman smoothing.
+    Thesis,
+    /// The quaternion filter: accelerometer inclination, magnetic-disturbance rejection, gyro
+    /// bias estimation.
+    Quaternion,
+}
+
+impl FilterKind {
+    /// Its name on the command line and in the configuration.
+    pub fn name(self) -> &'static str {
+        match self {
+            FilterKind::Thesis => "thesis",
+            FilterKind::Quaternion => "quaternion",
+        }
+    }
+
+    /// The filter with default parameters.
+    pub fn with_defaults(self) -> FilterChoice {
+        match self {
+            FilterKind::Thesis => FilterChoice::Thesis(ThesisConfig::default()),
+            FilterKind::Quaternion => FilterChoice::Quaternion(QuaternionConfig::default()),
+        }
+    }
+}
+
+/// Orientation filters the daemon can run, with their parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum FilterChoice {
     /// The thesis' filter (ch. 4).
@@ -229,24 +258,17 @@ pub enum FilterChoice {
 }
 
 impl FilterChoice {
-    /// Names accepted by `--filter` and `filter.name`.
-    pub const NAMES: [&'static str; 2] = ["thesis", "quaternion"];
-
-    /// The filter called `name`, with default parameters.
-    pub fn by_name(name: &str) -> Option<FilterChoice> {
-        match name {
-            "thesis" => Some(FilterChoice::Thesis(ThesisConfig::default())),
-            "quaternion" => Some(FilterChoice::Quaternion(QuaternionConfig::default())),
-            _ => None,
+    /// Which filter it is.
+    pub fn kind(&self) -> FilterKind {
+        match self {
+            FilterChoice::Thesis(_) => FilterKind::Thesis,
+            FilterChoice::Quaternion(_) => FilterKind::Quaternion,
         }
     }
 
     /// Its name.
     pub fn name(&self) -> &'static str {
-        match self {
-            FilterChoice::Thesis(_) => "thesis",
-            FilterChoice::Quaternion(_) => "quaternion",
-        }
+        self.kind().name()
     }
 
     /// A fresh estimator for a sensor with `calibration`: the quaternion filter takes its
@@ -471,16 +493,16 @@ impl SuitConfig {
         }
 
         let f = &raw.filter;
-        if f.quaternion.is_some() && f.name != "quaternion" {
+        if f.quaternion.is_some() && f.name != FilterKind::Quaternion {
             return Err(bad(
                 "filter.quaternion".into(),
                 format!(
                     "applies to the quaternion filter only, and filter.name is {:?}",
-                    f.name
+                    f.name.name()
                 ),
             ));
         }
-        if f.name != "thesis" {
+        if f.name != FilterKind::Thesis {
             for (key, set) in [
                 ("mapping", f.mapping.is_some()),
                 ("kalman", f.kalman.is_some()),
@@ -492,14 +514,14 @@ impl SuitConfig {
                         format!("filter.{key}"),
                         format!(
                             "applies to the thesis filter only, and filter.name is {:?}",
-                            f.name
+                            f.name.name()
                         ),
                     ));
                 }
             }
         }
-        let filter = match f.name.as_str() {
-            "thesis" => {
+        let filter = match f.name {
+            FilterKind::Thesis => {
                 let mapping = match f.mapping.as_deref().unwrap_or("thesis") {
                     "thesis" => GyroMapping::Thesis,
                     "exact_zyx" => GyroMapping::ExactZyx,
@@ -530,7 +552,7 @@ impl SuitConfig {
                     kalman: use_kalman.then_some(kalman),
                 })
             }
-            "quaternion" => {
+            FilterKind::Quaternion => {
                 let q = f.quaternion.unwrap_or_default();
                 if !q.is_valid() {
                     return Err(bad(
@@ -542,15 +564,6 @@ impl SuitConfig {
                     ));
                 }
                 FilterChoice::Quaternion(q)
-            }
-            other => {
-                return Err(bad(
-                    "filter.name".into(),
-                    format!(
-                        "unknown filter {other:?}; expected one of {}",
-                        FilterChoice::NAMES.join(", ")
-                    ),
-                ))
             }
         };
 

@@ -105,13 +105,7 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Fuse(args) => {
-            let filter = config::FilterChoice::by_name(&args.filter).with_context(|| {
-                format!(
-                    "unknown filter {:?}; expected one of {}",
-                    args.filter,
-                    config::FilterChoice::NAMES.join(", ")
-                )
-            })?;
+            let filter = args.filter.with_defaults();
             // A spinner only when the output is a file (not the CSV on stdout).
             let progress = if args.out == "-" {
                 commands::progress::Progress::hidden()

@@ -42,6 +42,15 @@ fn unknown_keys_are_refused_with_their_path() {
 }
 
 #[test]
+fn an_unknown_filter_is_refused_at_its_line_with_the_names_it_could_be() {
+    let e = parse("[filter]\nname = \"magic\"\n").unwrap_err();
+    let text = e.to_string();
+    assert!(matches!(e, ConfigError::Parse { .. }), "{text}");
+    assert!(text.contains("line 2, column 8"), "{text}");
+    assert!(text.contains("`magic`") && text.contains("`thesis` or `quaternion`"), "{text}");
+}
+
+#[test]
 fn bad_values_name_the_key_and_the_reason() {
     let cases = [
         ("[[sensor]]\nid = 16\nsegment = \"torso\"\n", "sensor[0].id", "not 0..=15"),
@@ -62,7 +71,6 @@ fn bad_values_name_the_key_and_the_reason() {
         ),
         ("[body]\nthigh = -0.4\n", "body.thigh", "not a length"),
         ("[garment]\nsample_rate_hz = 0.0\n", "garment.sample_rate_hz", "not a rate"),
-        ("[filter]\nname = \"magic\"\n", "filter.name", "unknown filter"),
         (
             "[filter]\nname = \"thesis\"\nmapping = \"xyz\"\n",
             "filter.mapping",

@@ -3,6 +3,7 @@
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::Duration;
+use tier2_daemon::commands::simulate::MotionChoice;
 
 fn tmp(name: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("tier2-process-{}", std::process::id()));
@@ -13,7 +14,7 @@ fn tmp(name: &str) -> std::path::PathBuf {
 /// Start `tier2 run` on a fresh pty, feed it `seconds` of the simulated garment, return the
 /// child (still running) and the pty (kept open so the port stays).
 fn daemon_fed(out: &Path, seconds: f64) -> (std::process::Child, tests::pty::Pty) {
-    let reads = tests::garment_reads("natural", 5, seconds).unwrap();
+    let reads = tests::garment_reads(MotionChoice::Natural, 5, seconds).unwrap();
     let mut pty = tests::pty::Pty::open().unwrap();
     let child = Command::new(env!("CARGO_BIN_EXE_tier2"))
         .args(["run", "--port"])
@@ -117,7 +118,7 @@ fn bad_arguments_and_config_exit_nonzero_with_the_reason() {
 #[test]
 fn replay_and_decode_read_a_capture_on_stdin() {
     use std::io::Write;
-    let reads = tests::garment_reads("still", 8, 2.0).unwrap();
+    let reads = tests::garment_reads(MotionChoice::Still, 8, 2.0).unwrap();
     let capture: Vec<u8> = reads.iter().flat_map(|c| c.bytes.iter().copied()).collect();
     let mut decoder = protocol::Decoder::new();
     let frames = decoder.feed(&capture).filter(|r| r.is_ok()).count();
@@ -192,6 +193,6 @@ fn a_reader_that_goes_away_ends_the_output_quietly() {
 
 /// A few encoded data frames (a short simulated garment's bridge bytes).
 fn protocol_frames() -> Vec<u8> {
-    let reads = tests::garment_reads("still", 1, 0.5).unwrap();
+    let reads = tests::garment_reads(MotionChoice::Still, 1, 0.5).unwrap();
     reads.iter().flat_map(|c| c.bytes.iter().copied()).collect()
 }

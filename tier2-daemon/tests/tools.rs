@@ -131,7 +131,7 @@ fn truth(i: usize) -> ([f64; 3], [f64; 3], [f64; 4], [f64; 3]) {
     // The same garment `tier2 simulate` builds (error models are seeded by seed and board).
     let g = Garment::new(
         &motion,
-        sim_bus::tier1::after_boot(GarmentConfig::<9>::new(CAL_SEED)),
+        sim_garment::after_boot(GarmentConfig::<9>::new(CAL_SEED)),
     );
     let b = g.board(i).unwrap();
     let adxl = b.adxl.borrow().errors;
@@ -186,7 +186,7 @@ fn compass_truth(i: usize) -> (f64, f64) {
     let motion = CalibrationPoses::default();
     let g = Garment::new(
         &motion,
-        sim_bus::tier1::after_boot(GarmentConfig::<9>::new(CAL_SEED)),
+        sim_garment::after_boot(GarmentConfig::<9>::new(CAL_SEED)),
     );
     let b = g.board(i).unwrap();
     let amis = b.adxl.borrow().errors.misalignment;

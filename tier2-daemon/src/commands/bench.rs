@@ -9,11 +9,12 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use fusion::ImuSample;
 
-use crate::commands::simulate::{motion_by_name, run_garment};
-use crate::config::{FilterChoice, SuitConfig};
+use crate::commands::simulate::{run_garment, MotionChoice};
+use crate::config::{FilterKind, SuitConfig};
 use crate::pipeline::Pipeline;
 use crate::record::Recorder;
 use crate::source::Chunk;
+use clap::ValueEnum;
 
 /// One bench run's figures, by name.
 pub type Figures = BTreeMap<String, f64>;
@@ -33,7 +34,7 @@ pub fn rss_mib() -> Option<f64> {
 
 /// The recorded nine-sensor stream the benches replay: `seconds` of natural motion.
 pub fn recorded_stream(seconds: f64) -> Result<Vec<Chunk>> {
-    let motion = motion_by_name("natural").context("natural motion")?;
+    let motion = MotionChoice::Natural.motion().context("natural motion")?;
     let mut reads = Vec::new();
     run_garment(&*motion, 11, seconds, &Default::default(), &mut |c, _| {
         reads.push(c.clone());
@@ -81,11 +82,10 @@ pub fn bench(repeats: usize, progress: &mut dyn FnMut(&str)) -> Result<Figures> 
 
     // Filters: calibrated samples of sensor 1 (a limb) from the stream, fed in a loop.
     let samples = samples_of(&bytes, 1);
-    for name in FilterChoice::NAMES {
+    for kind in FilterKind::value_variants() {
+        let name = kind.name();
         progress(&format!("filter {name}"));
-        let Some(choice) = FilterChoice::by_name(name) else {
-            continue;
-        };
+        let choice = kind.with_defaults();
         let mut rates = Vec::new();
         for _ in 0..repeats {
             let mut est = choice.build();
@@ -180,7 +180,7 @@ fn latency(bytes: &[u8], out: &std::path::Path) -> Result<(f64, f64)> {
 /// RSS at the start, end and maximum while `seconds` of the garment run through the pipeline
 /// into a recording (the simulation generating the bytes runs alongside).
 fn memory_over(seconds: f64, out: &std::path::Path) -> Result<(f64, f64, f64)> {
-    let motion = motion_by_name("natural").context("natural motion")?;
+    let motion = MotionChoice::Natural.motion().context("natural motion")?;
     let mut p = Pipeline::new(SuitConfig::default(), 1, Some(Recorder::create(out)?));
     let start = rss_mib().unwrap_or(f64::NAN);
     let mut max = start;

@@ -5,7 +5,7 @@ use anyhow::{bail, Context, Result};
 
 use crate::cli::ReplayArgs;
 use crate::commands::run::MCAP_MAGIC;
-use crate::config::{FilterChoice, SuitConfig};
+use crate::config::SuitConfig;
 use crate::messages::unbase64;
 use crate::pipeline::{Pipeline, PipelineCounters};
 use crate::record::{topics, Recorder, RecordingSummary};
@@ -83,13 +83,8 @@ pub fn replay(args: &ReplayArgs) -> Result<ReplaySummary> {
         Some(path) => SuitConfig::load(path)?,
         None => SuitConfig::default(),
     };
-    if let Some(name) = &args.filter {
-        config.filter = FilterChoice::by_name(name).with_context(|| {
-            format!(
-                "unknown filter {name:?}; expected one of {}",
-                FilterChoice::NAMES.join(", ")
-            )
-        })?;
+    if let Some(kind) = args.filter {
+        config.filter = kind.with_defaults();
     }
     // `-`: a raw capture (or a recording) on stdin.
     let stdin = args.input.as_os_str() == "-";

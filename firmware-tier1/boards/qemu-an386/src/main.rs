@@ -11,7 +11,7 @@
 //! - `seed=S`: the garment's seed (sensor errors, phases, oscillator errors).
 //!
 //! Like the real board, `main` only wires things together: every node is the library's
-//! `Node`, exactly as on the STM32F411, over `sim-bus`'s buses instead of the chip's.
+//! `Node`, exactly as on the STM32F411, over `sim-bus`'s buses instead of the chip's, wired by `sim-garment`.
 #![no_std]
 #![no_main]
 
@@ -25,7 +25,7 @@ use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m_rt::{entry, exception, ExceptionFrame};
 use cortex_m_semihosting::{debug, hio};
 use sim_bus::motions::FullBodySequence;
-use sim_bus::tier1::{after_boot, boot_node, garment_node_config, FirmwareNode, BOOT_NS};
+use sim_garment::{after_boot, boot_node, garment_node_config, FirmwareNode, BOOT_NS};
 use sim_bus::{Garment, GarmentConfig, SimNode};
 
 use args::Args;
@@ -66,7 +66,7 @@ fn main() -> ! {
     };
     let mut uart = Uart0::new();
 
-    // Boards tick from `BOOT_NS` on, each with a seeded power-on skew (sim_bus::tier1).
+    // Boards tick from `BOOT_NS` on, each with a seeded power-on skew (sim_garment).
     let config = after_boot(GarmentConfig::<BOARDS>::new(args.seed));
     let tick_hz = config.tick_hz as u32;
     let period_ns = NS_PER_S / u64::from(tick_hz);

@@ -7,9 +7,9 @@ use core::f64::consts::FRAC_PI_2;
 
 use protocol::{Decoder, Packet};
 use sim_bus::math::{Mat3, Vec3};
-use sim_bus::tier1::{after_boot, boot_node, garment_node_config};
 use sim_bus::truth::{Ang, BodyState, Motion, Mount};
 use sim_bus::{Garment, GarmentConfig, SimNode};
+use sim_garment::{after_boot, boot_node, garment_node_config};
 
 const NS_PER_S: u64 = 1_000_000_000;
 /// The board's own magnetised parts, µT per compass axis: shifts heading by up to ~20° in the

@@ -6,11 +6,13 @@ use firmware_tier1::time::Clock;
 use firmware_tier1::{Node, NodeConfig};
 use protocol::SensorId;
 
-use crate::clock::{SimClock, SimDelay};
-use crate::garment::{Garment, GarmentConfig, GyroPairAdc};
-use crate::i2c::SensorBus;
-use crate::link::LinkBus;
-use crate::truth::Motion;
+use sim_bus::clock::{SimClock, SimDelay};
+use sim_bus::i2c::SensorBus;
+use sim_bus::link::LinkBus;
+use sim_bus::truth::Motion;
+use sim_bus::{Garment, GarmentConfig};
+
+use crate::adc::BoardAdc;
 
 /// A board's simulated clock as the firmware's [`Clock`].
 #[derive(Debug, Clone, Copy)]
@@ -25,7 +27,7 @@ impl Clock for BoardTime<'_> {
 
 /// The firmware node of one simulated board (accelerometer and compass share the sensor bus).
 pub type FirmwareNode<'a> =
-    Node<SensorBus<'a>, SensorBus<'a>, GyroPairAdc<'a>, LinkBus<'a>, SimDelay<'a>, BoardTime<'a>>;
+    Node<SensorBus<'a>, SensorBus<'a>, BoardAdc<'a>, LinkBus<'a>, SimDelay<'a>, BoardTime<'a>>;
 
 /// When the boards' tick timers start: a factory HMC6343 needs its rate EEPROM rewritten and a
 /// 500 ms reset at boot (`firmware_tier1::hmc6343::Hmc6343::init`), so ticks begin after this.
@@ -36,7 +38,7 @@ pub const BOOT_NS: u64 = 600_000_000;
 pub fn after_boot<const N: usize>(mut config: GarmentConfig<N>) -> GarmentConfig<N> {
     let period = (1e9 / config.tick_hz) as u64;
     for (i, b) in config.boards.iter_mut().enumerate() {
-        let skew = crate::rng::derive(config.seed, 0xB007 + i as u64) % period.max(1);
+        let skew = sim_bus::rng::derive(config.seed, 0xB007 + i as u64) % period.max(1);
         b.phase_ns = Some(BOOT_NS + skew);
     }
     config
@@ -64,7 +66,7 @@ pub fn boot_node<M: Motion, const N: usize>(
         config,
         h.sensor_bus,
         h.sensor_bus,
-        h.gyro_adc,
+        BoardAdc(h.gyro_adc),
         h.link_bus,
         h.delay,
         BoardTime(h.clock),

@@ -1,41 +1,18 @@
 //! The nine-board garment at 60 Hz on the full-body sequence, every board's node reading every
 //! part and writing frames over the Tier-2 link: how much faster than real time it simulates.
 //! Two node kinds: the stand-in `emitter::FrameEmitter`, and the real `firmware-tier1` node
-//! booted through `sim_bus::tier1`. Figures: sim-bus/README.md.
+//! booted through `sim_garment`. Figures: sim-bus/README.md.
 #![allow(missing_docs)] // criterion_group! generates undocumented functions
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use sim_bus::emitter::FrameEmitter;
 use sim_bus::link::CountingSink;
 use sim_bus::motions::FullBodySequence;
-use sim_bus::tier1::{after_boot, boot_node, garment_node_config, BOOT_NS};
 use sim_bus::{Garment, GarmentConfig, SimNode};
+use sim_garment::{after_boot, boot_node, garment_node_config, BOOT_NS};
 use std::time::Duration;
 
 /// Simulated seconds per iteration.
 const SIM_S: u64 = 10;
-
-/// Stand-in nodes; 10 s including their 0.51 s compass set-up on the first tick.
-fn run_emitters(seed: u64) -> u64 {
-    let g = Garment::new(FullBodySequence::default(), GarmentConfig::<9>::new(seed));
-    let bridge = g.link().config().bridge_address;
-    let mut nodes = core::array::from_fn::<_, 9, _>(|i| {
-        let h = g.node(i).unwrap();
-        FrameEmitter::new(
-            i as u8,
-            h.sensor_bus,
-            h.gyro_adc,
-            h.link_bus,
-            h.delay,
-            bridge,
-            6,
-        )
-    });
-    let mut refs: [&mut dyn SimNode; 9] = nodes.each_mut().map(|n| n as &mut dyn SimNode);
-    let mut out = CountingSink::default();
-    g.run_until(SIM_S * 1_000_000_000, &mut refs, &mut out);
-    out.bytes
-}
 
 /// The real firmware node on every board: boot, then 10 s of ticks.
 fn run_firmware(seed: u64) -> u64 {
@@ -84,14 +61,10 @@ fn bench(c: &mut Criterion) {
     group
         .sample_size(10)
         .measurement_time(Duration::from_secs(8));
-    group.bench_function("nine_boards_60hz_10s_emitters", |b| {
-        b.iter(|| run_emitters(1))
-    });
     group.bench_function("nine_boards_60hz_10s_firmware", |b| {
         b.iter(|| run_firmware(1))
     });
     group.finish();
-    report("emitter nodes", run_emitters);
     report("firmware nodes", run_firmware);
 }
 

@@ -1,14 +1,14 @@
 //! The firmware's `Node` on the simulated garment (`sim-bus`): nine boards on the natural
 //! full-body motion, the shared Tier-2 link at its default settings, the bridge's UART decoded
-//! by `protocol::Decoder`. Boards are wired and booted by `sim_bus::tier1`, the one place the
+//! by `protocol::Decoder`. Boards are wired and booted by `sim_garment`, the one place the
 //! firmware meets the simulation.
 
 use protocol::{CompassFrame, Decoder, Packet, PacketKind};
 use sim_bus::fault::FaultKnobs;
 use sim_bus::motions::FullBodySequence;
-use sim_bus::tier1::{after_boot, boot_node, garment_node_config, FirmwareNode, BOOT_NS};
 use sim_bus::truth::Motion;
 use sim_bus::{Garment, GarmentConfig, SimNode};
+use sim_garment::{after_boot, boot_node, garment_node_config, FirmwareNode, BOOT_NS};
 
 const BOARDS: usize = 9;
 const NS_PER_S: u64 = 1_000_000_000;

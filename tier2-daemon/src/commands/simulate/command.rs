@@ -1,0 +1,78 @@
+//! `tier2 simulate` from the command line.
+
+use anyhow::Result;
+use clap::ValueEnum;
+
+use super::{calibrate_garment, simulate, MotionChoice, SimOptions};
+use crate::cli::SimulateArgs;
+use crate::config::SuitConfig;
+use crate::record::Recorder;
+use sim_garment::stream::GarmentOptions;
+
+/// `tier2 simulate` from the command line: run, then print the table (or the JSON).
+pub fn simulate_command(args: &SimulateArgs) -> Result<()> {
+    if args.motion == MotionChoice::List {
+        for m in MotionChoice::value_variants() {
+            if let Some(help) = m
+                .to_possible_value()
+                .and_then(|v| v.get_help().map(|h| h.to_string()))
+            {
+                if *m != MotionChoice::List {
+                    crate::outln!("{:<18} {}", m.name(), help.trim_end_matches('.'))?;
+                }
+            }
+        }
+        return Ok(());
+    }
+    let mut config = match &args.config {
+        Some(p) => Some(SuitConfig::load(p)?),
+        None => None,
+    };
+    let mut calibration_note = None;
+    let mut compass_eeproms = None;
+    if args.calibrated {
+        let poses = args.out.with_extension("poses.mcap");
+        let file = args.out.with_extension("calib.toml");
+        let mut c = config.unwrap_or_default();
+        let calibration = calibrate_garment(args.seed, &c, &poses, &file, args.ideal_sensors)?;
+        c.calibration = calibration.set;
+        compass_eeproms = Some(calibration.compass_eeproms);
+        calibration_note = Some(format!(
+            "calibrated on {} (seed {}), calibration in {}",
+            poses.display(),
+            args.seed,
+            file.display()
+        ));
+        config = Some(c);
+    }
+    let filter = args.filter.map(|k| k.with_defaults());
+    let mut recorder = Recorder::create(&args.out)?;
+    let live = crate::live::LiveServer::serve_recording(
+        args.live.as_deref(),
+        args.live_allow_remote,
+        &mut recorder,
+    )?;
+    let options = SimOptions {
+        config,
+        filter,
+        real_time: live.is_some(),
+        garment: GarmentOptions {
+            ideal_sensors: args.ideal_sensors,
+            compass_eeproms,
+            ..GarmentOptions::default()
+        },
+    };
+    let s = simulate(
+        args.motion,
+        args.seed,
+        args.duration,
+        options,
+        Some(recorder),
+    )?;
+    if args.json {
+        crate::outln!("{}", serde_json::to_string(&s)?)?;
+    } else {
+        crate::out!("{}", s.table(calibration_note.as_deref()))?;
+    }
+    Ok(())
+}

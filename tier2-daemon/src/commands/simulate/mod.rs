@@ -1,0 +1,226 @@
+//! `tier2 simulate`: the whole garment simulated — sim-bus boards running the real
+//! `firmware-tier1` nodes on the shared link (composed by `sim-garment`), the bridge's UART
+//! bytes through the same pipeline as a live port (decoder → trackers → body → MCAP), the
+//! ground truth recorded beside the estimates, and a per-segment accuracy table (RMS and worst
+//! error angle between estimated and true limb vectors, as the thesis reports them in ch. 5).
+//!
+//! - [`motion`]: the motions by name;
+//! - [`garment`]: the simulated garment as the daemon's byte source;
+//! - [`summary`]: what a run reports, and its table;
+//! - [`calibrated`]: `--calibrated`, the thesis' calibrations on simulated jigs first;
+//! - [`command`]: the command line.
+
+pub mod calibrated;
+pub mod command;
+pub mod garment;
+pub mod motion;
+pub mod summary;
+
+use anyhow::{Context, Result};
+use fusion::body::{Body, Segment};
+use nalgebra::{UnitQuaternion, Vector3};
+use sim_bus::{Garment, GarmentConfig};
+
+pub use calibrated::{calibrate_garment, GarmentCalibration};
+pub use command::simulate_command;
+pub use garment::{placements, run_garment, to_quaternion};
+pub use motion::MotionChoice;
+pub use sim_garment::stream::{CompassEeproms, GarmentOptions, GarmentRun, LineNoise, SimGarment};
+pub use summary::{SegmentAccuracy, SimPackets, SimSummary, SCORE_FROM_NS};
+
+use crate::config::{segment_name, FilterChoice, SensorPlacement, SuitConfig};
+use crate::messages::{frame_name, OrientationMsg, Quat, Time, Vec3};
+use crate::pipeline::{body_frame, Pipeline};
+use crate::record::{topics, Recorder};
+use summary::{rms, Score, NEAR_VERTICAL_Z};
+
+/// Options of a simulation run.
+#[derive(Debug, Clone, Default)]
+pub struct SimOptions {
+    /// Suit configuration (sensor placements are replaced by the simulated garment's).
+    pub config: Option<SuitConfig>,
+    /// Filter, overriding the configuration's.
+    pub filter: Option<FilterChoice>,
+    /// Pace the simulation in real time (for the live view).
+    pub real_time: bool,
+    /// How the garment is built: line noise, `--ideal-sensors`, the compasses' EEPROM at
+    /// power-up (e.g. after [`calibrate_garment`]'s hard-iron calibration).
+    pub garment: GarmentOptions,
+}
+
+/// Run a simulation through the pipeline into `recorder`.
+pub fn simulate(
+    choice: MotionChoice,
+    seed: u64,
+    duration_s: f64,
+    options: SimOptions,
+    recorder: Option<Recorder>,
+) -> Result<SimSummary> {
+    let motion = choice
+        .motion()
+        .context("`list` is not a motion to simulate")?;
+    let bodies = motion.body_count().clamp(1, 9);
+    // Placements follow the simulated mounts exactly, so segment truth and estimate compare.
+    let probe = Garment::new(&*motion, GarmentConfig::<9>::new(seed));
+    let mut config = options.config.unwrap_or_default();
+    config.sensors = placements(&probe, bodies);
+    if let Some(f) = options.filter {
+        config.filter = f;
+    }
+    let filter_name = config.filter.name();
+    let calibrated_sensors: Vec<u8> = config
+        .sensors
+        .iter()
+        .filter(|p| config.calibration.get(p.id).is_some())
+        .map(|p| p.id.get())
+        .collect();
+    let out = recorder
+        .as_ref()
+        .map(|r| r.path().display().to_string())
+        .unwrap_or_default();
+    let body = Body::new(config.body);
+    let placed = config.sensors.clone();
+    let mut pipeline = Pipeline::new(config, 1, recorder);
+
+    let mut scores: Vec<Score> = vec![Score::default(); bodies];
+    let mut truth_segments: [Option<UnitQuaternion<f32>>; 9] = [None; 9];
+    let mut estimates = Vec::new();
+    let wall = std::time::Instant::now();
+    // Simulated milliseconds; drawn only when stderr is a terminal.
+    let progress = crate::commands::progress::Progress::bar((duration_s * 1e3) as u64, "simulate");
+    let run = run_garment(
+        &*motion,
+        seed,
+        duration_s,
+        &options.garment,
+        &mut |chunk, g| {
+            progress.set_position(chunk.t_host_ns.saturating_sub(sim_garment::BOOT_NS) / 1_000_000);
+            if options.real_time {
+                let due = std::time::Duration::from_nanos(chunk.t_host_ns);
+                if let Some(wait) = due.checked_sub(wall.elapsed()) {
+                    std::thread::sleep(wait);
+                }
+            }
+            estimates.clear();
+            pipeline.feed(chunk, &mut |e| estimates.push(*e))?;
+            for e in &estimates {
+                let i = e.sensor.index();
+                if i >= bodies {
+                    continue;
+                }
+                let truth = g.motion().body(i, e.t_ns as f64 * 1e-9);
+                let q = to_quaternion(&truth.rotation);
+                let true_limb = q * Vector3::x();
+                if e.t_ns >= SCORE_FROM_NS {
+                    if let Some(err) = fusion::metrics::error_angle(
+                        e.limb,
+                        [true_limb.x, true_limb.y, true_limb.z],
+                    ) {
+                        scores[i].add(
+                            f64::from(err.to_degrees()),
+                            true_limb.z.abs() > NEAR_VERTICAL_Z,
+                        );
+                    }
+                }
+                record_truth(
+                    &mut pipeline,
+                    &placed[i],
+                    e.t_ns,
+                    q,
+                    &mut truth_segments,
+                    &body,
+                )?;
+            }
+            Ok(())
+        },
+    )?;
+    progress.finish();
+
+    let stats = *pipeline
+        .decoder_stats(0)
+        .context("pipeline has one source")?;
+    let counters = *pipeline.counters();
+    pipeline.finish()?;
+    let segments = placed
+        .iter()
+        .zip(&scores)
+        .map(|(p, s)| SegmentAccuracy {
+            sensor: p.id.get(),
+            segment: segment_name(p.segment),
+            samples: s.n,
+            rms_deg: rms(s.sq, s.n),
+            max_deg: s.max,
+            vertical_samples: s.vertical_n,
+            vertical_rms_deg: rms(s.vertical_sq, s.vertical_n),
+            other_rms_deg: rms(s.sq - s.vertical_sq, s.n - s.vertical_n),
+        })
+        .collect();
+    Ok(SimSummary {
+        motion: choice.name().to_string(),
+        seed,
+        filter: filter_name,
+        duration_s,
+        calibrated_sensors,
+        ideal_sensors: options.garment.ideal_sensors,
+        segments,
+        packets: SimPackets {
+            bytes: run.bytes,
+            frames_accepted: stats.frames_accepted,
+            frames_rejected: stats.frames_rejected(),
+            crc_errors: stats.crc_errors,
+            lost: stats.lost_packets(),
+            per_sensor: (0..bodies)
+                .map(|i| (i as u8, stats.sensors[i].packets))
+                .collect(),
+            bridge_overflow_bytes: run.bridge_overflow_bytes,
+            pipeline: counters,
+        },
+        out,
+    })
+}
+
+fn record_truth(
+    pipeline: &mut Pipeline,
+    placement: &SensorPlacement,
+    t_ns: u64,
+    segment_q: UnitQuaternion<f32>,
+    truth_segments: &mut [Option<UnitQuaternion<f32>>; 9],
+    body: &Body,
+) -> Result<()> {
+    let Some(r) = pipeline.recorder_mut() else {
+        return Ok(());
+    };
+    let board_q = segment_q * placement.board_to_segment;
+    let hpr = fusion::angles::quaternion_to_hpr(&board_q);
+    let limb = segment_q * Vector3::x();
+    let id = placement.id.get();
+    let channel = r.channel(&topics::truth_orientation(id), crate::schemas::ORIENTATION)?;
+    r.orientation(
+        channel,
+        &OrientationMsg {
+            timestamp: Time::from_ns(t_ns),
+            sensor: id,
+            segment: segment_name(placement.segment),
+            filter: "truth",
+            orientation: Quat::from(board_q),
+            heading_deg: hpr.heading.to_degrees(),
+            pitch_deg: hpr.pitch.to_degrees(),
+            roll_deg: hpr.roll.to_degrees(),
+            frame: frame_name(protocol::CompassFrame::Level),
+            limb: Vec3::from([limb.x, limb.y, limb.z]),
+        },
+    )?;
+    truth_segments[placement.segment.index()] = Some(segment_q);
+    if placement.segment == Segment::Torso || placement.id.get() == 0 {
+        let frame = body_frame(body, truth_segments);
+        r.body(
+            t_ns,
+            &frame,
+            topics::TRUTH_SCENE,
+            topics::TRUTH_TF,
+            "truth/",
+            [0.2, 0.9, 0.3, 0.6],
+        )?;
+    }
+    Ok(())
+}
