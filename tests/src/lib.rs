@@ -3,6 +3,7 @@
 //! of them share: a real pseudo-terminal pair and the simulated garment's byte stream.
 
 pub mod pty;
+pub mod results;
 
 use tier2_daemon::commands::simulate::{run_garment, MotionChoice};
 use tier2_daemon::source::Chunk;

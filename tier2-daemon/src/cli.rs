@@ -38,6 +38,8 @@ pub enum Command {
     Export(ExportArgs),
     /// Draw a recording's limb vectors, errors and stick figures as SVG figures.
     Plot(PlotArgs),
+    /// Reproduce the thesis' ch. 5 tables on the simulated rigs (real firmware, wire, pipeline).
+    Reproduce,
 }
 
 /// `tier2 calibrate`.

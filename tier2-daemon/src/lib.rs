@@ -171,6 +171,7 @@ pub fn run(cli: Cli) -> Result<()> {
             eprintln!("exported {n} frames to {}", args.out.display());
             Ok(())
         }
+        Command::Reproduce => commands::reproduce::reproduce_command(),
         Command::Plot(args) => {
             let s = commands::plot::plot(&args.input, &args.out, &args.at, args.config.as_ref())?;
             for f in &s.files {

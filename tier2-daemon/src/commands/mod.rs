@@ -8,5 +8,6 @@ pub mod fuse;
 pub mod plot;
 pub mod progress;
 pub mod replay;
+pub mod reproduce;
 pub mod run;
 pub mod simulate;

@@ -3,11 +3,20 @@
 use anyhow::Result;
 use clap::ValueEnum;
 
-use super::{calibrate_garment, simulate, MotionChoice, SimOptions};
+use super::{calibrate_garment, simulate, MotionChoice, SimOptions, SimSummary};
 use crate::cli::SimulateArgs;
 use crate::config::SuitConfig;
 use crate::record::Recorder;
 use sim_garment::stream::GarmentOptions;
+
+/// A finished `tier2 simulate` run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Simulated {
+    /// What it measured.
+    pub summary: SimSummary,
+    /// With `--calibrated`: where the calibration runs went.
+    pub calibration_note: Option<String>,
+}
 
 /// `tier2 simulate` from the command line: run, then print the table (or the JSON).
 pub fn simulate_command(args: &SimulateArgs) -> Result<()> {
@@ -24,6 +33,20 @@ pub fn simulate_command(args: &SimulateArgs) -> Result<()> {
         }
         return Ok(());
     }
+    let Simulated {
+        summary: s,
+        calibration_note,
+    } = run(args)?;
+    if args.json {
+        crate::outln!("{}", serde_json::to_string(&s)?)?;
+    } else {
+        crate::out!("{}", s.table(calibration_note.as_deref()))?;
+    }
+    Ok(())
+}
+
+/// Run what `args` asks for (after `--calibrated`'s calibrations, if asked) into `args.out`.
+pub fn run(args: &SimulateArgs) -> Result<Simulated> {
     let mut config = match &args.config {
         Some(p) => Some(SuitConfig::load(p)?),
         None => None,
@@ -62,17 +85,15 @@ pub fn simulate_command(args: &SimulateArgs) -> Result<()> {
             ..GarmentOptions::default()
         },
     };
-    let s = simulate(
+    let summary = simulate(
         args.motion,
         args.seed,
         args.duration,
         options,
         Some(recorder),
     )?;
-    if args.json {
-        crate::outln!("{}", serde_json::to_string(&s)?)?;
-    } else {
-        crate::out!("{}", s.table(calibration_note.as_deref()))?;
-    }
-    Ok(())
+    Ok(Simulated {
+        summary,
+        calibration_note,
+    })
 }
