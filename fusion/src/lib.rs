@@ -37,6 +37,9 @@
 //! next to offsets of order 1), which f32 would resolve to only a few digits.
 #![cfg_attr(not(feature = "std"), no_std)]
 
+#[cfg(feature = "alloc")]
+extern crate alloc;
+
 pub mod angles;
 pub mod body;
 pub mod calibration;

@@ -10,6 +10,8 @@ mod accel;
 mod compass;
 mod gyro;
 mod lm;
+#[cfg(feature = "alloc")]
+pub mod procedure;
 mod sensor;
 #[cfg(feature = "std")]
 mod set;

@@ -32,8 +32,6 @@
 //! scalar first) and the positions (ENU, m, from the torso box centre) of the joints it spans,
 //! from the stick figure of sec. 4.8 ([`fusion::body::Body`]).
 
-pub mod recording;
-
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -43,7 +41,7 @@ use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 
 use crate::commands::progress::Progress;
 use crate::config::{SuitConfig, SEGMENT_NAMES};
-use recording::{Recording, Want};
+use crate::recording::{self, Recording, Want};
 
 /// Output format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]

@@ -18,9 +18,9 @@ use fusion::body::Body;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use crate::commands::export::recording::{self, OrientationTrack, Recording, SceneFrame, Want};
 use crate::commands::progress::Progress;
 use crate::config::SuitConfig;
+use crate::recording::{self, OrientationTrack, Recording, SceneFrame, Want};
 
 /// Size of a limb-vector figure, px.
 pub const LIMB_FIGURE_SIZE: (u32, u32) = (1000, 700);

@@ -1,14 +1,16 @@
 //! `tier2 replay`: a raw capture, or the raw channel of a tier2 recording, through the pipeline
 //! again — with today's filter and calibration.
 
+use std::path::Path;
+
 use anyhow::{bail, Context, Result};
 
 use crate::cli::ReplayArgs;
 use crate::commands::run::MCAP_MAGIC;
 use crate::config::SuitConfig;
-use crate::messages::unbase64;
 use crate::pipeline::{Pipeline, PipelineCounters};
-use crate::record::{topics, Recorder, RecordingSummary};
+use crate::record::{Recorder, RecordingSummary};
+use crate::recording::{self, Want};
 use crate::source::Chunk;
 
 /// Bytes per second of a 115200-baud 8N1 link: the pace assigned to a capture without times.
@@ -27,45 +29,26 @@ pub fn raw_capture_chunks(bytes: &[u8]) -> Vec<Chunk> {
         .collect()
 }
 
-/// The raw channel of a tier2 MCAP recording, in recorded order. A file cut short (a daemon
-/// killed mid-recording) yields what its complete chunks hold.
-pub fn mcap_raw_chunks(bytes: &[u8]) -> Result<Vec<Chunk>> {
-    #[derive(serde::Deserialize)]
-    struct Raw {
-        source: usize,
-        data: String,
-    }
-    let mut out = Vec::new();
-    let options = enumset_options();
-    for item in
-        mcap::MessageStream::new_with_options(bytes, options).context("not a readable MCAP file")?
-    {
-        let msg = match item {
-            Ok(m) => m,
-            // A truncated tail: everything before it is good.
-            Err(e) => {
-                tracing::warn!(error = %e, "recording ends in a damaged record; replaying what precedes it");
-                break;
-            }
-        };
-        if msg.channel.topic != topics::RAW {
-            continue;
-        }
-        let raw: Raw = serde_json::from_slice(&msg.data)
-            .with_context(|| format!("raw message {} is not an etextile.RawChunk", msg.sequence))?;
-        let data = unbase64(&raw.data)
-            .with_context(|| format!("raw message {} has invalid base64 data", msg.sequence))?;
-        out.push(Chunk {
-            source: raw.source,
-            t_host_ns: msg.log_time,
-            bytes: data,
-        });
-    }
-    Ok(out)
-}
-
-fn enumset_options() -> enumset::EnumSet<mcap::read::Options> {
-    mcap::read::Options::IgnoreEndMagic.into()
+/// The raw channel of a tier2 MCAP recording, in recorded order ([`crate::recording`]: a
+/// damaged or cut-short file yields what its intact chunks hold). `path` names it in errors.
+pub fn mcap_raw_chunks(path: &Path, bytes: &[u8]) -> Result<Vec<Chunk>> {
+    let rec = recording::read_bytes(
+        path,
+        bytes,
+        Want {
+            raw: true,
+            ..Want::default()
+        },
+    )?;
+    Ok(rec
+        .raw
+        .into_iter()
+        .map(|c| Chunk {
+            source: c.source,
+            t_host_ns: c.t_ns,
+            bytes: c.bytes,
+        })
+        .collect())
 }
 
 /// What a replay did.
@@ -98,7 +81,7 @@ pub fn replay(args: &ReplayArgs) -> Result<ReplaySummary> {
             .with_context(|| format!("cannot read {}", args.input.display()))?
     };
     let chunks = if bytes.starts_with(MCAP_MAGIC) {
-        mcap_raw_chunks(&bytes).with_context(|| format!("in {}", args.input.display()))?
+        mcap_raw_chunks(&args.input, &bytes)?
     } else {
         raw_capture_chunks(&bytes)
     };

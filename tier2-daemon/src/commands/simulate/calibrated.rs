@@ -31,9 +31,10 @@ const HARD_IRON_EXIT_MARGIN_S: f64 = 1.0;
 ///    datasheet's two steady turns, and the parts store their offsets;
 /// 2. with those EEPROMs, the calibration-poses jig recorded to `poses` (with `config`'s
 ///    placements and filter, which the fits do not use);
-/// 3. every board's accelerometer (6 parameters), gyro zero rates and compass misalignment
-///    fitted by `tier2 calibrate` with its defaults, in that order (the compass fit uses the
-///    accelerometer's), into a fresh `file`.
+/// 3. every board's accelerometer (6 parameters), gyro zero rates and sensitivities and
+///    compass misalignment fitted from one read of `poses`, in memory, as `tier2 calibrate` with
+///    its defaults would, in that order (the gyro and compass fits use the accelerometer's),
+///    written to a fresh `file`.
 ///
 /// `ideal_sensors` as for [`GarmentOptions`].
 pub fn calibrate_garment(
@@ -43,7 +44,6 @@ pub fn calibrate_garment(
     file: &std::path::Path,
     ideal_sensors: bool,
 ) -> Result<GarmentCalibration> {
-    use crate::commands::calibrate::{calibrate, CalibrateKind, CalibrateOptions};
     let turns = sim_bus::hard_iron_turns::HardIronTurns::default();
     // The nodes enter calibration at boot (after the compass' 500 ms reset), before the first
     // turn starts; they leave it in the still hold after the last.
@@ -81,29 +81,12 @@ pub fn calibrate_garment(
         options,
         Some(recorder),
     )?;
-    match std::fs::remove_file(file) {
-        Ok(()) => {}
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-        Err(e) => return Err(e).with_context(|| format!("removing the old {}", file.display())),
-    }
-    for sensor in 0..motion.body_count().min(9) as u8 {
-        for kind in [
-            CalibrateKind::Accel,
-            CalibrateKind::Gyro,
-            CalibrateKind::Compass,
-        ] {
-            calibrate(&CalibrateOptions::new(
-                kind,
-                poses.to_path_buf(),
-                sensor,
-                file.to_path_buf(),
-            ))
-            .with_context(|| format!("calibrating sensor {sensor} ({kind:?}) for --calibrated"))?;
-        }
-    }
-    let text = std::fs::read_to_string(file)
-        .with_context(|| format!("reading back {}", file.display()))?;
-    let set = toml::from_str(&text).with_context(|| format!("parsing {}", file.display()))?;
+    // One read of the recording; the fits run in memory.
+    let (packets, _) = crate::commands::calibrate::read_packets(poses)?;
+    let sensors = 0..motion.body_count().min(9) as u8;
+    let set = crate::commands::calibrate::calibrate_set(&packets, sensors)
+        .context("calibrating the garment for --calibrated")?;
+    crate::commands::calibrate::save_set(file, &set)?;
     Ok(GarmentCalibration {
         set,
         compass_eeproms,

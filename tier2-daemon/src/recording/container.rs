@@ -1,0 +1,573 @@
+//! The MCAP container, record by record, trusting no length it has not checked against the
+//! bytes present (MCAP spec, mcap.dev/spec: magic, then records of an opcode byte, a u64 LE
+//! content length and the content; chunks hold compressed runs of records).
+//!
+//! A damaged record is skipped and counted. A chunk is decompressed only when its declared
+//! sizes fit the file and the caps below, into exactly its declared size, and used only when
+//! its CRC (if written) matches; a length pointing past the file (a flipped bit, or a file cut
+//! short) makes the walker look for the next chunk whose header is self-consistent, so what
+//! follows the damage is read too.
+
+use std::collections::HashMap;
+
+use super::Damage;
+
+/// The MCAP magic, at the start and at the end of a file.
+pub const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
+
+/// Record opcodes (MCAP spec, "Records").
+mod op {
+    pub const HEADER: u8 = 0x01;
+    pub const FOOTER: u8 = 0x02;
+    pub const SCHEMA: u8 = 0x03;
+    pub const CHANNEL: u8 = 0x04;
+    pub const MESSAGE: u8 = 0x05;
+    pub const CHUNK: u8 = 0x06;
+    pub const DATA_END: u8 = 0x0F;
+    /// 0x80..=0xFF are private records (skipped); 0x10..=0x7F are reserved.
+    pub const LAST_DEFINED: u8 = 0x0F;
+    pub const FIRST_PRIVATE: u8 = 0x80;
+}
+
+/// Opcode + length.
+const RECORD_PREFIX: usize = 9;
+/// A chunk's fixed fields: start and end time, uncompressed size, CRC, the compression
+/// string's length, the records' length (the compression string comes between).
+const CHUNK_FIXED: usize = 8 + 8 + 8 + 4 + 4 + 8;
+/// A message's fixed fields: channel, sequence, log and publish time.
+const MESSAGE_FIXED: usize = 2 + 4 + 8 + 8;
+
+/// Largest decompressed chunk accepted, bytes. tier2 closes chunks at 1 MiB
+/// (`record::open_writer`); other writers' defaults are about as large.
+pub const MAX_CHUNK_BYTES: u64 = 64 << 20;
+/// Largest decompression ratio accepted above [`RATIO_FLOOR_BYTES`]. tier2's JSON compresses
+/// about 10:1 with zstd level 1; a chunk claiming more than this is a decompression bomb.
+pub const MAX_RATIO: u64 = 256;
+/// Below this decompressed size a chunk's ratio is not checked (tiny chunks compress poorly
+/// but cannot do harm).
+pub const RATIO_FLOOR_BYTES: u64 = 1 << 20;
+
+/// One message as stored: its channel's topic, the writer's sequence number, the log time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RawMessage<'a> {
+    /// The channel's topic.
+    pub topic: &'a str,
+    /// Sequence number.
+    pub sequence: u32,
+    /// Log time, ns.
+    pub log_time: u64,
+    /// Payload.
+    pub data: &'a [u8],
+}
+
+/// Little-endian fields off a byte slice; every read checks the bytes are there.
+struct Cursor<'a> {
+    bytes: &'a [u8],
+    pos: usize,
+}
+
+impl<'a> Cursor<'a> {
+    fn new(bytes: &'a [u8]) -> Cursor<'a> {
+        Cursor { bytes, pos: 0 }
+    }
+
+    fn take(&mut self, n: usize) -> Option<&'a [u8]> {
+        let end = self.pos.checked_add(n)?;
+        let s = self.bytes.get(self.pos..end)?;
+        self.pos = end;
+        Some(s)
+    }
+
+    fn u16(&mut self) -> Option<u16> {
+        Some(u16::from_le_bytes(self.take(2)?.try_into().ok()?))
+    }
+
+    fn u32(&mut self) -> Option<u32> {
+        Some(u32::from_le_bytes(self.take(4)?.try_into().ok()?))
+    }
+
+    fn u64(&mut self) -> Option<u64> {
+        Some(u64::from_le_bytes(self.take(8)?.try_into().ok()?))
+    }
+
+    /// A u32-length-prefixed UTF-8 string.
+    fn string(&mut self) -> Option<&'a str> {
+        let n = usize::try_from(self.u32()?).ok()?;
+        std::str::from_utf8(self.take(n)?).ok()
+    }
+
+    fn rest(&mut self) -> &'a [u8] {
+        let s = &self.bytes[self.pos.min(self.bytes.len())..];
+        self.pos = self.bytes.len();
+        s
+    }
+}
+
+/// A record at `pos` of `bytes`: its opcode and content, if its length fits what is there.
+fn record_at(bytes: &[u8], pos: usize) -> Option<(u8, &[u8])> {
+    let mut c = Cursor::new(bytes.get(pos..)?);
+    let opcode = c.take(1)?[0];
+    let len = usize::try_from(c.u64()?).ok()?;
+    Some((opcode, c.take(len)?))
+}
+
+/// A chunk's header fields and its compressed records.
+struct Chunk<'a> {
+    uncompressed_size: u64,
+    uncompressed_crc: u32,
+    compression: &'a str,
+    records: &'a [u8],
+}
+
+/// Why a chunk was not used.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum ChunkFault {
+    /// Its header does not parse or is inconsistent.
+    Header,
+    /// A compression other than none, zstd, lz4.
+    Compression,
+    /// Declares more than [`MAX_CHUNK_BYTES`] or more than [`MAX_RATIO`] × its compressed size.
+    TooLarge,
+    /// Does not decompress to its declared size.
+    Decompression,
+    /// Its CRC does not match.
+    Crc,
+}
+
+fn parse_chunk(content: &[u8]) -> Result<Chunk<'_>, ChunkFault> {
+    let mut c = Cursor::new(content);
+    let header = (|| {
+        let _start = c.u64()?;
+        let _end = c.u64()?;
+        let uncompressed_size = c.u64()?;
+        let uncompressed_crc = c.u32()?;
+        let compression = c.string()?;
+        let len = usize::try_from(c.u64()?).ok()?;
+        let records = c.take(len)?;
+        // The records fill the rest of the chunk exactly.
+        (c.pos == content.len()).then_some(Chunk {
+            uncompressed_size,
+            uncompressed_crc,
+            compression,
+            records,
+        })
+    })()
+    .ok_or(ChunkFault::Header)?;
+    if !matches!(header.compression, "" | "zstd" | "lz4") {
+        return Err(ChunkFault::Compression);
+    }
+    let size = header.uncompressed_size;
+    let ratio_cap = (header.records.len() as u64).saturating_mul(MAX_RATIO);
+    if size > MAX_CHUNK_BYTES || (size > RATIO_FLOOR_BYTES && size > ratio_cap) {
+        return Err(ChunkFault::TooLarge);
+    }
+    if header.compression.is_empty() && size != header.records.len() as u64 {
+        return Err(ChunkFault::Header);
+    }
+    Ok(header)
+}
+
+/// The chunk's records, decompressed into exactly the declared size (bounded by
+/// [`parse_chunk`]'s caps) and checked against the CRC.
+fn decompress(chunk: &Chunk<'_>) -> Result<Vec<u8>, ChunkFault> {
+    use std::io::Read as _;
+    let size = chunk.uncompressed_size as usize;
+    let out = match chunk.compression {
+        "" => chunk.records.to_vec(),
+        "zstd" => zstd::bulk::Decompressor::new()
+            .and_then(|mut d| d.decompress(chunk.records, size))
+            .map_err(|_| ChunkFault::Decompression)?,
+        _ => {
+            let mut out = Vec::with_capacity(size);
+            let decoder =
+                lz4::Decoder::new(chunk.records).map_err(|_| ChunkFault::Decompression)?;
+            // One byte more than declared shows a chunk that holds more.
+            decoder
+                .take(size as u64 + 1)
+                .read_to_end(&mut out)
+                .map_err(|_| ChunkFault::Decompression)?;
+            out
+        }
+    };
+    if out.len() != size {
+        return Err(ChunkFault::Decompression);
+    }
+    if chunk.uncompressed_crc != 0 && crc32fast::hash(&out) != chunk.uncompressed_crc {
+        return Err(ChunkFault::Crc);
+    }
+    Ok(out)
+}
+
+/// Whether a chunk could start at `pos`: its header is self-consistent and fits the file
+/// (the resynchronisation test; decompression and the CRC then confirm it).
+fn plausible_chunk(bytes: &[u8], pos: usize) -> bool {
+    match record_at(bytes, pos) {
+        Some((op::CHUNK, content)) => parse_chunk(content).is_ok(),
+        _ => false,
+    }
+}
+
+/// Channel id → topic, from channel records wherever they are.
+#[derive(Debug, Default)]
+struct Channels(HashMap<u16, String>);
+
+impl Channels {
+    /// Adds a channel record; `false` if it does not parse.
+    fn add(&mut self, content: &[u8]) -> bool {
+        let mut c = Cursor::new(content);
+        let parsed = (|| Some((c.u16()?, c.u16()?, c.string()?)))();
+        match parsed {
+            Some((id, _schema, topic)) => {
+                self.0.entry(id).or_insert_with(|| topic.to_string());
+                true
+            }
+            None => false,
+        }
+    }
+}
+
+/// The summary section's channel records, through the footer, if the file has an intact one:
+/// messages whose chunk held their channel record are still placed after that chunk is lost.
+fn summary_channels(bytes: &[u8], channels: &mut Channels) {
+    // Footer record (opcode, length 20, summary start, summary offset start, CRC) + magic.
+    const FOOTER_LEN: usize = RECORD_PREFIX + 20;
+    let Some(footer_pos) = bytes.len().checked_sub(FOOTER_LEN + MAGIC.len()) else {
+        return;
+    };
+    if !bytes.ends_with(MAGIC) {
+        return;
+    }
+    let Some((op::FOOTER, content)) = record_at(bytes, footer_pos) else {
+        return;
+    };
+    let Some(start) = Cursor::new(content)
+        .u64()
+        .and_then(|s| usize::try_from(s).ok())
+    else {
+        return;
+    };
+    if start < MAGIC.len() || start >= footer_pos {
+        return;
+    }
+    let mut pos = start;
+    while pos < footer_pos {
+        let Some((opcode, content)) = record_at(&bytes[..footer_pos], pos) else {
+            return;
+        };
+        if opcode == op::CHANNEL {
+            channels.add(content);
+        }
+        pos += RECORD_PREFIX + content.len();
+    }
+}
+
+/// Calls `each` for every message of the MCAP file `bytes` that can be read, in file order;
+/// returns what was skipped. `bytes` must start with [`MAGIC`] (the caller checks, to name the
+/// file in its error).
+pub fn walk(bytes: &[u8], each: &mut dyn FnMut(RawMessage<'_>)) -> Damage {
+    let mut damage = Damage::default();
+    let mut channels = Channels::default();
+    summary_channels(bytes, &mut channels);
+    let mut pos = MAGIC.len();
+    while pos < bytes.len() {
+        let record = record_at(bytes, pos);
+        let good = match record {
+            // A length past the end: the file was cut short here, or a length is damaged.
+            None => false,
+            Some((op::CHANNEL, content)) => {
+                if !channels.add(content) {
+                    damage.records += 1;
+                }
+                true
+            }
+            Some((op::MESSAGE, content)) => {
+                if !message(content, &channels, each) {
+                    damage.records += 1;
+                }
+                true
+            }
+            Some((op::CHUNK, content)) => match parse_chunk(content).and_then(|c| decompress(&c)) {
+                Ok(records) => {
+                    chunk_records(&records, &mut channels, each, &mut damage);
+                    true
+                }
+                Err(_) => {
+                    damage.chunks += 1;
+                    false
+                }
+            },
+            // The data section ends; the summary (read above) follows.
+            Some((op::DATA_END | op::FOOTER, _)) => return damage,
+            // Not a record: damage.
+            Some((o, _)) if o == 0 || (o > op::LAST_DEFINED && o < op::FIRST_PRIVATE) => {
+                damage.records += 1;
+                false
+            }
+            // Header, schema, indexes, attachments, statistics, metadata, private records.
+            Some(_) => true,
+        };
+        match (good, record) {
+            (true, Some((_, content))) => pos += RECORD_PREFIX + content.len(),
+            // Continue at the next plausible chunk (a damaged length may have hidden it
+            // inside this record's claimed extent), or stop.
+            _ => match resync(bytes, pos + 1) {
+                Some(next) => {
+                    if record.is_none() {
+                        damage.records += 1;
+                    }
+                    damage.bytes += (next - pos) as u64;
+                    pos = next;
+                }
+                None => {
+                    damage.truncated |= record.is_none();
+                    damage.bytes += (bytes.len() - pos) as u64;
+                    break;
+                }
+            },
+        }
+    }
+    damage
+}
+
+/// The next position at or after `from` where a plausible chunk starts.
+fn resync(bytes: &[u8], from: usize) -> Option<usize> {
+    (from..bytes.len().saturating_sub(RECORD_PREFIX + CHUNK_FIXED))
+        .filter(|&i| bytes[i] == op::CHUNK)
+        .find(|&i| plausible_chunk(bytes, i))
+}
+
+/// The records inside a decompressed chunk. The CRC matched (or none was written), so a bad
+/// record here was written so: it and the rest of the chunk are skipped.
+fn chunk_records(
+    records: &[u8],
+    channels: &mut Channels,
+    each: &mut dyn FnMut(RawMessage<'_>),
+    damage: &mut Damage,
+) {
+    let mut pos = 0;
+    while pos < records.len() {
+        let Some((opcode, content)) = record_at(records, pos) else {
+            damage.records += 1;
+            return;
+        };
+        let ok = match opcode {
+            op::CHANNEL => channels.add(content),
+            op::MESSAGE => message(content, channels, each),
+            op::SCHEMA | op::HEADER => true,
+            o => o >= op::FIRST_PRIVATE,
+        };
+        if !ok {
+            damage.records += 1;
+        }
+        pos += RECORD_PREFIX + content.len();
+    }
+}
+
+/// One message record; `false` if it does not parse or names no known channel.
+fn message(content: &[u8], channels: &Channels, each: &mut dyn FnMut(RawMessage<'_>)) -> bool {
+    if content.len() < MESSAGE_FIXED {
+        return false;
+    }
+    let mut c = Cursor::new(content);
+    let (Some(channel), Some(sequence), Some(log_time), Some(_publish)) =
+        (c.u16(), c.u32(), c.u64(), c.u64())
+    else {
+        return false;
+    };
+    let Some(topic) = channels.0.get(&channel) else {
+        return false;
+    };
+    each(RawMessage {
+        topic,
+        sequence,
+        log_time,
+        data: c.rest(),
+    });
+    true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A recording written by the mcap crate itself (zstd chunks, as `tier2 run` writes).
+    fn written(messages: usize, compression: Option<mcap::Compression>) -> Vec<u8> {
+        let mut out = std::io::Cursor::new(Vec::new());
+        let mut w = mcap::WriteOptions::new()
+            .compression(compression)
+            .chunk_size(Some(4096))
+            .create(&mut out)
+            .unwrap();
+        let a = w.add_channel(0, "/a", "json", &Default::default()).unwrap();
+        let b = w.add_channel(0, "/b", "json", &Default::default()).unwrap();
+        for i in 0..messages {
+            let header = mcap::records::MessageHeader {
+                channel_id: if i % 3 == 0 { b } else { a },
+                sequence: i as u32,
+                log_time: i as u64 * 1000,
+                publish_time: i as u64 * 1000,
+            };
+            w.write_to_known_channel(&header, format!("{{\"i\":{i}}}").as_bytes())
+                .unwrap();
+        }
+        w.finish().unwrap();
+        drop(w);
+        out.into_inner()
+    }
+
+    fn read_all(bytes: &[u8]) -> (Vec<(String, u32, u64, Vec<u8>)>, Damage) {
+        let mut got = Vec::new();
+        let damage = walk(bytes, &mut |m| {
+            got.push((m.topic.to_string(), m.sequence, m.log_time, m.data.to_vec()))
+        });
+        (got, damage)
+    }
+
+    #[test]
+    fn reads_what_the_mcap_crate_writes() {
+        for compression in [
+            None,
+            Some(mcap::Compression::Zstd),
+            Some(mcap::Compression::Lz4),
+        ] {
+            let bytes = written(2000, compression);
+            let (got, damage) = read_all(&bytes);
+            assert_eq!(damage, Damage::default(), "{compression:?}");
+            // The mcap crate's own reader agrees message for message.
+            let theirs: Vec<(String, u32, u64, Vec<u8>)> = mcap::MessageStream::new(&bytes)
+                .unwrap()
+                .map(|m| {
+                    let m = m.unwrap();
+                    (
+                        m.channel.topic.clone(),
+                        m.sequence,
+                        m.log_time,
+                        m.data.to_vec(),
+                    )
+                })
+                .collect();
+            assert_eq!(got, theirs, "{compression:?}");
+            assert_eq!(got.len(), 2000);
+        }
+    }
+
+    /// Where the chunk records of a good file start.
+    fn chunk_starts(bytes: &[u8]) -> Vec<usize> {
+        let mut out = Vec::new();
+        let mut pos = MAGIC.len();
+        while let Some((opcode, content)) = record_at(bytes, pos) {
+            if opcode == op::CHUNK {
+                out.push(pos);
+            }
+            pos += RECORD_PREFIX + content.len();
+        }
+        out
+    }
+
+    #[test]
+    fn a_damaged_chunk_is_skipped_and_the_rest_read() {
+        let bytes = written(2000, Some(mcap::Compression::Zstd));
+        let (good, _) = read_all(&bytes);
+        let chunks = chunk_starts(&bytes);
+        assert!(chunks.len() > 10, "{}", chunks.len());
+        // Flip a bit in the middle of the third chunk's compressed records: that chunk is
+        // lost, the others read.
+        let (_, content) = record_at(&bytes, chunks[2]).unwrap();
+        let mut bad = bytes.clone();
+        bad[chunks[2] + RECORD_PREFIX + content.len() / 2] ^= 0x10;
+        let (got, damage) = read_all(&bad);
+        assert_eq!((damage.chunks, damage.records), (1, 0), "{damage:?}");
+        let per_chunk = good.len() / chunks.len();
+        assert!(
+            got.len() < good.len() && got.len() + 2 * per_chunk > good.len(),
+            "{} of {}",
+            got.len(),
+            good.len()
+        );
+        assert!(got.iter().all(|m| good.contains(m)));
+        assert_eq!(got.last(), good.last());
+    }
+
+    #[test]
+    fn a_length_past_the_end_resyncs_at_the_next_chunk() {
+        let bytes = written(2000, Some(mcap::Compression::Zstd));
+        let (good, _) = read_all(&bytes);
+        // The first chunk's length field: its top byte set says 2^56 bytes follow.
+        let first_chunk = chunk_starts(&bytes)[0];
+        let mut bad = bytes.clone();
+        bad[first_chunk + 8] = 0x34;
+        let (got, damage) = read_all(&bad);
+        assert_eq!(
+            (damage.records, damage.chunks, damage.truncated),
+            (1, 0, false)
+        );
+        // Only the first chunk's messages are gone.
+        assert!(got.len() > good.len() * 3 / 4 && got.len() < good.len());
+        assert_eq!(got.last(), good.last());
+    }
+
+    #[test]
+    fn a_file_cut_short_keeps_the_complete_chunks() {
+        let bytes = written(2000, Some(mcap::Compression::Zstd));
+        let (good, _) = read_all(&bytes);
+        let chunks = chunk_starts(&bytes);
+        let middle = chunks[chunks.len() / 2] + 50;
+        for cut in [9, 100, middle, chunks[chunks.len() - 1] + 50] {
+            let (got, damage) = read_all(&bytes[..cut]);
+            assert_eq!(&good[..got.len()], &got[..], "cut at {cut}");
+            assert!(damage.truncated, "cut at {cut}: {damage:?}");
+        }
+        // Cut in the summary: every message is read.
+        let (got, _) = read_all(&bytes[..bytes.len() - 40]);
+        assert_eq!(got, good);
+        let (got, _) = read_all(&bytes[..middle]);
+        assert!(got.len() > 500, "{}", got.len());
+    }
+
+    /// An uncompressed chunk holding one message record.
+    fn chunk(uncompressed_size: u64, compression: &str, records: &[u8]) -> Vec<u8> {
+        let mut content = Vec::new();
+        content.extend_from_slice(&0u64.to_le_bytes());
+        content.extend_from_slice(&0u64.to_le_bytes());
+        content.extend_from_slice(&uncompressed_size.to_le_bytes());
+        content.extend_from_slice(&0u32.to_le_bytes());
+        content.extend_from_slice(&(compression.len() as u32).to_le_bytes());
+        content.extend_from_slice(compression.as_bytes());
+        content.extend_from_slice(&(records.len() as u64).to_le_bytes());
+        content.extend_from_slice(records);
+        let mut out = vec![op::CHUNK];
+        out.extend_from_slice(&(content.len() as u64).to_le_bytes());
+        out.extend_from_slice(&content);
+        out
+    }
+
+    #[test]
+    fn decompression_bombs_are_refused_before_allocating() {
+        // 100 MiB of zeros compress to a few kilobytes: over the per-chunk cap.
+        let zeros = vec![0u8; 100 << 20];
+        let packed = zstd::bulk::compress(&zeros, 1).unwrap();
+        let mut file = MAGIC.to_vec();
+        file.extend(chunk(zeros.len() as u64, "zstd", &packed));
+        let (got, damage) = read_all(&file);
+        assert!(got.is_empty());
+        assert_eq!(damage.chunks, 1);
+        assert_eq!(parse_chunk(&file[17..]).err(), Some(ChunkFault::TooLarge));
+        // 8 MiB (under the cap) but 1000:1: over the ratio.
+        let packed = zstd::bulk::compress(&zeros[..8 << 20], 1).unwrap();
+        assert!(packed.len() * 256 < 8 << 20);
+        assert_eq!(
+            parse_chunk(&chunk(8 << 20, "zstd", &packed)[9..]).err(),
+            Some(ChunkFault::TooLarge)
+        );
+        // A chunk that lies about its size (says 10 bytes, holds 100 KiB) is refused.
+        let packed = zstd::bulk::compress(&zeros[..100 << 10], 1).unwrap();
+        let c = chunk(10, "zstd", &packed);
+        let parsed = parse_chunk(&c[9..]).unwrap();
+        assert_eq!(decompress(&parsed).err(), Some(ChunkFault::Decompression));
+        // An unknown compression.
+        assert_eq!(
+            parse_chunk(&chunk(3, "gzip", b"abc")[9..]).err(),
+            Some(ChunkFault::Compression)
+        );
+    }
+}
