@@ -1,5 +1,5 @@
-//! The offline tools through the command line (issue 7): `tier2 calibrate` recovers the
-//! simulated boards' parameters, `tier2 export bvh` round-trips through a BVH parser and its
+//! The offline tools (issue 7): `tier2 calibrate` recovers the simulated boards' parameters
+//! (asserted on the values the library returns; a few runs through the command line), `tier2 export bvh` round-trips through a BVH parser and its
 //! forward kinematics reproduce the CSV's joints, `tier2 plot` writes valid SVG figures, and
 //! bad input gives errors that name the problem (never a panic).
 
@@ -9,10 +9,12 @@ use std::process::{Command, Output, Stdio};
 use std::sync::OnceLock;
 
 use fusion::body::BodyDimensions;
-use fusion::calibration::{CalibrationSet, SensorCalibration};
+use fusion::calibration::procedure::{GyroFit, KeptSensitivity, KindFit, SensitivityOutcome};
+use fusion::calibration::{AccelCalibration, CalibrationSet, SensorCalibration};
 use protocol::SensorId;
 use sim_bus::calibration_poses::CalibrationPoses;
 use sim_bus::{Garment, GarmentConfig};
+use tier2_daemon::commands::calibrate::{CalibrateKind, CalibrateOptions, CalibrationReport};
 
 const CAL_SEED: u64 = 11;
 const NATURAL_SEED: u64 = 4;
@@ -76,6 +78,25 @@ fn calibrate(kind: &str, input: &str, sensor: &str, out: &str) -> String {
         "--out",
         out,
     ])
+}
+
+/// The same through the library: the report with everything the fit found.
+fn calibrate_lib(kind: CalibrateKind, input: &Path, sensor: u8, out: &Path) -> CalibrationReport {
+    tier2_daemon::commands::calibrate::calibrate(&CalibrateOptions::new(
+        kind,
+        input.to_path_buf(),
+        sensor,
+        out.to_path_buf(),
+    ))
+    .unwrap_or_else(|e| panic!("calibrate {kind:?} sensor {sensor}: {e:#}"))
+}
+
+/// The gyro fit of a report.
+fn gyro_fit(r: &CalibrationReport) -> &GyroFit {
+    match &r.fit.fit {
+        KindFit::Gyro(g) => g,
+        other => panic!("not a gyro fit: {other:?}"),
+    }
 }
 
 fn s(p: &Path) -> &str {
@@ -162,21 +183,6 @@ fn truth(i: usize) -> ([f64; 3], [f64; 3], [f64; 4], [f64; 3]) {
     )
 }
 
-/// The two rms gravity-prediction errors (datasheet, fitted), degrees, from `tier2 calibrate
-/// gyro`'s report.
-fn gravity_rms(text: &str) -> (f64, f64) {
-    let line = text
-        .lines()
-        .find(|l| l.contains("rms gravity-prediction error"))
-        .unwrap_or_else(|| panic!("no sensitivity fit in {text}"));
-    let degrees: Vec<f64> = line
-        .split_whitespace()
-        .filter_map(|w| w.strip_suffix('°').and_then(|v| v.parse().ok()))
-        .collect();
-    assert_eq!(degrees.len(), 2, "{line}");
-    (degrees[0], degrees[1])
-}
-
 /// The compass misalignment the fit should find for board `i`: the mean, over the poses the
 /// compass reports in its level frame (|pitch| ≤ 60°), of the compass's pitch and roll (its
 /// internal accelerometer: breakout tilt, scale and bias) minus the ADXL345 chip's (its own
@@ -240,33 +246,54 @@ fn calibration_recovers_the_simulated_boards() {
     pre.insert(keep);
     std::fs::write(&out, toml::to_string(&pre).unwrap()).unwrap();
 
-    for sensor in ["0", "5"] {
-        let text = calibrate("accel", s(rec), sensor, s(&out));
-        assert!(text.contains("18 still stretches"), "{text}");
+    for sensor in [0u8, 5] {
+        let r = calibrate_lib(CalibrateKind::Accel, rec, sensor, &out);
+        assert_eq!(r.stretches, 18);
+        let KindFit::Accel(accel) = &r.fit.fit else {
+            panic!("{:?}", r.fit.fit)
+        };
+        assert_eq!(accel.poses.len(), 18);
+        // Table 5.4: |a| over every still sample is closer to 1 g with the fit.
+        let ds = AccelCalibration::DATASHEET
+            .magnitude_stats(&accel.still)
+            .unwrap();
+        let fitted = accel.calibration.magnitude_stats(&accel.still).unwrap();
         assert!(
-            text.contains("Table 5.4") && text.contains("A (datasheet)"),
-            "{text}"
+            fitted.rms_error < 0.5 * ds.rms_error,
+            "sensor {sensor}: |a| rms {} fitted vs {} datasheet",
+            fitted.rms_error,
+            ds.rms_error
         );
-        println!("{text}");
-        let text = calibrate("gyro", s(rec), sensor, s(&out));
-        println!("{text}");
+        let r = calibrate_lib(CalibrateKind::Gyro, rec, sensor, &out);
         // 18 poses, 17 turns; every one clean in this recording.
-        assert!(
-            text.contains("rms gravity-prediction error over 17 turns:"),
-            "{text}"
-        );
-        let (datasheet, fitted) = gravity_rms(&text);
+        let SensitivityOutcome::Fitted {
+            turns,
+            skipped,
+            fit,
+            ..
+        } = &gyro_fit(&r).sensitivity
+        else {
+            panic!("sensor {sensor}: {:?}", gyro_fit(&r).sensitivity)
+        };
+        assert_eq!((turns.len(), skipped.len(), fit.turns), (17, 0, 17));
         // Measured (boards 0, 5): 2.89° → 1.80°, 3.60° → 0.47°; with ideal sensors 0.27° is
         // left, the rest being noise, drift and misalignment, which scales cannot take up.
         assert!(
-            fitted < 0.8 * datasheet,
-            "sensor {sensor}: gravity rms {fitted}° fitted vs {datasheet}° datasheet"
+            fit.rms_fit_rad < 0.8 * fit.rms_start_rad,
+            "sensor {sensor}: gravity rms {}° fitted vs {}° datasheet",
+            fit.rms_fit_rad.to_degrees(),
+            fit.rms_start_rad.to_degrees()
         );
-        let text = calibrate("compass", s(rec), sensor, s(&out));
-        assert!(
-            text.contains("the accel entry of the calibration file"),
-            "{text}"
-        );
+        // The compass fit takes gravity from the accel entry just written.
+        let id = SensorId::new(sensor).unwrap();
+        let before = load_set(&out).get(id).unwrap().accel;
+        assert_ne!(before, AccelCalibration::DATASHEET);
+        let r = calibrate_lib(CalibrateKind::Compass, rec, sensor, &out);
+        let KindFit::Compass(compass) = &r.fit.fit else {
+            panic!("{:?}", r.fit.fit)
+        };
+        assert!(compass.readings > 100, "{compass:?}");
+        assert_eq!(r.entry.accel, before);
     }
     let set = load_set(&out);
     assert_eq!(set.validate(), Ok(()));
@@ -356,19 +383,22 @@ fn calibration_recovers_the_simulated_boards() {
     // A raw capture of the same bytes gives the same gyro fit (times from the announced rate).
     let raw = dir().join("poses.bin");
     let chunks =
-        tier2_daemon::commands::replay::mcap_raw_chunks(&std::fs::read(rec).unwrap()).unwrap();
+        tier2_daemon::commands::replay::mcap_raw_chunks(rec, &std::fs::read(rec).unwrap()).unwrap();
     let bytes: Vec<u8> = chunks
         .iter()
         .flat_map(|c| c.bytes.iter().copied())
         .collect();
     std::fs::write(&raw, bytes).unwrap();
     let raw_out = dir().join("calib_raw.toml");
-    let text = calibrate("gyro", s(&raw), "0", s(&raw_out));
+    let r = calibrate_lib(CalibrateKind::Gyro, &raw, 0, &raw_out);
     // No accelerometer entry in the fresh file: zero rates only, datasheet sensitivities.
-    assert!(
-        text.contains("datasheet values kept (run `tier2 calibrate accel` first"),
-        "{text}"
+    let g = gyro_fit(&r);
+    assert_eq!(
+        (&g.sensitivity, g.kept),
+        (&SensitivityOutcome::NeedsAccel, KeptSensitivity::Datasheet)
     );
+    // Times from the announced rate: 60 Hz exactly.
+    assert_eq!(r.series.packet_rate_hz, 60.0);
     let from_raw = load_set(&raw_out);
     let raw_gyro = from_raw.get(SensorId::new(0).unwrap()).unwrap().gyro;
     let ds = fusion::calibration::GyroCalibration::DATASHEET;
@@ -383,6 +413,7 @@ fn calibration_recovers_the_simulated_boards() {
     }
     // With the accelerometer entry, the raw capture (times from the announced rate) gives the
     // same sensitivities as the recording.
+    // (Through the command line: it writes the file the library reads back.)
     calibrate("accel", s(&raw), "0", s(&raw_out));
     calibrate("gyro", s(&raw), "0", s(&raw_out));
     let raw_gyro = load_set(&raw_out)
@@ -399,10 +430,13 @@ fn calibration_recovers_the_simulated_boards() {
     // fitted ones and still write the zero rates.
     let walk_out = dir().join("calib_walk.toml");
     std::fs::copy(&out, &walk_out).unwrap();
-    let text = calibrate("gyro", s(natural_recording()), "0", s(&walk_out));
+    let r = calibrate_lib(CalibrateKind::Gyro, natural_recording(), 0, &walk_out);
+    let g = gyro_fit(&r);
+    assert_eq!(g.kept, KeptSensitivity::Previous);
     assert!(
-        text.contains("the previous entry's values kept: "),
-        "{text}"
+        matches!(g.sensitivity, SensitivityOutcome::Refused { .. }),
+        "{:?}",
+        g.sensitivity
     );
     let walk = load_set(&walk_out)
         .get(SensorId::new(0).unwrap())

@@ -70,6 +70,11 @@ pub struct Frames {
 
 /// Most frames an export makes (a day at 60 Hz).
 pub const MAX_FRAMES: u64 = 24 * 3600 * 60;
+/// Most frames per estimate of the driving sensor (the rest of a recording's frames repeat the
+/// latest estimate through gaps; four per estimate allows gaps of three quarters of it).
+pub const FRAMES_PER_ESTIMATE: u64 = 4;
+/// Frames allowed beyond [`FRAMES_PER_ESTIMATE`] (a minute at 60 Hz).
+pub const MIN_FRAME_ALLOWANCE: u64 = 3600;
 
 /// Segment frames at rest (standing facing north, limbs hanging), segment → ENU.
 pub fn rest_orientation(s: Segment) -> UnitQuaternion<f32> {
@@ -138,11 +143,17 @@ pub fn frames(rec: &Recording, config: &SuitConfig) -> Result<Frames> {
     dts.sort_unstable();
     let frame_ns = dts.get(dts.len() / 2).copied().unwrap_or(16_666_667).max(1);
     let count = (t1 - t0) / frame_ns + 1;
-    // A day of frames at the garment's rate; more means broken timestamps, not a recording.
-    if count > MAX_FRAMES {
+    // A day of frames at the garment's rate, or frames far outnumbering the estimates (gaps
+    // longer than the recording: four crafted timestamps can ask for 5 M frames, 0.6 GB of
+    // CSV, from a file of a few hundred bytes): broken timestamps, not a recording.
+    let most = (times.len() as u64)
+        .saturating_mul(FRAMES_PER_ESTIMATE)
+        .saturating_add(MIN_FRAME_ALLOWANCE)
+        .min(MAX_FRAMES);
+    if count > most {
         bail!(
             "{file}: sensor {}'s estimates span {:.0} s at {:.1} Hz ({count} frames, more than \
-             {MAX_FRAMES}): the timestamps are not a recording's",
+             {most}): the timestamps are not a recording's",
             driver.0,
             (t1 - t0) as f64 * 1e-9,
             1e9 / frame_ns as f64

@@ -198,6 +198,49 @@ fn decompress(chunk: &Chunk<'_>) -> Result<Vec<u8>, ChunkFault> {
     Ok(out)
 }
 
+/// The records of a chunk at `pos` whose length runs past the end of `bytes` (a file cut
+/// short, or a damaged length), decompressed from the bytes present: the whole chunk if its
+/// CRC then matches, else the complete records of what decompresses (streams decompress in
+/// order), within the size caps. `None` if no chunk header is there.
+fn chunk_prefix(bytes: &[u8], pos: usize) -> Option<Vec<u8>> {
+    use std::io::Read as _;
+    let mut c = Cursor::new(bytes.get(pos..)?);
+    if c.take(1)?[0] != op::CHUNK {
+        return None;
+    }
+    let _len = c.u64()?;
+    let (_start, _end) = (c.u64()?, c.u64()?);
+    let (size, crc) = (c.u64()?, c.u32()?);
+    let compression = c.string()?;
+    let _claimed = c.u64()?;
+    let present = c.rest();
+    let ratio_cap = (present.len() as u64).saturating_mul(MAX_RATIO);
+    if size > MAX_CHUNK_BYTES || (size > RATIO_FLOOR_BYTES && size > ratio_cap) {
+        return None;
+    }
+    let mut out = Vec::new();
+    // A read error ends the stream; what was decompressed before it is kept.
+    let _ = match compression {
+        "" => {
+            out.extend_from_slice(&present[..present.len().min(size as usize)]);
+            Ok(0)
+        }
+        "zstd" => zstd::stream::read::Decoder::with_buffer(present)
+            .ok()?
+            .take(size)
+            .read_to_end(&mut out),
+        "lz4" => lz4::Decoder::new(present)
+            .ok()?
+            .take(size)
+            .read_to_end(&mut out),
+        _ => return None,
+    };
+    if out.len() as u64 == size && crc != 0 && crc32fast::hash(&out) != crc {
+        return None;
+    }
+    Some(out)
+}
+
 /// Whether a chunk could start at `pos`: its header is self-consistent and fits the file
 /// (the resynchronisation test; decompression and the CRC then confirm it).
 fn plausible_chunk(bytes: &[u8], pos: usize) -> bool {
@@ -212,13 +255,18 @@ fn plausible_chunk(bytes: &[u8], pos: usize) -> bool {
 struct Channels(HashMap<u16, String>);
 
 impl Channels {
-    /// Adds a channel record; `false` if it does not parse.
-    fn add(&mut self, content: &[u8]) -> bool {
+    /// Adds a channel record; `false` if it does not parse. A data-section record replaces
+    /// what the summary said (`fallback`: a summary record, kept only for unknown ids).
+    fn add(&mut self, content: &[u8], fallback: bool) -> bool {
         let mut c = Cursor::new(content);
         let parsed = (|| Some((c.u16()?, c.u16()?, c.string()?)))();
         match parsed {
             Some((id, _schema, topic)) => {
-                self.0.entry(id).or_insert_with(|| topic.to_string());
+                if fallback {
+                    self.0.entry(id).or_insert_with(|| topic.to_string());
+                } else {
+                    self.0.insert(id, topic.to_string());
+                }
                 true
             }
             None => false,
@@ -226,8 +274,9 @@ impl Channels {
     }
 }
 
-/// The summary section's channel records, through the footer, if the file has an intact one:
-/// messages whose chunk held their channel record are still placed after that chunk is lost.
+/// The summary section's channel records, through the footer, if the file has an intact one
+/// (and the summary its CRC): messages whose chunk held their channel record are still placed
+/// after that chunk is lost.
 fn summary_channels(bytes: &[u8], channels: &mut Channels) {
     // Footer record (opcode, length 20, summary start, summary offset start, CRC) + magic.
     const FOOTER_LEN: usize = RECORD_PREFIX + 20;
@@ -240,13 +289,18 @@ fn summary_channels(bytes: &[u8], channels: &mut Channels) {
     let Some((op::FOOTER, content)) = record_at(bytes, footer_pos) else {
         return;
     };
-    let Some(start) = Cursor::new(content)
-        .u64()
-        .and_then(|s| usize::try_from(s).ok())
-    else {
+    let mut c = Cursor::new(content);
+    let (Some(start), Some(_offsets), Some(crc)) = (c.u64(), c.u64(), c.u32()) else {
+        return;
+    };
+    let Ok(start) = usize::try_from(start) else {
         return;
     };
     if start < MAGIC.len() || start >= footer_pos {
+        return;
+    }
+    // The CRC covers the summary and the footer up to the CRC field.
+    if crc != 0 && crc32fast::hash(&bytes[start..footer_pos + RECORD_PREFIX + 16]) != crc {
         return;
     }
     let mut pos = start;
@@ -255,7 +309,7 @@ fn summary_channels(bytes: &[u8], channels: &mut Channels) {
             return;
         };
         if opcode == op::CHANNEL {
-            channels.add(content);
+            channels.add(content, true);
         }
         pos += RECORD_PREFIX + content.len();
     }
@@ -269,13 +323,23 @@ pub fn walk(bytes: &[u8], each: &mut dyn FnMut(RawMessage<'_>)) -> Damage {
     let mut channels = Channels::default();
     summary_channels(bytes, &mut channels);
     let mut pos = MAGIC.len();
+    let mut in_summary = false;
     while pos < bytes.len() {
-        let record = record_at(bytes, pos);
+        // A record whose content is a self-consistent chunk is one whose opcode was damaged
+        // (a chunk read as an index would be lost without a trace); its CRC confirms it.
+        let record = record_at(bytes, pos).map(|(opcode, content)| {
+            if opcode != op::CHUNK && parse_chunk(content).is_ok() {
+                damage.records += 1;
+                (op::CHUNK, content)
+            } else {
+                (opcode, content)
+            }
+        });
         let good = match record {
             // A length past the end: the file was cut short here, or a length is damaged.
             None => false,
             Some((op::CHANNEL, content)) => {
-                if !channels.add(content) {
+                if !channels.add(content, in_summary) {
                     damage.records += 1;
                 }
                 true
@@ -296,8 +360,25 @@ pub fn walk(bytes: &[u8], each: &mut dyn FnMut(RawMessage<'_>)) -> Damage {
                     false
                 }
             },
-            // The data section ends; the summary (read above) follows.
-            Some((op::DATA_END | op::FOOTER, _)) => return damage,
+            // The data section's end (its CRC only): the summary follows, whose records are
+            // walked like any (it repeats the channels; its indexes are skipped).
+            Some((op::DATA_END, content)) if content.len() == 4 => {
+                in_summary = true;
+                true
+            }
+            // The footer: the file's end, if only the closing magic follows it.
+            Some((op::FOOTER, content))
+                if content.len() == 20
+                    && pos + RECORD_PREFIX + 20 + MAGIC.len() == bytes.len()
+                    && bytes.ends_with(MAGIC) =>
+            {
+                return damage;
+            }
+            // A data end or footer of the wrong size or place: a damaged opcode.
+            Some((op::DATA_END | op::FOOTER, _)) => {
+                damage.records += 1;
+                false
+            }
             // Not a record: damage.
             Some((o, _)) if o == 0 || (o > op::LAST_DEFINED && o < op::FIRST_PRIVATE) => {
                 damage.records += 1;
@@ -310,20 +391,28 @@ pub fn walk(bytes: &[u8], each: &mut dyn FnMut(RawMessage<'_>)) -> Damage {
             (true, Some((_, content))) => pos += RECORD_PREFIX + content.len(),
             // Continue at the next plausible chunk (a damaged length may have hidden it
             // inside this record's claimed extent), or stop.
-            _ => match resync(bytes, pos + 1) {
-                Some(next) => {
-                    if record.is_none() {
-                        damage.records += 1;
+            _ => {
+                if record.is_none() {
+                    // A chunk running past the end: what of it is there.
+                    if let Some(records) = chunk_prefix(bytes, pos) {
+                        chunk_records(&records, &mut channels, each, &mut damage);
                     }
-                    damage.bytes += (next - pos) as u64;
-                    pos = next;
                 }
-                None => {
-                    damage.truncated |= record.is_none();
-                    damage.bytes += (bytes.len() - pos) as u64;
-                    break;
+                match resync(bytes, pos + 1) {
+                    Some(next) => {
+                        if record.is_none() {
+                            damage.records += 1;
+                        }
+                        damage.bytes += (next - pos) as u64;
+                        pos = next;
+                    }
+                    None => {
+                        damage.truncated |= record.is_none();
+                        damage.bytes += (bytes.len() - pos) as u64;
+                        break;
+                    }
                 }
-            },
+            }
         }
     }
     damage
@@ -351,7 +440,7 @@ fn chunk_records(
             return;
         };
         let ok = match opcode {
-            op::CHANNEL => channels.add(content),
+            op::CHANNEL => channels.add(content, false),
             op::MESSAGE => message(content, channels, each),
             op::SCHEMA | op::HEADER => true,
             o => o >= op::FIRST_PRIVATE,
@@ -501,7 +590,14 @@ mod tests {
             (damage.records, damage.chunks, damage.truncated),
             (1, 0, false)
         );
-        // Only the first chunk's messages are gone.
+        // The chunk itself is decompressed from the bytes present (its CRC matches), then
+        // the walk resyncs at the next: nothing is lost.
+        assert_eq!(got, good);
+        // With the chunk's compressed bytes damaged too, only its messages are gone.
+        let (_, content) = record_at(&bytes, first_chunk).unwrap();
+        bad[first_chunk + RECORD_PREFIX + content.len() / 2] ^= 0x01;
+        let (got, damage) = read_all(&bad);
+        assert_eq!(damage.records, 1, "{damage:?}");
         assert!(got.len() > good.len() * 3 / 4 && got.len() < good.len());
         assert_eq!(got.last(), good.last());
     }
