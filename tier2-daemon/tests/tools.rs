@@ -969,3 +969,24 @@ fn export_and_plot_refuse_bad_recordings_without_panicking() {
         "only simulations record truth",
     );
 }
+
+/// `tier2 simulate --calibrated`'s in-memory procedure gives what the command gives, kind by
+/// kind through the calibration file.
+#[test]
+fn in_memory_calibration_matches_the_command() {
+    let rec = calibration_recording();
+    let out = dir().join("calib_in_memory.toml");
+    let _ = std::fs::remove_file(&out);
+    for kind in [
+        CalibrateKind::Accel,
+        CalibrateKind::Gyro,
+        CalibrateKind::Compass,
+    ] {
+        calibrate_lib(kind, rec, 3, &out);
+    }
+    let (packets, _) = tier2_daemon::commands::calibrate::read_packets(rec).unwrap();
+    let set = tier2_daemon::commands::calibrate::calibrate_set(&packets, [3]).unwrap();
+    let id = SensorId::new(3).unwrap();
+    assert_eq!(set.get(id), load_set(&out).get(id));
+    assert_ne!(set.get(id), Some(&SensorCalibration::datasheet(id)));
+}

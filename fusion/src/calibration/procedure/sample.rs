@@ -123,3 +123,109 @@ impl SensorSeries {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use protocol::{
+        AccelCounts, AccelRange, Announce, AnnouncePacket, Faults, FirmwareVersion, FullPacket,
+        GyroChip, GyroMode, HalfPacket, Header, SensorId, VrefReading,
+    };
+
+    fn header(faults: Faults) -> Header {
+        Header {
+            sensor: SensorId::new(2).unwrap(),
+            compass_frame: CompassFrame::UprightFront,
+            faults,
+            saturation: Saturation::default(),
+            seq: 0,
+        }
+    }
+
+    fn half(faults: Faults) -> Packet {
+        Packet::Half(HalfPacket {
+            header: header(faults),
+            accel: AccelCounts { x: 1, y: 2, z: 250 },
+            gyro: GyroCounts::default(),
+        })
+    }
+
+    fn announce(rate: u16) -> Packet {
+        Packet::Announce(AnnouncePacket {
+            header: header(Faults::default()),
+            announce: Announce {
+                protocol_version: 1,
+                firmware: FirmwareVersion::default(),
+                sample_rate_hz: rate,
+                compass_every: 6,
+                accel_range: AccelRange::G16,
+                accel_full_resolution: true,
+                gyro_mode: GyroMode::default(),
+                adc_reference_mv: 3300,
+                vref_a: 380,
+                vref_b: 380,
+                announce_every: 0,
+            },
+        })
+    }
+
+    #[test]
+    fn faulted_fields_are_dropped_and_compass_frames_kept() {
+        let accel_fault = Faults {
+            accel: true,
+            ..Faults::default()
+        };
+        let s = CalibrationSample::from_packet(1.0, &half(accel_fault)).unwrap();
+        assert_eq!((s.accel, s.clean), (None, false));
+        assert!(s.gyro.is_some());
+        let full = Packet::Full(FullPacket {
+            header: header(Faults::default()),
+            accel: AccelCounts::default(),
+            gyro: GyroCounts::default(),
+            compass: CompassWords {
+                heading: 10,
+                pitch: 20,
+                roll: 30,
+            },
+            vref: VrefReading {
+                chip: GyroChip::A,
+                counts: 380,
+            },
+        });
+        let s = CalibrationSample::from_packet(0.0, &full).unwrap();
+        assert_eq!(s.compass.unwrap().1, CompassFrame::UprightFront);
+        assert!(s.clean);
+        assert_eq!(CalibrationSample::from_packet(0.0, &announce(60)), None);
+    }
+
+    #[test]
+    fn rates_from_times_announce_or_override() {
+        let (a, h) = (announce(50), half(Faults::default()));
+        // Timed at 49.5 Hz: the announced 50 Hz is within 2 %, so it integrates the gyros.
+        let mut timed = vec![(Some(5), &a)];
+        let dt = (1e9 / 49.5) as u64;
+        timed.extend((0..100u64).map(|i| (Some(1_000 + i * dt), &h)));
+        let s = SensorSeries::new(timed.iter().copied(), None).unwrap();
+        assert_eq!(s.samples.len(), 100);
+        assert!((s.packet_rate_hz - 49.5).abs() < 1e-3, "{}", s.packet_rate_hz);
+        assert_eq!(s.sample_rate_hz, 50.0);
+        assert!((s.samples[1].t_s - s.samples[0].t_s - 1.0 / 49.5).abs() < 1e-6);
+        // Without times: the announced rate places the samples.
+        let untimed: Vec<(Option<u64>, &Packet)> =
+            core::iter::once((None, &a)).chain((0..10).map(|_| (None, &h))).collect();
+        let s = SensorSeries::new(untimed.iter().copied(), None).unwrap();
+        assert_eq!((s.packet_rate_hz, s.sample_rate_hz), (50.0, 50.0));
+        assert_eq!(s.samples[3].t_s, 3.0 / 50.0);
+        // An override wins; nonsense is refused; announces alone are no data.
+        let s = SensorSeries::new(untimed.iter().copied(), Some(30.0)).unwrap();
+        assert_eq!((s.packet_rate_hz, s.sample_rate_hz), (30.0, 30.0));
+        assert_eq!(
+            SensorSeries::new(untimed.iter().copied(), Some(0.0)),
+            Err(ProcedureError::BadRate { rate_hz: 0.0 })
+        );
+        assert_eq!(
+            SensorSeries::new([(None, &a)], None),
+            Err(ProcedureError::NoDataPackets)
+        );
+    }
+}
