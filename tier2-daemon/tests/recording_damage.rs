@@ -13,6 +13,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Mutex, OnceLock};
 
 use proptest::prelude::*;
+use tier2_daemon::commands::simulate::MotionChoice;
 use tier2_daemon::recording::{self, container, Recording, Want};
 
 struct Counting;
@@ -93,7 +94,7 @@ fn small_recording() -> &'static (PathBuf, Vec<u8>) {
     static R: OnceLock<(PathBuf, Vec<u8>)> = OnceLock::new();
     R.get_or_init(|| {
         let path = dir().join("small.mcap");
-        let reads = tests::garment_reads("natural", 3, 2.5).unwrap();
+        let reads = tests::garment_reads(MotionChoice::Natural, 3, 2.5).unwrap();
         let recorder = tier2_daemon::record::Recorder::create(&path).unwrap();
         let mut config = tier2_daemon::config::SuitConfig::default();
         config.recording.raw = true;

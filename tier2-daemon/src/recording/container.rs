@@ -504,7 +504,10 @@ mod tests {
         out.into_inner()
     }
 
-    fn read_all(bytes: &[u8]) -> (Vec<(String, u32, u64, Vec<u8>)>, Damage) {
+    /// Topic, sequence, log time, payload.
+    type Stored = (String, u32, u64, Vec<u8>);
+
+    fn read_all(bytes: &[u8]) -> (Vec<Stored>, Damage) {
         let mut got = Vec::new();
         let damage = walk(bytes, &mut |m| {
             got.push((m.topic.to_string(), m.sequence, m.log_time, m.data.to_vec()))
@@ -523,7 +526,7 @@ mod tests {
             let (got, damage) = read_all(&bytes);
             assert_eq!(damage, Damage::default(), "{compression:?}");
             // The mcap crate's own reader agrees message for message.
-            let theirs: Vec<(String, u32, u64, Vec<u8>)> = mcap::MessageStream::new(&bytes)
+            let theirs: Vec<Stored> = mcap::MessageStream::new(&bytes)
                 .unwrap()
                 .map(|m| {
                     let m = m.unwrap();

@@ -207,12 +207,17 @@ mod tests {
         timed.extend((0..100u64).map(|i| (Some(1_000 + i * dt), &h)));
         let s = SensorSeries::new(timed.iter().copied(), None).unwrap();
         assert_eq!(s.samples.len(), 100);
-        assert!((s.packet_rate_hz - 49.5).abs() < 1e-3, "{}", s.packet_rate_hz);
+        assert!(
+            (s.packet_rate_hz - 49.5).abs() < 1e-3,
+            "{}",
+            s.packet_rate_hz
+        );
         assert_eq!(s.sample_rate_hz, 50.0);
         assert!((s.samples[1].t_s - s.samples[0].t_s - 1.0 / 49.5).abs() < 1e-6);
         // Without times: the announced rate places the samples.
-        let untimed: Vec<(Option<u64>, &Packet)> =
-            core::iter::once((None, &a)).chain((0..10).map(|_| (None, &h))).collect();
+        let untimed: Vec<(Option<u64>, &Packet)> = core::iter::once((None, &a))
+            .chain((0..10).map(|_| (None, &h)))
+            .collect();
         let s = SensorSeries::new(untimed.iter().copied(), None).unwrap();
         assert_eq!((s.packet_rate_hz, s.sample_rate_hz), (50.0, 50.0));
         assert_eq!(s.samples[3].t_s, 3.0 / 50.0);
