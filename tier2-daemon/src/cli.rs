@@ -121,21 +121,27 @@ pub struct BenchArgs {
 /// `tier2 fuse`.
 #[derive(Debug, Clone, PartialEq, Args)]
 pub struct FuseArgs {
-    /// IMU log (`t,gx,gy,gz,ax,ay,az,mx,my,mz`), or `-` for stdin.
+    /// IMU log: CSV with a header naming `gx,gy,gz` (rad/s), `ax,ay,az` (m/s²) and optionally
+    /// `t` (s) and `mx,my,mz` (µT), in any order (other columns are ignored); `-` for stdin.
     #[arg(long)]
     pub imu: String,
     /// Output CSV (`t,qw,qx,qy,qz`), or `-` for stdout.
     #[arg(long)]
     pub out: String,
-    /// Sample rate of the log, Hz.
+    /// Sample rate of the log, Hz: needed only when it has no `t` column (with one, the time
+    /// steps come from `t`).
     #[arg(long)]
-    pub rate: f64,
+    pub rate: Option<f64>,
     /// Orientation filter.
     #[arg(long, value_enum, default_value_t = crate::config::DEFAULT_FILTER)]
     pub filter: crate::config::FilterKind,
     /// Rate of the emulated compass for filters that need compass words, Hz.
     #[arg(long, default_value_t = 10.0)]
     pub compass_rate: f64,
+    /// Smooth the whole recording (forward and backward; non-causal) instead of filtering
+    /// sample by sample (quaternion filter).
+    #[arg(long)]
+    pub offline: bool,
 }
 
 /// `tier2 simulate`.

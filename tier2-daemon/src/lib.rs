@@ -119,6 +119,7 @@ pub fn run(cli: Cli) -> Result<()> {
                     rate_hz: args.rate,
                     filter,
                     compass_rate_hz: args.compass_rate,
+                    offline: args.offline,
                 },
             );
             progress.finish();

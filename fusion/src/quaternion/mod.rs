@@ -51,6 +51,9 @@
 //!   the heading gain starts at `1/n` (the mean of the first n heading errors) until it falls to
 //!   the time constant's gain, so any initial pose converges within a second or two.
 //!
+//! Offline, [`smooth`] runs the filter forward, backward and forward again over a whole
+//! recording and averages the two directions (a zero-phase version of the same corrections).
+//!
 //! Without a magnetometer and without compass words the filter runs in 6-axis mode: `q_δ`
 //! stays where it is and heading drifts only with the unobservable vertical bias.
 //!
@@ -71,6 +74,7 @@ mod compass_words;
 mod config;
 mod inclination;
 mod magnetic;
+mod offline;
 mod rest;
 mod vecmath;
 
@@ -86,6 +90,7 @@ use bias::BiasAccumulator;
 use config::Gains;
 pub use config::{InvalidQuaternionConfig, QuaternionConfig};
 use magnetic::MagState;
+pub use offline::smooth;
 use vecmath::{conj, dot, qmul, qrot, to_unit, Quat, Vec3, IDENTITY};
 
 pub(super) const DEG: f32 = PI / 180.0;

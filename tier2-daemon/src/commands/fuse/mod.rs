@@ -1,0 +1,260 @@
+//! `tier2 fuse`: orientation for any IMU log (the format of BROAD, `../shared/data/broad`,
+//! scored by `shared/bench/broad_eval.py`).
+//!
+//! Input: CSV whose header names its columns ([`imu_log`]). Output: CSV `t,qw,qx,qy,qz`, one
+//! row per input row, sensor → ENU, scalar first. The time step comes from `t` where the log
+//! has it (`--rate` otherwise); a gap of more than [`GAP_PERIODS`] sample periods restarts the
+//! filter after it, with a warning. Filters that need compass words (the thesis filter) get an
+//! emulated HMC6343 computing them from accel + mag at `--compass-rate`; rows without a
+//! magnetometer run in 6-axis mode where the filter has one. `--offline` smooths each
+//! stretch between gaps forward and backward ([`fusion::quaternion::smooth`]).
+
+pub mod imu_log;
+
+use std::io::Write;
+
+use anyhow::{bail, Context, Result};
+use fusion::{CompassEmulatorConfig, ImuSample, OrientationEstimator, WithCompassEmulation};
+use nalgebra::UnitQuaternion;
+
+use crate::config::FilterChoice;
+pub use imu_log::{read_imu_log, ImuLogError, ImuRow};
+
+/// A step between two rows longer than this many nominal sample periods is a gap: the filter
+/// restarts after it instead of integrating the gyro across it.
+pub const GAP_PERIODS: f64 = 5.0;
+
+/// Options of a fuse run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FuseOptions {
+    /// Sample rate, Hz: required when the log has no `t` column; with one, `t` decides and a
+    /// rate that disagrees with it by more than 10 % is warned about.
+    pub rate_hz: Option<f64>,
+    /// The filter.
+    pub filter: FilterChoice,
+    /// Emulated compass rate for filters that need compass words, Hz.
+    pub compass_rate_hz: f64,
+    /// Smooth the whole recording (non-causal) instead of filtering sample by sample.
+    pub offline: bool,
+}
+
+/// Build the estimator a fuse run uses: filters that need compass words get an emulated
+/// HMC6343.
+pub fn fuse_estimator(options: &FuseOptions) -> Box<dyn OrientationEstimator + Send> {
+    match options.filter {
+        FilterChoice::Thesis(c) => Box::new(WithCompassEmulation::new(
+            fusion::ThesisFilter::new(c).unwrap_or_default(),
+            CompassEmulatorConfig {
+                rate_hz: options.compass_rate_hz as f32,
+                ..CompassEmulatorConfig::default()
+            },
+        )),
+        // Takes the magnetometer directly (no compass emulation); without one it runs 6-axis.
+        FilterChoice::Quaternion(c) => {
+            Box::new(fusion::QuaternionFilter::new(c).unwrap_or_default())
+        }
+    }
+}
+
+/// Whether the filter can run without a magnetometer.
+pub fn supports_six_axis(filter: &FilterChoice) -> bool {
+    match filter {
+        FilterChoice::Thesis(_) => false,
+        FilterChoice::Quaternion(_) => true,
+    }
+}
+
+/// The time step of every row and where the filter restarts.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Timing {
+    /// Time step of each row, s (the nominal period for a row that starts a stretch).
+    pub dt: Vec<f32>,
+    /// Indices of the rows that start a stretch (the first row, and every row after a gap).
+    pub starts: Vec<usize>,
+    /// The nominal sample period, s.
+    pub period: f64,
+}
+
+/// Time steps from the `t` column (or `rate_hz`), checked: `t` must increase, and the nominal
+/// period must be one the filters can integrate (≤ [`fusion::MAX_DT`]).
+pub fn timing(rows: &[ImuRow], rate_hz: Option<f64>) -> Result<Timing> {
+    if let Some(r) = rate_hz {
+        if !(r.is_finite() && r > 0.0) {
+            bail!("--rate must be a positive number of Hz, got {r}");
+        }
+    }
+    let has_t = rows.first().is_some_and(|r| r.t.is_some());
+    let (dt, starts, period) = if has_t {
+        let t: Vec<f64> = rows.iter().map(|r| r.t.unwrap_or(f64::NAN)).collect();
+        let mut steps = Vec::with_capacity(t.len());
+        for i in 1..t.len() {
+            let d = t[i] - t[i - 1];
+            if d <= 0.0 {
+                bail!(
+                    "line {}: t = {} does not increase (previous row: {}); rows must be in time order",
+                    i + 2,
+                    t[i],
+                    t[i - 1]
+                );
+            }
+            steps.push(d);
+        }
+        let period = match rate_hz {
+            _ if !steps.is_empty() => {
+                let mut s = steps.clone();
+                s.sort_by(f64::total_cmp);
+                s[s.len() / 2]
+            }
+            Some(r) => 1.0 / r,
+            None => bail!("a single row and no --rate: the sample period is unknown"),
+        };
+        if let Some(r) = rate_hz {
+            if ((1.0 / r) / period - 1.0).abs() > 0.1 {
+                tracing::warn!(
+                    rate_hz = r,
+                    from_t_hz = 1.0 / period,
+                    "--rate disagrees with the log's t column; t is used"
+                );
+            }
+        }
+        let mut dt = vec![period as f32];
+        let mut starts = vec![0];
+        for (i, &d) in steps.iter().enumerate() {
+            if d > GAP_PERIODS * period {
+                tracing::warn!(
+                    line = i + 3,
+                    gap_s = d,
+                    "gap in t of {:.3} s ({:.0} sample periods): the filter restarts after it",
+                    d,
+                    d / period
+                );
+                starts.push(i + 1);
+                dt.push(period as f32);
+            } else {
+                dt.push(d as f32);
+            }
+        }
+        (dt, starts, period)
+    } else {
+        let Some(r) = rate_hz else {
+            bail!("the log has no `t` column: give the sample rate with --rate");
+        };
+        (vec![(1.0 / r) as f32; rows.len()], vec![0], 1.0 / r)
+    };
+    if period > fusion::MAX_DT as f64 {
+        bail!(
+            "a sample period of {period} s ({} Hz) is longer than the {} s the filters integrate in one step",
+            1.0 / period,
+            fusion::MAX_DT
+        );
+    }
+    Ok(Timing { dt, starts, period })
+}
+
+/// Orientation for every row: online (one filter per stretch between gaps) or smoothed.
+pub fn orientations(rows: &[ImuRow], options: &FuseOptions) -> Result<Vec<UnitQuaternion<f32>>> {
+    if !(options.compass_rate_hz.is_finite() && options.compass_rate_hz > 0.0) {
+        bail!(
+            "--compass-rate must be a positive number of Hz, got {}",
+            options.compass_rate_hz
+        );
+    }
+    if let Some(i) = rows.iter().position(|r| r.mag.is_none()) {
+        if !supports_six_axis(&options.filter) {
+            bail!(
+                "line {} has no magnetometer and filter `{}` needs one (it has no 6-axis mode)",
+                i + 2,
+                options.filter.name()
+            );
+        }
+    }
+    let timing = timing(rows, options.rate_hz)?;
+    let samples: Vec<ImuSample> = rows
+        .iter()
+        .zip(&timing.dt)
+        .map(|(r, &dt)| ImuSample {
+            dt,
+            gyro: r.gyro,
+            accel: r.accel,
+            compass: None,
+            mag: r.mag,
+        })
+        .collect();
+    let mut out = vec![UnitQuaternion::identity(); rows.len()];
+    let mut ends = timing.starts[1..].to_vec();
+    ends.push(rows.len());
+    let mut refused = 0usize;
+    for (&a, &b) in timing.starts.iter().zip(&ends) {
+        match (options.offline, options.filter) {
+            (true, FilterChoice::Quaternion(c)) => {
+                let mut f = fusion::QuaternionFilter::new(c).unwrap_or_default();
+                fusion::quaternion::smooth(&mut f, &samples[a..b], &mut out[a..b]);
+            }
+            (true, FilterChoice::Thesis(_)) => {
+                bail!("--offline needs the quaternion filter (the thesis filter has no smoother)")
+            }
+            (false, _) => {
+                let mut est = fuse_estimator(options);
+                for i in a..b {
+                    // A refused sample (out-of-range rate) leaves the state as it was: the row
+                    // still gets the current estimate, so the output keeps one row per input row.
+                    if let Err(e) = est.update(&samples[i]) {
+                        if refused == 0 {
+                            tracing::warn!(line = i + 2, error = %e, "sample refused");
+                        }
+                        refused += 1;
+                    }
+                    out[i] = est.orientation();
+                }
+            }
+        }
+    }
+    if refused > 1 {
+        tracing::warn!(
+            refused,
+            "samples refused in all (each keeps the previous estimate)"
+        );
+    }
+    Ok(out)
+}
+
+/// Fuse `rows`, writing the output CSV to `out`. Returns rows written.
+pub fn fuse(rows: &[ImuRow], options: &FuseOptions, out: &mut dyn Write) -> Result<usize> {
+    let q = orientations(rows, options)?;
+    let period = timing(rows, options.rate_hz)?.period;
+    let mut line = String::with_capacity(96);
+    writeln!(out, "t,qw,qx,qy,qz")?;
+    for (i, (row, q)) in rows.iter().zip(&q).enumerate() {
+        line.clear();
+        use std::fmt::Write as _;
+        match row.t {
+            Some(t) => write!(line, "{t}"),
+            None => write!(line, "{}", i as f64 * period),
+        }?;
+        write!(line, ",{},{},{},{}", q.w, q.i, q.j, q.k)?;
+        writeln!(out, "{line}")?;
+    }
+    Ok(rows.len())
+}
+
+/// `tier2 fuse` on files or stdin/stdout (`-`).
+pub fn fuse_command(imu: &str, out: &str, options: &FuseOptions) -> Result<()> {
+    let rows = if imu == "-" {
+        read_imu_log(&mut std::io::stdin().lock())
+    } else {
+        let f = std::fs::File::open(imu).with_context(|| format!("cannot open {imu}"))?;
+        read_imu_log(&mut std::io::BufReader::new(f))
+    }
+    .with_context(|| format!("in {imu}"))?;
+    if out == "-" {
+        let mut w = std::io::BufWriter::new(std::io::stdout().lock());
+        fuse(&rows, options, &mut w).with_context(|| format!("in {imu}"))?;
+        w.flush()?;
+    } else {
+        let f = std::fs::File::create(out).with_context(|| format!("cannot create {out}"))?;
+        let mut w = std::io::BufWriter::new(f);
+        fuse(&rows, options, &mut w).with_context(|| format!("in {imu}"))?;
+        w.flush().with_context(|| format!("cannot write {out}"))?;
+    }
+    Ok(())
+}
