@@ -11,6 +11,7 @@ pub mod live;
 pub mod messages;
 pub mod pipeline;
 pub mod record;
+pub mod scene;
 pub mod schemas;
 pub mod source;
 pub mod status;
