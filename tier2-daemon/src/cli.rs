@@ -38,6 +38,17 @@ pub enum Command {
     Export(ExportArgs),
     /// Draw a recording's limb vectors, errors and stick figures as SVG figures.
     Plot(PlotArgs),
+    /// Rewrite a recording cut short (a killed daemon) as a complete, indexed MCAP file.
+    Recover(RecoverArgs),
+}
+
+/// `tier2 recover`.
+#[derive(Debug, Clone, PartialEq, Args)]
+pub struct RecoverArgs {
+    /// The damaged or unfinished recording.
+    pub input: PathBuf,
+    /// The recovered file (never the input).
+    pub output: PathBuf,
 }
 
 /// `tier2 calibrate`.

@@ -9,6 +9,7 @@ pub mod commands;
 pub mod config;
 pub mod live;
 pub mod messages;
+pub mod output;
 pub mod pipeline;
 pub mod record;
 pub mod scene;
@@ -176,6 +177,22 @@ pub fn run(cli: Cli) -> Result<()> {
                 args.truth,
             )?;
             eprintln!("exported {n} frames to {}", args.out.display());
+            Ok(())
+        }
+        Command::Recover(args) => {
+            let s = commands::recover::recover(&args.input, &args.output)?;
+            eprintln!(
+                "recovered {} messages in {} chunks into {} ({} chunks and {} messages skipped{})",
+                s.total(),
+                s.chunks,
+                args.output.display(),
+                s.chunks_skipped,
+                s.messages_skipped,
+                s.stopped
+                    .as_deref()
+                    .map(|e| format!("; read stopped at a damaged record: {e}"))
+                    .unwrap_or_default()
+            );
             Ok(())
         }
         Command::Plot(args) => {
