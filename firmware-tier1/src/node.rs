@@ -52,301 +52,35 @@
 //!
 //! No heap: a frame is encoded into a [`protocol::MAX_FRAME_LEN`] buffer on the stack.
 
+mod backoff;
+mod compass_frame;
+mod config;
+mod report;
+
+pub use backoff::Backoff;
+use backoff::Jitter;
+pub use compass_frame::{
+    board_pitch_decideg, frame_of, next_orientation, LEVEL_BELOW_DECIDEG, UPRIGHT_ABOVE_DECIDEG,
+};
+pub use config::{
+    ConfigError, NodeConfig, SampleRate, DEFAULT_BRIDGE_ADDRESS, FIRMWARE_VERSION,
+    MAX_BACKOFF_EXPONENT, MAX_COMPASS_HZ,
+};
+pub use report::{Delivery, NodeStats, TickReport};
+
 use embedded_hal::delay::DelayNs;
 use embedded_hal::i2c::{Error as _, ErrorKind, I2c};
 use protocol::{
     AccelCounts, AccelRange, Announce, AnnouncePacket, CompassFrame, CompassWords, Faults,
-    FirmwareVersion, FullPacket, GyroChip, GyroCounts, GyroMode, HalfPacket, Header, Packet,
-    PacketKind, Saturation, SensorId, VrefReading, MAX_FRAME_LEN, PROTOCOL_VERSION,
+    FullPacket, GyroChip, GyroCounts, GyroMode, HalfPacket, Header, Packet, Saturation,
+    VrefReading, MAX_FRAME_LEN, PROTOCOL_VERSION,
 };
 
 use crate::adc::GyroAdc;
 use crate::adxl345::{self, Adxl345};
-use crate::hmc6343::{self, Heading, Hmc6343, Orientation};
-use crate::lpr530al::{self, Chip, ChipReading, GyroConfig, Lpr530alPair, OutputSelect};
+use crate::hmc6343::Hmc6343;
+use crate::lpr530al::{self, Chip, ChipReading, Lpr530alPair, OutputSelect};
 use crate::time::Clock;
-
-/// Switch to upright front above this |pitch|, tenths of a degree (thesis sec. 3.1.3).
-pub const UPRIGHT_ABOVE_DECIDEG: i16 = 600;
-/// Switch back to level below this board |pitch|, tenths of a degree (see the module docs).
-pub const LEVEL_BELOW_DECIDEG: i16 = 500;
-/// Largest [`Backoff::max_exponent`]: 2^16 slots is already far beyond any tick.
-pub const MAX_BACKOFF_EXPONENT: u8 = 16;
-/// Highest compass rate the HMC6343 gives, Hz (SENSORS.md).
-pub const MAX_COMPASS_HZ: u16 = 10;
-/// The firmware release this crate is.
-pub const FIRMWARE_VERSION: FirmwareVersion = FirmwareVersion {
-    major: 0,
-    minor: 1,
-    patch: 0,
-};
-
-/// Packet rate (thesis sec. 4.1: 30 or 60 Hz).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
-pub enum SampleRate {
-    /// 30 packets per second.
-    Hz30,
-    /// 60 packets per second.
-    #[default]
-    Hz60,
-}
-
-impl SampleRate {
-    /// Packets per second.
-    pub const fn hz(self) -> u16 {
-        match self {
-            SampleRate::Hz30 => 30,
-            SampleRate::Hz60 => 60,
-        }
-    }
-
-    /// Tick period, µs (rounded down).
-    pub const fn period_us(self) -> u32 {
-        1_000_000 / self.hz() as u32
-    }
-}
-
-/// How arbitration losses on the Tier-2 link are retried.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub struct Backoff {
-    /// Unit of the random wait, µs: about one half-packet transfer at 400 kHz, the time
-    /// another master holding the bus needs to finish.
-    pub slot_us: u32,
-    /// The wait after the k-th loss is 1..=2^min(k, max_exponent) slots, drawn at random.
-    pub max_exponent: u8,
-    /// Attempts per packet at most.
-    pub max_attempts: u8,
-    /// Share of the tick period the whole tick may use, percent; the rest is margin for the
-    /// board's timer interrupt latency and the loop around `tick`.
-    pub budget_percent: u8,
-    /// Time one frame may need on the link, µs: a full frame (23 bytes) at 100 kHz is 2.2 ms.
-    /// A retry is only started if this much time is left in the budget after its wait.
-    pub frame_time_us: u32,
-}
-
-impl Default for Backoff {
-    fn default() -> Self {
-        Backoff {
-            slot_us: 400,
-            max_exponent: 4,
-            max_attempts: 12,
-            budget_percent: 75,
-            frame_time_us: 2_500,
-        }
-    }
-}
-
-/// Everything a node is configured with.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct NodeConfig {
-    /// The board's id in every header.
-    pub sensor: SensorId,
-    /// Packet rate.
-    pub sample_rate: SampleRate,
-    /// A full packet (with compass) every this many packets; the compass rate
-    /// `sample_rate / compass_every` must not exceed [`MAX_COMPASS_HZ`].
-    pub compass_every: u8,
-    /// An announce every this many data packets (0: only at boot); see
-    /// [`NodeConfig::announce_phase`] for which ones.
-    pub announce_every: u16,
-    /// 7-bit address of the I²C-to-serial bridge on the Tier-2 link.
-    pub bridge_address: u8,
-    /// 7-bit address of the ADXL345 on the local bus.
-    pub accel_address: u8,
-    /// ADXL345 settings.
-    pub accel: adxl345::Config,
-    /// HMC6343 settings.
-    pub compass: hmc6343::Config,
-    /// Gyro settings.
-    pub gyro: GyroConfig,
-    /// Retry policy on the link.
-    pub backoff: Backoff,
-    /// HMC6343 hard-iron user calibration at boot, ms of node clock from its start to its end
-    /// (module docs); 0: never. The wearer turns the board steadily twice in that time: 360°
-    /// about a horizontal axis and 360° level (the datasheet's turns; sim-bus `HardIronTurns`
-    /// takes 32 s, the stm32f411 board's strap gives 40 s).
-    pub hard_iron_calibration_ms: u32,
-}
-
-/// The bridge's default 7-bit address on the Tier-2 link (the thesis does not give the Gumstix
-/// converter's; `sim-bus` uses the same).
-pub const DEFAULT_BRIDGE_ADDRESS: u8 = 0x42;
-
-impl NodeConfig {
-    /// The garment's settings for board `sensor`: 60 Hz, compass every 6th packet (10 Hz),
-    /// an announce every 10 s, no hard-iron calibration.
-    pub const fn garment(sensor: SensorId) -> NodeConfig {
-        NodeConfig {
-            sensor,
-            sample_rate: SampleRate::Hz60,
-            compass_every: 6,
-            announce_every: 600,
-            bridge_address: DEFAULT_BRIDGE_ADDRESS,
-            accel_address: adxl345::ADDRESS_ALT_LOW,
-            accel: adxl345::Config {
-                range: adxl345::Range::G16,
-                full_resolution: true,
-                rate: adxl345::DataRate::Hz100,
-                low_power: false,
-            },
-            compass: hmc6343::Config {
-                rate: Some(hmc6343::OutputRate::Hz10),
-            },
-            gyro: GyroConfig {
-                select: OutputSelect::Amplified4xWith1xFallback,
-                adc_reference_mv: 3300,
-            },
-            backoff: Backoff {
-                slot_us: 400,
-                max_exponent: 4,
-                max_attempts: 12,
-                budget_percent: 75,
-                frame_time_us: 2_500,
-            },
-            hard_iron_calibration_ms: 0,
-        }
-    }
-
-    /// The periodic announce goes before data packet `n` when `n % announce_every` equals
-    /// this (and `n > 0`; packet 0 has the boot announce). It is spread by sensor id over the
-    /// interval so the garment's nine announces do not reach the bridge's FIFO in the same
-    /// tick: 9 × 30 extra bytes on top of a compass tick's 9 × 23 overflow a 256-byte FIFO
-    /// draining at 115 200 baud (found on the simulated garment).
-    pub const fn announce_phase(&self) -> u32 {
-        let every = self.announce_every as u32;
-        if every == 0 {
-            return 0;
-        }
-        (1 + self.sensor.get() as u32 * every / protocol::MAX_SENSORS as u32) % every
-    }
-
-    /// Refuse settings the node cannot keep. Every [`NodeConfig::hard_iron_calibration_ms`]
-    /// is fine: the node sums its time tick by tick, past the clock's wrap.
-    pub fn validate(&self) -> Result<(), ConfigError> {
-        let rate = self.sample_rate.hz();
-        if self.compass_every == 0 || rate > MAX_COMPASS_HZ * self.compass_every as u16 {
-            return Err(ConfigError::CompassTooFast {
-                sample_rate_hz: rate,
-                compass_every: self.compass_every,
-            });
-        }
-        if self.bridge_address > 0x7F || self.accel_address > 0x7F {
-            return Err(ConfigError::BadAddress);
-        }
-        let b = &self.backoff;
-        if b.max_attempts == 0 || b.budget_percent > 100 || b.max_exponent > MAX_BACKOFF_EXPONENT {
-            return Err(ConfigError::BadBackoff);
-        }
-        Ok(())
-    }
-}
-
-/// Settings [`NodeConfig::validate`] refuses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ConfigError {
-    /// The compass would be read faster than [`MAX_COMPASS_HZ`] (or `compass_every` is 0).
-    CompassTooFast {
-        /// The configured packet rate.
-        sample_rate_hz: u16,
-        /// The configured compass interval.
-        compass_every: u8,
-    },
-    /// An I²C address does not fit 7 bits.
-    BadAddress,
-    /// No attempts allowed, a budget over 100 %, or a window exponent over
-    /// [`MAX_BACKOFF_EXPONENT`].
-    BadBackoff,
-}
-
-/// What became of one frame on the link.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Delivery {
-    /// The bridge took it after `attempts` tries.
-    Sent {
-        /// Writes issued, 1 without a collision.
-        attempts: u8,
-    },
-    /// Arbitration lost until the tick's time (or the attempt limit) ran out: dropped.
-    OutOfTime {
-        /// Writes issued.
-        attempts: u8,
-    },
-    /// A link error other than arbitration loss (bridge NACK, bus fault): dropped at once.
-    LinkError(ErrorKind),
-}
-
-impl Delivery {
-    /// The bridge took the frame.
-    pub const fn sent(&self) -> bool {
-        matches!(self, Delivery::Sent { .. })
-    }
-}
-
-/// What one tick did.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct TickReport {
-    /// The data packet's sequence number.
-    pub seq: u8,
-    /// Half or full.
-    pub kind: PacketKind,
-    /// Its fate on the link.
-    pub delivery: Delivery,
-    /// The announce sent before it this tick, if one was due.
-    pub announce: Option<Delivery>,
-    /// Fault bits in the packet.
-    pub faults: Faults,
-    /// Compass frame in the packet's header.
-    pub compass_frame: CompassFrame,
-    /// Saturation bits in the packet.
-    pub saturation: Saturation,
-    /// Time the tick took, µs (by the board's clock).
-    pub busy_us: u32,
-}
-
-/// Counters since boot.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct NodeStats {
-    /// Data packets built (delivered or not).
-    pub data_packets: u32,
-    /// Data packets the bridge took.
-    pub delivered: u32,
-    /// Announce packets the bridge took.
-    pub announces: u32,
-    /// Writes repeated after an arbitration loss.
-    pub retries: u32,
-    /// Frames dropped because the tick's time ran out.
-    pub dropped_out_of_time: u32,
-    /// Frames dropped on other link errors.
-    pub dropped_link_error: u32,
-    /// Times a device went from good to faulty.
-    pub device_faults: u32,
-    /// Successful re-initialisations of a faulty device.
-    pub recoveries: u32,
-    /// Compass frame changes.
-    pub frame_switches: u32,
-    /// Longest tick, µs.
-    pub max_busy_us: u32,
-}
-
-/// xorshift32: the backoff's random source, seeded from the sensor id so the nine boards'
-/// waits differ even when they collide on the same tick.
-#[derive(Debug, Clone, Copy)]
-struct Jitter(u32);
-
-impl Jitter {
-    fn new(sensor: SensorId) -> Jitter {
-        Jitter(0x9E37_79B9 ^ (u32::from(sensor.get()) + 1).wrapping_mul(0x85EB_CA6B))
-    }
-
-    fn next(&mut self) -> u32 {
-        let mut x = self.0;
-        x ^= x << 13;
-        x ^= x >> 17;
-        x ^= x << 5;
-        self.0 = x;
-        x
-    }
-}
 
 /// The per-device state a packet is built from.
 #[derive(Debug, Clone, Copy, Default)]
@@ -864,43 +598,6 @@ where
                 }
             }
         }
-    }
-}
-
-/// The compass frame matching a driver orientation.
-pub const fn frame_of(orientation: Orientation) -> CompassFrame {
-    match orientation {
-        Orientation::Level => CompassFrame::Level,
-        Orientation::UprightSideways => CompassFrame::UprightSideways,
-        Orientation::UprightFront => CompassFrame::UprightFront,
-    }
-}
-
-/// The board's |pitch| in tenths of a degree from words read in `orientation` (module docs).
-pub fn board_pitch_decideg(orientation: Orientation, h: &Heading) -> i16 {
-    match orientation {
-        Orientation::Level => h.pitch.saturating_abs(),
-        Orientation::UprightFront => {
-            let rad = |deci: i16| f32::from(deci) * (core::f32::consts::PI / 1800.0);
-            let s = (libm::cosf(rad(h.pitch)) * libm::cosf(rad(h.roll))).abs();
-            let p = libm::asinf(s.min(1.0)) * (1800.0 / core::f32::consts::PI);
-            p as i16
-        }
-        // Upright sideways keeps the board's x as the virtual forward axis, so its pitch word
-        // is the board's pitch (the garment never selects this frame).
-        Orientation::UprightSideways => h.pitch.saturating_abs(),
-    }
-}
-
-/// The orientation the compass should be in after reading `h` in `current` (thesis sec.
-/// 3.1.3, with the hysteresis of the module docs).
-pub fn next_orientation(current: Orientation, h: &Heading) -> Orientation {
-    let pitch = board_pitch_decideg(current, h);
-    match current {
-        Orientation::UprightFront if pitch < LEVEL_BELOW_DECIDEG => Orientation::Level,
-        Orientation::UprightFront => Orientation::UprightFront,
-        _ if pitch > UPRIGHT_ABOVE_DECIDEG => Orientation::UprightFront,
-        other => other,
     }
 }
 

@@ -116,16 +116,40 @@ fn filters_survive_hostile_samples() {
 }
 
 #[test]
-fn fits_and_metrics_survive_garbage() {
+fn fits_and_metrics_refuse_garbage_and_stay_finite_on_the_rest() {
     let mut r = ChaCha8Rng::seed_from_u64(7);
+    let (mut fitted, mut refused) = (0, 0);
     for _ in 0..300 {
         let n = r.gen_range(0..40);
         let still: Vec<[f64; 3]> = (0..n)
             .map(|_| v3(&mut r, 500.0).map(|v| v as f64))
             .collect();
-        let _ = AccelCalibration::fit_6(&still);
-        let _ = AccelCalibration::fit_9(&still);
-        let _ = AccelCalibration::DATASHEET.magnitude_stats(&still);
+        let finite = still.iter().flatten().all(|v| v.is_finite());
+        for fit in [
+            AccelCalibration::fit_6(&still),
+            AccelCalibration::fit_9(&still),
+        ] {
+            match fit {
+                Ok(c) => {
+                    fitted += 1;
+                    assert!(finite && n >= 6, "fitted {n} samples, finite {finite}");
+                    let all = c.sensitivity_mg.iter().chain(&c.offset_mg);
+                    assert!(all.clone().all(|v| v.is_finite()), "{c:?}");
+                }
+                Err(_) => refused += 1,
+            }
+        }
+        match AccelCalibration::DATASHEET.magnitude_stats(&still) {
+            None => assert_eq!(n, 0),
+            Some(m) if finite => {
+                assert!(
+                    m.min.is_finite() && m.max.is_finite() && m.mean.is_finite(),
+                    "{m:?}"
+                );
+                assert!(m.min <= m.mean && m.mean <= m.max, "{m:?}");
+            }
+            Some(_) => {}
+        }
         let pairs: Vec<([f32; 3], CompassWords)> = (0..n)
             .map(|_| {
                 (
@@ -138,15 +162,37 @@ fn fits_and_metrics_survive_garbage() {
                 )
             })
             .collect();
-        let _ = CompassMisalignment::fit(&pairs);
-        let _ = error_angle(v3(&mut r, 2.0), v3(&mut r, 2.0));
+        if let Ok(m) = CompassMisalignment::fit(&pairs) {
+            assert!(m.pitch.is_finite() && m.roll.is_finite(), "{m:?}");
+            assert!(pairs.iter().all(|(a, _)| a.iter().all(|v| v.is_finite())));
+        }
+        let (u, v) = (v3(&mut r, 2.0), v3(&mut r, 2.0));
+        match error_angle(u, v) {
+            Some(e) => assert!((0.0..=core::f32::consts::PI + 1e-6).contains(&e), "{e}"),
+            None => assert!(
+                !u.iter().chain(&v).all(|x| x.is_finite())
+                    || u.iter().all(|x| *x == 0.0)
+                    || v.iter().all(|x| *x == 0.0)
+                    || u.iter().chain(&v).any(|x| x.abs() > 1e18),
+                "{u:?} {v:?} refused"
+            ),
+        }
         let q = |r: &mut ChaCha8Rng| v3(r, 1.0).map(|v| v as f64);
         let (a, b) = (q(&mut r), q(&mut r));
-        let _ = orientation_error_wxyz([a[0], a[1], a[2], 0.5], [b[0], b[1], b[2], f64::NAN]);
-        let _ = fusion::compass::tilt_compensate(
-            v3(&mut r, 20.0),
-            v3(&mut r, 60.0),
-            CompassFrame::UprightFront,
+        assert!(
+            orientation_error_wxyz([a[0], a[1], a[2], 0.5], [b[0], b[1], b[2], f64::NAN]).is_none(),
+            "a NaN truth has no error"
         );
+        let (acc, mag) = (v3(&mut r, 20.0), v3(&mut r, 60.0));
+        if let Some(h) = fusion::compass::tilt_compensate(acc, mag, CompassFrame::UprightFront) {
+            assert!(acc.iter().chain(&mag).all(|x| x.is_finite()));
+            assert!((0.0..core::f32::consts::TAU).contains(&h.heading), "{h:?}");
+            assert!(h.pitch.is_finite() && h.roll.is_finite(), "{h:?}");
+        }
     }
+    // The garbage is mixed: some sets fit, most are refused.
+    assert!(
+        fitted > 0 && refused > fitted,
+        "fitted {fitted}, refused {refused}"
+    );
 }

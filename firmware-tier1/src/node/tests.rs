@@ -1,9 +1,12 @@
 //! Node unit tests on mocks: the exact device transactions of boot and ticks, the packet
 //! pattern, link retries and fault handling. The 60-s runs against the device models are in
-//! `tests/` (they need `sim-bus`, which depends on this crate).
+//! `sim-garment`'s tests (the crate that puts this firmware on the simulated boards).
 
 use super::*;
 use crate::adc::GyroChannel;
+use crate::hmc6343::{Heading, Orientation};
+use crate::lpr530al::GyroConfig;
+use protocol::{PacketKind, SensorId};
 use embedded_hal::i2c::{ErrorType, NoAcknowledgeSource, Operation};
 use embedded_hal_mock::eh1::i2c::{Mock, Transaction as T};
 use std::cell::Cell;
