@@ -2,7 +2,6 @@
 //! body → recording. It takes its input as values and its recording as an argument, so the
 //! same code serves `run`, `replay`, `simulate` and the tests.
 
-use anyhow::Result;
 use fusion::body::{Body, Segment};
 use nalgebra::UnitQuaternion;
 use protocol::{Decoder, DecoderStats, Packet, MAX_SENSORS};
@@ -14,6 +13,10 @@ use crate::record::{topics, BodyFrame, Channel, Recorder, SegmentPose};
 use crate::schemas;
 use crate::source::Chunk;
 use crate::tracker::{Estimate, Tracker};
+
+/// The pipeline's only failures are the recording's: frames that do not decode are counted
+/// and skipped, never raised.
+type Result<T> = std::result::Result<T, crate::record::RecordError>;
 
 /// Counters of the pipeline itself.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, schemars::JsonSchema)]
