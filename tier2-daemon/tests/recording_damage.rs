@@ -82,6 +82,16 @@ fn memory_bound(len: usize) -> usize {
     container::RATIO_FLOOR_BYTES as usize + (container::MAX_RATIO as usize + 64) * len
 }
 
+/// A step through the file: `step` in an optimised build, ten times coarser in a debug one
+/// (each read decodes a few thousand JSON messages).
+fn sparse(step: usize) -> usize {
+    if cfg!(debug_assertions) {
+        step * 10 + 1
+    } else {
+        step
+    }
+}
+
 fn dir() -> PathBuf {
     let d = std::env::temp_dir().join(format!("tier2-damage-{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
@@ -158,7 +168,7 @@ fn the_small_recording_reads_whole() {
     println!("{} bytes, peak heap {peak} bytes", bytes.len());
 }
 
-/// One flipped bit anywhere loses at most the chunk that holds it: every message outside that
+/// One flipped bit (at every 61st byte) loses at most the chunk that holds it: every message outside that
 /// chunk's time range is read (what precedes the damage, and what follows it).
 #[test]
 fn one_flipped_bit_loses_at_most_its_chunk() {
@@ -173,7 +183,7 @@ fn one_flipped_bit_loses_at_most_its_chunk() {
             .count()
     };
     let mut damaged = 0;
-    for pos in (8..bytes.len()).step_by(61) {
+    for pos in (8..bytes.len()).step_by(sparse(61)) {
         let mut bad = bytes.clone();
         bad[pos] ^= 1 << (pos % 8);
         let rec = recording::read_bytes(Path::new("bad"), &bad, ALL).unwrap();
@@ -201,7 +211,7 @@ fn one_flipped_bit_loses_at_most_its_chunk() {
 fn a_truncated_recording_keeps_what_precedes_the_cut() {
     let (_, bytes) = small_recording();
     let options: enumset::EnumSet<mcap::read::Options> = mcap::read::Options::IgnoreEndMagic.into();
-    for cut in (9..bytes.len()).step_by(997) {
+    for cut in (9..bytes.len()).step_by(sparse(997)) {
         let theirs = mcap::MessageStream::new_with_options(&bytes[..cut], options)
             .unwrap()
             .map_while(Result::ok)

@@ -6,7 +6,6 @@ use std::path::Path;
 use anyhow::{bail, Context, Result};
 
 use crate::cli::ReplayArgs;
-use crate::commands::run::MCAP_MAGIC;
 use crate::config::SuitConfig;
 use crate::pipeline::{Pipeline, PipelineCounters};
 use crate::record::{Recorder, RecordingSummary};
@@ -80,7 +79,7 @@ pub fn replay(args: &ReplayArgs) -> Result<ReplaySummary> {
         std::fs::read(&args.input)
             .with_context(|| format!("cannot read {}", args.input.display()))?
     };
-    let chunks = if bytes.starts_with(MCAP_MAGIC) {
+    let chunks = if bytes.starts_with(recording::container::MAGIC) {
         mcap_raw_chunks(&args.input, &bytes)?
     } else {
         raw_capture_chunks(&bytes)
