@@ -274,9 +274,8 @@ impl Channels {
     }
 }
 
-/// The summary section's channel records, through the footer, if the file has an intact one
-/// (and the summary its CRC): messages whose chunk held their channel record are still placed
-/// after that chunk is lost.
+/// The summary section's channel records, through the footer, if the file has an intact one:
+/// messages whose chunk held their channel record are still placed after that chunk is lost.
 fn summary_channels(bytes: &[u8], channels: &mut Channels) {
     // Footer record (opcode, length 20, summary start, summary offset start, CRC) + magic.
     const FOOTER_LEN: usize = RECORD_PREFIX + 20;
@@ -290,7 +289,7 @@ fn summary_channels(bytes: &[u8], channels: &mut Channels) {
         return;
     };
     let mut c = Cursor::new(content);
-    let (Some(start), Some(_offsets), Some(crc)) = (c.u64(), c.u64(), c.u32()) else {
+    let (Some(start), Some(_offsets)) = (c.u64(), c.u64()) else {
         return;
     };
     let Ok(start) = usize::try_from(start) else {
@@ -299,10 +298,10 @@ fn summary_channels(bytes: &[u8], channels: &mut Channels) {
     if start < MAGIC.len() || start >= footer_pos {
         return;
     }
-    // The CRC covers the summary and the footer up to the CRC field.
-    if crc != 0 && crc32fast::hash(&bytes[start..footer_pos + RECORD_PREFIX + 16]) != crc {
-        return;
-    }
+    // Its CRC is not required: a lost chunk may have held the only other copy of a channel,
+    // and the records are bounds-checked like any. A damaged topic then names no channel the
+    // readers want, or one whose messages name another sensor or filter, which they refuse;
+    // channel records in the data section replace these.
     let mut pos = start;
     while pos < footer_pos {
         let Some((opcode, content)) = record_at(&bytes[..footer_pos], pos) else {

@@ -276,14 +276,15 @@ fn take(rec: &mut Recording, want: Want, msg: container::RawMessage<'_>) -> bool
     let (topic, t) = (msg.topic, msg.log_time);
     let orientation = sensor_of(topic, "/sensor/", "/orientation")
         .filter(|_| want.orientation)
-        .map(|id| (&mut rec.orientation, id))
+        .map(|id| (&mut rec.orientation, id, false))
         .or_else(|| {
             sensor_of(topic, "/truth/sensor/", "/orientation")
                 .filter(|_| want.truth)
-                .map(|id| (&mut rec.truth, id))
+                .map(|id| (&mut rec.truth, id, true))
         });
-    if let Some((map, id)) = orientation {
-        let Some((segment, sample)) = payload::orientation(t, msg.data) else {
+    if let Some((map, id, truth)) = orientation {
+        // The message's own sensor id and filter must be its channel's.
+        let Some((segment, sample)) = payload::orientation(id, truth, t, msg.data) else {
             return false;
         };
         let track = map.entry(id).or_default();

@@ -38,15 +38,27 @@ fn v3(v: &Vec3Json) -> [f32; 3] {
 
 #[derive(Deserialize)]
 struct OrientationJson {
+    sensor: Option<u8>,
+    filter: Option<String>,
     segment: String,
     orientation: QuatJson,
     limb: Vec3Json,
 }
 
-/// An `etextile.Orientation` at `t_ns`, with its segment name; `None` if it is not one (or
-/// its quaternion is zero or not finite).
-pub fn orientation(t_ns: u64, data: &[u8]) -> Option<(String, OrientationSample)> {
+/// An `etextile.Orientation` of sensor `id` at `t_ns` (`truth`: a simulation's ground truth),
+/// with its segment name; `None` if it is not one (its quaternion zero or not finite, or the
+/// sensor or filter it names not the channel's).
+pub fn orientation(
+    id: u8,
+    truth: bool,
+    t_ns: u64,
+    data: &[u8],
+) -> Option<(String, OrientationSample)> {
     let o: OrientationJson = serde_json::from_slice(data).ok()?;
+    let is_truth = o.filter.as_deref().map(|f| f == "truth");
+    if o.sensor.is_some_and(|s| s != id) || is_truth.is_some_and(|t| t != truth) {
+        return None;
+    }
     let board = quat(&o.orientation)?;
     Some((
         o.segment,
