@@ -101,7 +101,8 @@ pub struct PlotArgs {
     /// Directory for the figures.
     #[arg(long)]
     pub out: PathBuf,
-    /// Instants for stick figures, s (default: a quarter, half and three quarters through).
+    /// Instants for stick figures, s from the recording's first estimate (default: a quarter,
+    /// half and three quarters through).
     #[arg(long, value_delimiter = ',')]
     pub at: Vec<f64>,
     /// Suit configuration (segment lengths, mountings; default: the built-in garment).

@@ -12,6 +12,7 @@ pub mod messages;
 pub mod pipeline;
 pub mod record;
 pub mod recording;
+pub mod scene;
 pub mod schemas;
 pub mod source;
 pub mod status;

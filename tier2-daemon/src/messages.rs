@@ -1,10 +1,11 @@
 //! The JSON messages recorded on each channel (schemas in [`crate::schemas`]).
 
 use protocol::{CompassFrame, Packet};
+use schemars::JsonSchema;
 use serde::Serialize;
 
 /// Foxglove's time: seconds and nanoseconds.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, JsonSchema)]
 pub struct Time {
     /// Whole seconds.
     pub sec: u32,
@@ -24,7 +25,7 @@ impl Time {
 
 /// A 3-vector. Values are f32 — the estimates are — so JSON carries their shortest form
 /// (about 9 digits) rather than a widened f64's 17.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, JsonSchema)]
 pub struct Vec3 {
     /// x.
     pub x: f32,
@@ -56,7 +57,7 @@ impl From<[f32; 3]> for Vec3 {
 }
 
 /// A quaternion, Foxglove's field order.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, JsonSchema)]
 pub struct Quat {
     /// x.
     pub x: f32,
@@ -89,7 +90,7 @@ pub fn frame_name(frame: CompassFrame) -> &'static str {
 }
 
 /// `etextile.RawChunk`.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, JsonSchema)]
 pub struct RawChunkMsg {
     /// Arrival time.
     pub timestamp: Time,
@@ -156,7 +157,7 @@ pub fn unbase64(text: &str) -> Option<Vec<u8>> {
 }
 
 /// `etextile.Packet`.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, JsonSchema)]
 pub struct PacketMsg {
     /// Arrival time.
     pub timestamp: Time,
@@ -190,7 +191,7 @@ pub struct PacketMsg {
 }
 
 /// One chip's Vref.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, JsonSchema)]
 pub struct VrefMsg {
     /// `A` or `B`.
     pub chip: &'static str,
@@ -199,7 +200,7 @@ pub struct VrefMsg {
 }
 
 /// The announce, flattened.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, JsonSchema)]
 pub struct AnnounceMsg {
     /// Protocol version.
     pub protocol_version: u8,
@@ -248,6 +249,16 @@ impl Flags {
     /// The set names.
     pub fn names(&self) -> &[&'static str] {
         &self.names[..self.len]
+    }
+}
+
+impl JsonSchema for Flags {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "Flags".into()
+    }
+
+    fn json_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        schemars::json_schema!({"type": "array", "items": {"type": "string"}})
     }
 }
 
@@ -349,7 +360,7 @@ impl PacketMsg {
 }
 
 /// `etextile.Orientation`.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, JsonSchema)]
 pub struct OrientationMsg {
     /// Sample time.
     pub timestamp: Time,

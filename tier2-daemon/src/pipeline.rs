@@ -16,7 +16,7 @@ use crate::source::Chunk;
 use crate::tracker::{Estimate, Tracker};
 
 /// Counters of the pipeline itself.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, schemars::JsonSchema)]
 pub struct PipelineCounters {
     /// Chunks taken.
     pub chunks: u64,
@@ -231,7 +231,7 @@ impl Pipeline {
         self.last_diagnostics_ns = t;
         let msg = self.diagnostics(t);
         if let Some(r) = self.recorder.as_mut() {
-            r.write(topics::DIAGNOSTICS, schemas::DIAGNOSTICS, t, &msg)?;
+            r.diagnostics(t, msg)?;
         }
         Ok(())
     }
@@ -276,7 +276,7 @@ impl Pipeline {
         let msg = self.diagnostics(t);
         match self.recorder.take() {
             Some(mut r) => {
-                r.write(topics::DIAGNOSTICS, schemas::DIAGNOSTICS, t, &msg)?;
+                r.diagnostics(t, msg)?;
                 Ok(Some(r.finish()?))
             }
             None => Ok(None),
@@ -344,7 +344,7 @@ fn fault_names(f: &protocol::Faults) -> Vec<&'static str> {
 }
 
 /// `etextile.Diagnostics`.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct Diagnostics {
     /// When.
     pub timestamp: Time,
@@ -365,7 +365,7 @@ pub struct Diagnostics {
 }
 
 /// One sensor's line in [`Diagnostics`].
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct SensorDiagnostics {
     /// Id.
     pub sensor: u8,

@@ -1,18 +1,68 @@
 //! The MCAP recording: chunked, zstd-compressed, a chunk closed at least once a second (of
 //! wall-clock or of recorded time, whichever comes first) so that a daemon killed with SIGKILL
-//! leaves a file whose closed chunks a standard reader still reads.
+//! leaves a file whose closed chunks a standard reader still reads (and `tier2 recover` turns
+//! into an indexed file).
+//!
+//! Time: the pipeline counts nanoseconds from its own zero (a run's start, a simulation's
+//! t = 0); the recorder anchors that zero to the wall clock when it is created, so every time in
+//! the file — log time, publish time and the messages' `timestamp` — is Unix time, and files of
+//! separate runs never overlap. The anchor and each file's first time are in the file's
+//! `tier2.recording` metadata record. Publish time is the sample's acquisition time; log time
+//! is when it was written, never before the previous message's, so no chunk steps back in time
+//! or overlaps the next.
 
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::time::{Duration, Instant, SystemTime};
 
-use anyhow::{Context, Result};
 use serde::Serialize;
 
-use crate::messages::{base64, OrientationMsg, PacketMsg, Quat, RawChunkMsg, Time, Vec3};
+use crate::messages::{base64, OrientationMsg, PacketMsg, RawChunkMsg, Time};
+use crate::pipeline::Diagnostics;
+use crate::scene::foxglove_body;
+pub use crate::scene::WORLD_FRAME;
 use crate::schemas;
+
+/// Why a recording could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    /// The file could not be created or inspected.
+    #[error("cannot create recording {}: {source}", path.display())]
+    Create {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The MCAP writer failed (usually an I/O error: a full disk, a removed device).
+    #[error("cannot {what} {}: {source}", path.display())]
+    Mcap {
+        /// What it was doing.
+        what: &'static str,
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: mcap::McapError,
+    },
+    /// A message could not be serialised.
+    #[error("cannot serialise a message for {topic}: {source}")]
+    Serialise {
+        /// Its topic.
+        topic: String,
+        /// Why.
+        source: serde_json::Error,
+    },
+    /// A channel was asked for with a schema the daemon does not define.
+    #[error("no schema named {0:?}")]
+    UnknownSchema(String),
+}
+
+type Result<T> = std::result::Result<T, RecordError>;
+
+/// Name of the metadata record each file carries.
+pub const METADATA_NAME: &str = "tier2.recording";
 
 /// The longest a chunk stays open.
 pub const CHUNK_INTERVAL: Duration = Duration::from_secs(1);
@@ -85,6 +135,37 @@ pub struct RecordingSummary {
     pub files: Vec<PathBuf>,
 }
 
+/// Unix time now, ns (0 if the clock is before 1970).
+pub fn unix_now_ns() -> u64 {
+    SystemTime::now()
+        .duration_since(SystemTime::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64)
+}
+
+/// `YYYY-MM-DDTHH:MM:SS.sssZ` of a Unix time in ns (proleptic Gregorian, UTC).
+pub fn utc_string(unix_ns: u64) -> String {
+    let secs = unix_ns / 1_000_000_000;
+    let ms = unix_ns % 1_000_000_000 / 1_000_000;
+    let days = (secs / 86_400) as i64;
+    let rem = secs % 86_400;
+    // Days to civil date: H. Hinnant, "chrono-Compatible Low-Level Date Algorithms".
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!(
+        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}.{ms:03}Z",
+        rem / 3600,
+        rem / 60 % 60,
+        rem % 60
+    )
+}
+
 #[derive(Debug, Clone)]
 struct ChannelRef {
     topic: String,
@@ -139,6 +220,10 @@ pub struct Recorder {
     files: Vec<PathBuf>,
     file_start_ns: Option<u64>,
     writer: mcap::Writer<BufWriter<File>>,
+    /// Unix time of the pipeline's zero, ns.
+    clock_zero_ns: u64,
+    /// The last log time written (log times never step back).
+    last_log_ns: u64,
     tap: Option<Box<dyn Tap>>,
     schema_ids: BTreeMap<&'static str, u16>,
     channels: Vec<ChannelRef>,
@@ -149,32 +234,61 @@ pub struct Recorder {
     scratch: Vec<u8>,
 }
 
-/// The first numbered file after `after` that does not exist yet: a restarted daemon continues
-/// the series instead of overwriting yesterday's recordings.
-fn next_free(base: &Path, after: usize) -> (usize, PathBuf) {
-    let mut n = after + 1;
-    loop {
-        let p = numbered(base, n);
-        if !p.exists() {
-            return (n, p);
-        }
-        n += 1;
-    }
+/// The number of the next file of the series at `base`: one past the highest present, so a
+/// restarted daemon continues the series (never filling a gap left by deleted files, which
+/// would put a newer recording before an older one) and never overwrites a recording.
+fn next_number(base: &Path, after: usize) -> usize {
+    let highest = series_numbers(base).into_iter().max().unwrap_or(0);
+    highest.max(after) + 1
+}
+
+/// The numbers of the files `STEM-NNNN.EXT` beside `base`.
+fn series_numbers(base: &Path) -> Vec<usize> {
+    let dir = match base.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let (stem, ext) = stem_and_ext(base);
+    let prefix = format!("{stem}-");
+    let suffix = format!(".{ext}");
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Vec::new();
+    };
+    entries
+        .filter_map(|e| {
+            let name = e.ok()?.file_name().into_string().ok()?;
+            let digits = name.strip_prefix(&prefix)?.strip_suffix(&suffix)?;
+            if digits.is_empty() || !digits.bytes().all(|b| b.is_ascii_digit()) {
+                return None;
+            }
+            digits.parse().ok()
+        })
+        .collect()
+}
+
+fn stem_and_ext(base: &Path) -> (String, String) {
+    let stem = base
+        .file_stem()
+        .map_or_else(|| "recording".into(), |s| s.to_string_lossy().into_owned());
+    let ext = base
+        .extension()
+        .map_or_else(|| "mcap".into(), |s| s.to_string_lossy().into_owned());
+    (stem, ext)
 }
 
 fn numbered(base: &Path, n: usize) -> PathBuf {
-    let stem = base
-        .file_stem()
-        .map_or_else(|| "recording".into(), |s| s.to_string_lossy());
-    let ext = base
-        .extension()
-        .map_or_else(|| "mcap".into(), |s| s.to_string_lossy());
+    let (stem, ext) = stem_and_ext(base);
     base.with_file_name(format!("{stem}-{n:04}.{ext}"))
 }
 
+/// A new MCAP file at `path`. A file this creates but cannot start (a full disk) is removed
+/// again, so a service restarted on failure does not leave an empty file per attempt.
 fn open_writer(path: &Path) -> Result<mcap::Writer<BufWriter<File>>> {
-    let file = File::create(path)
-        .with_context(|| format!("cannot create recording {}", path.display()))?;
+    let existed = path.exists();
+    let file = File::create(path).map_err(|source| RecordError::Create {
+        path: path.to_path_buf(),
+        source,
+    })?;
     let options = mcap::WriteOptions::new()
         .compression(Some(mcap::Compression::Zstd))
         // zstd level 1: the SBC's core is better spent on fusion than on 10 % smaller files.
@@ -183,9 +297,19 @@ fn open_writer(path: &Path) -> Result<mcap::Writer<BufWriter<File>>> {
         .chunk_size(Some(1 << 20))
         .profile("")
         .library(concat!("tier2 ", env!("CARGO_PKG_VERSION")));
-    options
+    let started = options
         .create(BufWriter::with_capacity(1 << 16, file))
-        .with_context(|| format!("cannot start MCAP in {}", path.display()))
+        .and_then(|mut w| w.flush().map(|()| w));
+    started.map_err(|source| {
+        if !existed {
+            let _ = std::fs::remove_file(path);
+        }
+        RecordError::Mcap {
+            what: "start MCAP in",
+            path: path.to_path_buf(),
+            source,
+        }
+    })
 }
 
 impl Recorder {
@@ -194,23 +318,39 @@ impl Recorder {
         Recorder::with_rotation(path, Rotation::default())
     }
 
-    /// A recording at `path`, rotating as `rotation` says (numbered files beside `path`).
+    /// A recording at `path`, rotating as `rotation` says (numbered files beside `path`). The
+    /// pipeline's zero is now, on the wall clock.
     pub fn with_rotation(path: &Path, rotation: Rotation) -> Result<Recorder> {
+        Recorder::with_clock_zero(path, rotation, unix_now_ns())
+    }
+
+    /// One file whose pipeline times are Unix times already (a replay of a recording).
+    pub fn create_keeping_times(path: &Path) -> Result<Recorder> {
+        Recorder::with_clock_zero(path, Rotation::default(), 0)
+    }
+
+    /// A recording whose pipeline time 0 is Unix time `clock_zero_ns`.
+    pub fn with_clock_zero(
+        path: &Path,
+        rotation: Rotation,
+        clock_zero_ns: u64,
+    ) -> Result<Recorder> {
         let first = if rotation.is_off() {
             path.to_path_buf()
         } else {
-            next_free(path, 0).1
+            numbered(path, next_number(path, 0))
         };
         let writer = open_writer(&first)?;
-        Ok(Recorder {
+        let mut recorder = Recorder {
             path: first.clone(),
             base: path.to_path_buf(),
             rotation,
             files: vec![first],
             file_start_ns: None,
             writer,
+            clock_zero_ns,
+            last_log_ns: 0,
             tap: None,
-
             schema_ids: BTreeMap::new(),
             channels: Vec::new(),
             by_topic: std::collections::HashMap::new(),
@@ -218,7 +358,9 @@ impl Recorder {
             last_flush_data_ns: 0,
             chunks: 0,
             scratch: Vec::with_capacity(4096),
-        })
+        };
+        recorder.write_metadata()?;
+        Ok(recorder)
     }
 
     /// The file being written now.
@@ -226,34 +368,81 @@ impl Recorder {
         &self.path
     }
 
+    /// Unix time of the pipeline's zero, ns.
+    pub fn clock_zero_ns(&self) -> u64 {
+        self.clock_zero_ns
+    }
+
+    /// The recorded time of pipeline time `t_ns`.
+    pub fn time(&self, t_ns: u64) -> Time {
+        Time::from_ns(self.clock_zero_ns.saturating_add(t_ns))
+    }
+
     /// Send every channel and message to `tap` as well (the live view). Channels added before
     /// are advertised to it now.
     pub fn set_tap(&mut self, mut tap: Box<dyn Tap>) {
         for (i, c) in self.channels.iter().enumerate() {
-            tap.advertise(Channel(i), &c.topic, c.schema, &schemas::schema(c.schema));
+            let text = schemas::schema(c.schema).unwrap_or_default();
+            tap.advertise(Channel(i), &c.topic, c.schema, &text);
         }
         self.tap = Some(tap);
     }
 
     fn add_to_file(
         writer: &mut mcap::Writer<BufWriter<File>>,
+        path: &Path,
         schema_ids: &mut BTreeMap<&'static str, u16>,
         topic: &str,
         schema: &'static str,
     ) -> Result<u16> {
+        let mcap_error = |what| {
+            move |source| RecordError::Mcap {
+                what,
+                path: path.to_path_buf(),
+                source,
+            }
+        };
         let schema_id = match schema_ids.get(schema) {
             Some(&id) => id,
             None => {
+                let text = schemas::schema(schema)
+                    .ok_or_else(|| RecordError::UnknownSchema(schema.to_string()))?;
                 let id = writer
-                    .add_schema(schema, "jsonschema", schemas::schema(schema).as_bytes())
-                    .context("cannot add MCAP schema")?;
+                    .add_schema(schema, "jsonschema", text.as_bytes())
+                    .map_err(mcap_error("add a schema to"))?;
                 schema_ids.insert(schema, id);
                 id
             }
         };
         writer
             .add_channel(schema_id, topic, "json", &BTreeMap::new())
-            .context("cannot add MCAP channel")
+            .map_err(mcap_error("add a channel to"))
+    }
+
+    /// The file's metadata record, first in the file: the recording's start on the wall clock
+    /// (each file's first and last times are in its summary's statistics).
+    fn write_metadata(&mut self) -> Result<()> {
+        let mut metadata = BTreeMap::new();
+        let zero = self.clock_zero_ns;
+        let clock = if zero == 0 { "as recorded" } else { "unix_ns" };
+        metadata.insert("clock".to_string(), clock.to_string());
+        metadata.insert("recording_start_unix_ns".to_string(), zero.to_string());
+        metadata.insert("recording_start_utc".to_string(), utc_string(zero));
+        metadata.insert(
+            "writer".to_string(),
+            concat!("tier2 ", env!("CARGO_PKG_VERSION")).to_string(),
+        );
+        self.writer
+            .write_metadata(&mcap::records::Metadata {
+                name: METADATA_NAME.to_string(),
+                metadata,
+            })
+            .map_err(|source| RecordError::Mcap {
+                what: "write metadata to",
+                path: self.path.clone(),
+                source,
+            })?;
+        Ok(())
     }
 
     /// Finish the current file and continue in the next numbered one, with every channel.
@@ -263,18 +452,28 @@ impl Recorder {
             .last()
             .and_then(|p| p.file_stem()?.to_str()?.rsplit('-').next()?.parse().ok())
             .unwrap_or(0);
-        let (_, next) = next_free(&self.base, last);
-        let mut writer = open_writer(&next)?;
-        let mut schema_ids = BTreeMap::new();
-        for c in &mut self.channels {
-            c.id = Recorder::add_to_file(&mut writer, &mut schema_ids, &c.topic, c.schema)?;
-        }
+        let next = numbered(&self.base, next_number(&self.base, last));
+        let writer = open_writer(&next)?;
         let mut old = std::mem::replace(&mut self.writer, writer);
-        old.finish()
-            .with_context(|| format!("cannot finish {}", self.path.display()))?;
-        tracing::info!(finished = %self.path.display(), next = %next.display(), "recording rotated");
-        self.schema_ids = schema_ids;
-        self.path = next.clone();
+        let finished = old.finish().map_err(|source| RecordError::Mcap {
+            what: "finish",
+            path: self.path.clone(),
+            source,
+        });
+        let old_path = std::mem::replace(&mut self.path, next.clone());
+        finished?;
+        self.write_metadata()?;
+        self.schema_ids.clear();
+        for c in &mut self.channels {
+            c.id = Recorder::add_to_file(
+                &mut self.writer,
+                &self.path,
+                &mut self.schema_ids,
+                &c.topic,
+                c.schema,
+            )?;
+        }
+        tracing::info!(finished = %old_path.display(), next = %next.display(), "recording rotated");
         self.files.push(next);
         self.file_start_ns = None;
         Ok(())
@@ -297,7 +496,13 @@ impl Recorder {
         if let Some(&i) = self.by_topic.get(topic) {
             return Ok(Channel(i));
         }
-        let id = Recorder::add_to_file(&mut self.writer, &mut self.schema_ids, topic, schema)?;
+        let id = Recorder::add_to_file(
+            &mut self.writer,
+            &self.path,
+            &mut self.schema_ids,
+            topic,
+            schema,
+        )?;
         self.channels.push(ChannelRef {
             topic: topic.to_string(),
             schema,
@@ -308,7 +513,8 @@ impl Recorder {
         let channel = Channel(self.channels.len() - 1);
         self.by_topic.insert(topic.to_string(), channel.0);
         if let Some(tap) = self.tap.as_mut() {
-            tap.advertise(channel, topic, schema, &schemas::schema(schema));
+            let text = schemas::schema(schema).unwrap_or_default();
+            tap.advertise(channel, topic, schema, &text);
         }
         Ok(channel)
     }
@@ -325,24 +531,35 @@ impl Recorder {
         self.write_to(channel, t_ns, msg)
     }
 
-    /// Serialise `msg` as JSON onto a channel from [`Recorder::channel`].
+    /// Serialise `msg` as JSON onto a channel from [`Recorder::channel`], acquired at pipeline
+    /// time `t_ns`.
     pub fn write_to<T: Serialize>(&mut self, channel: Channel, t_ns: u64, msg: &T) -> Result<()> {
         self.scratch.clear();
-        serde_json::to_writer(&mut self.scratch, msg).context("cannot serialise message")?;
         let c = &mut self.channels[channel.0];
+        serde_json::to_writer(&mut self.scratch, msg).map_err(|source| RecordError::Serialise {
+            topic: c.topic.clone(),
+            source,
+        })?;
+        let publish_ns = self.clock_zero_ns.saturating_add(t_ns);
+        let log_ns = publish_ns.max(self.last_log_ns);
+        self.last_log_ns = log_ns;
         let header = mcap::records::MessageHeader {
             channel_id: c.id,
             sequence: c.seq,
-            log_time: t_ns,
-            publish_time: t_ns,
+            log_time: log_ns,
+            publish_time: publish_ns,
         };
         c.seq = c.seq.wrapping_add(1);
         c.count += 1;
         self.writer
             .write_to_known_channel(&header, &self.scratch)
-            .with_context(|| format!("cannot write to {}", self.path.display()))?;
+            .map_err(|source| RecordError::Mcap {
+                what: "write to",
+                path: self.path.clone(),
+                source,
+            })?;
         if let Some(tap) = self.tap.as_mut() {
-            tap.publish(channel, t_ns, &self.scratch);
+            tap.publish(channel, log_ns, &self.scratch);
         }
         self.file_start_ns.get_or_insert(t_ns);
         self.maybe_flush(t_ns)
@@ -351,7 +568,7 @@ impl Recorder {
     /// Raw bytes as received.
     pub fn raw(&mut self, t_ns: u64, source: usize, bytes: &[u8]) -> Result<()> {
         let msg = RawChunkMsg {
-            timestamp: Time::from_ns(t_ns),
+            timestamp: self.time(t_ns),
             source,
             data: base64(bytes),
         };
@@ -360,13 +577,24 @@ impl Recorder {
 
     /// One decoded packet, on its sensor's packet channel.
     pub fn packet(&mut self, channel: Channel, t_ns: u64, packet: &protocol::Packet) -> Result<()> {
-        self.write_to(channel, t_ns, &PacketMsg::new(t_ns, packet))
+        let mut msg = PacketMsg::new(t_ns, packet);
+        msg.timestamp = self.time(t_ns);
+        self.write_to(channel, t_ns, &msg)
     }
 
-    /// One orientation estimate.
+    /// One orientation estimate; its `timestamp` is pipeline time (the sample's) and is
+    /// recorded as Unix time.
     pub fn orientation(&mut self, channel: Channel, msg: &OrientationMsg) -> Result<()> {
         let t = u64::from(msg.timestamp.sec) * 1_000_000_000 + u64::from(msg.timestamp.nsec);
-        self.write_to(channel, t, msg)
+        let mut stamped = msg.clone();
+        stamped.timestamp = self.time(t);
+        self.write_to(channel, t, &stamped)
+    }
+
+    /// A diagnostics snapshot taken at pipeline time `t_ns`.
+    pub fn diagnostics(&mut self, t_ns: u64, mut msg: Diagnostics) -> Result<()> {
+        msg.timestamp = self.time(t_ns);
+        self.write(topics::DIAGNOSTICS, schemas::DIAGNOSTICS, t_ns, &msg)
     }
 
     /// The stick figure as a scene and as a transform tree.
@@ -379,7 +607,7 @@ impl Recorder {
         prefix: &str,
         color: [f32; 4],
     ) -> Result<()> {
-        let (scene, tf) = foxglove_body(t_ns, body, prefix, color);
+        let (scene, tf) = foxglove_body(self.time(t_ns), body, prefix, color);
         self.write(scene_topic, schemas::SCENE_UPDATE, t_ns, &scene)?;
         self.write(tf_topic, schemas::FRAME_TRANSFORMS, t_ns, &tf)
     }
@@ -402,9 +630,11 @@ impl Recorder {
 
     /// Close the open chunk and push it to the file now.
     pub fn flush(&mut self) -> Result<()> {
-        self.writer
-            .flush()
-            .with_context(|| format!("cannot flush {}", self.path.display()))?;
+        self.writer.flush().map_err(|source| RecordError::Mcap {
+            what: "flush",
+            path: self.path.clone(),
+            source,
+        })?;
         self.chunks += 1;
         self.last_flush_wall = Instant::now();
         Ok(())
@@ -412,9 +642,11 @@ impl Recorder {
 
     /// Write the summary and close the file.
     pub fn finish(mut self) -> Result<RecordingSummary> {
-        self.writer
-            .finish()
-            .with_context(|| format!("cannot finish {}", self.path.display()))?;
+        self.writer.finish().map_err(|source| RecordError::Mcap {
+            what: "finish",
+            path: self.path.clone(),
+            source,
+        })?;
         Ok(RecordingSummary {
             messages: self
                 .channels
@@ -425,172 +657,4 @@ impl Recorder {
             files: self.files,
         })
     }
-}
-
-#[derive(Serialize)]
-struct Color {
-    r: f32,
-    g: f32,
-    b: f32,
-    a: f32,
-}
-
-#[derive(Serialize)]
-struct Pose {
-    position: Vec3,
-    orientation: Quat,
-}
-
-#[derive(Serialize)]
-struct Cube {
-    pose: Pose,
-    size: Vec3,
-    color: Color,
-}
-
-#[derive(Serialize)]
-struct Line {
-    #[serde(rename = "type")]
-    kind: u8,
-    pose: Pose,
-    thickness: f32,
-    scale_invariant: bool,
-    points: Vec<Vec3>,
-    color: Color,
-    colors: Vec<Color>,
-    indices: Vec<u32>,
-}
-
-#[derive(Serialize)]
-struct KeyValue {
-    key: String,
-    value: String,
-}
-
-#[derive(Serialize)]
-struct Entity {
-    timestamp: Time,
-    frame_id: &'static str,
-    id: String,
-    lifetime: Time,
-    frame_locked: bool,
-    metadata: Vec<KeyValue>,
-    arrows: [(); 0],
-    cubes: Vec<Cube>,
-    spheres: [(); 0],
-    cylinders: [(); 0],
-    lines: Vec<Line>,
-    triangles: [(); 0],
-    texts: [(); 0],
-    models: [(); 0],
-}
-
-#[derive(Serialize)]
-struct SceneUpdate {
-    deletions: [(); 0],
-    entities: Vec<Entity>,
-}
-
-#[derive(Serialize)]
-struct Transform {
-    timestamp: Time,
-    parent_frame_id: &'static str,
-    child_frame_id: String,
-    translation: Vec3,
-    rotation: Quat,
-}
-
-#[derive(Serialize)]
-struct FrameTransforms {
-    transforms: Vec<Transform>,
-}
-
-/// The world frame every figure is drawn in.
-pub const WORLD_FRAME: &str = "world";
-
-fn identity() -> Quat {
-    Quat {
-        x: 0.0,
-        y: 0.0,
-        z: 0.0,
-        w: 1.0,
-    }
-}
-
-fn foxglove_body(
-    t_ns: u64,
-    body: &BodyFrame,
-    prefix: &str,
-    [r, g, b, a]: [f32; 4],
-) -> (SceneUpdate, FrameTransforms) {
-    let timestamp = Time::from_ns(t_ns);
-    let color = || Color { r, g, b, a };
-    let mut points = Vec::with_capacity(body.limbs.len() * 2);
-    for limb in &body.limbs {
-        points.push(Vec3::from(limb.start));
-        points.push(Vec3::from(limb.end));
-    }
-    let entity = Entity {
-        timestamp,
-        frame_id: WORLD_FRAME,
-        id: format!("{prefix}body"),
-        lifetime: Time { sec: 0, nsec: 0 },
-        frame_locked: false,
-        metadata: Vec::new(),
-        arrows: [],
-        cubes: vec![Cube {
-            pose: Pose {
-                position: Vec3::from(body.torso_center),
-                orientation: Quat::from(body.torso_orientation),
-            },
-            size: Vec3::from(body.torso_size),
-            color: color(),
-        }],
-        spheres: [],
-        cylinders: [],
-        lines: vec![Line {
-            kind: 2, // LINE_LIST: one segment per limb
-            pose: Pose {
-                position: Vec3 {
-                    x: 0.0,
-                    y: 0.0,
-                    z: 0.0,
-                },
-                orientation: identity(),
-            },
-            thickness: 0.03,
-            scale_invariant: false,
-            points,
-            color: color(),
-            colors: Vec::new(),
-            indices: Vec::new(),
-        }],
-        triangles: [],
-        texts: [],
-        models: [],
-    };
-    let mut transforms = Vec::with_capacity(body.limbs.len() + 1);
-    transforms.push(Transform {
-        timestamp,
-        parent_frame_id: WORLD_FRAME,
-        child_frame_id: format!("{prefix}torso"),
-        translation: Vec3::from(body.torso_center),
-        rotation: Quat::from(body.torso_orientation),
-    });
-    for limb in &body.limbs {
-        transforms.push(Transform {
-            timestamp,
-            parent_frame_id: WORLD_FRAME,
-            child_frame_id: format!("{prefix}{}", limb.name),
-            translation: Vec3::from(limb.start),
-            rotation: Quat::from(limb.orientation),
-        });
-    }
-    (
-        SceneUpdate {
-            deletions: [],
-            entities: vec![entity],
-        },
-        FrameTransforms { transforms },
-    )
 }

@@ -7,8 +7,24 @@
 //! channels stay readable without our code. Its size cost is mostly recovered by zstd chunk
 //! compression (see the crate docs for measured bytes per packet).
 //!
-//! The well-known schemas below describe the subset of Foxglove's fields we send, with
-//! Foxglove's field names and types (docs.foxglove.dev, message schemas).
+//! Two sources, so that no schema is our reading of someone else's:
+//! - the `foxglove.*` schemas are Foxglove's own, exported unchanged from the npm package
+//!   `@foxglove/schemas` 2.1.0 (MIT, notice in `schemas/foxglove/LICENSE`);
+//! - the `etextile.*` schemas are derived by `schemars` from the very serde types that are
+//!   serialised, so they cannot drift from the messages.
+//!
+//! Foxglove's channel parser (`parseJsonSchema`) reads every property of an object and the
+//! `items` of every array, and knows no `$ref`, no `anyOf` and no list of types; [`schema`]
+//! therefore inlines every subschema and describes an optional field by its type alone (it is
+//! left out when absent, never `null`). CI feeds every channel to that parser
+//! (`tests/interop/`).
+
+use schemars::generate::SchemaSettings;
+use schemars::JsonSchema;
+use serde_json::{Map, Value};
+
+use crate::messages::{OrientationMsg, PacketMsg, RawChunkMsg};
+use crate::pipeline::Diagnostics;
 
 /// Foxglove's 3D scene schema name: spelled exactly, so the 3D panel draws it unasked.
 pub const SCENE_UPDATE: &str = "foxglove.SceneUpdate";
@@ -23,61 +39,217 @@ pub const ORIENTATION: &str = "etextile.Orientation";
 /// Pipeline counters.
 pub const DIAGNOSTICS: &str = "etextile.Diagnostics";
 
-const TIME: &str = r#"{"type":"object","properties":{"sec":{"type":"integer","minimum":0},"nsec":{"type":"integer","minimum":0,"maximum":999999999}},"required":["sec","nsec"]}"#;
-const VEC3: &str = r#"{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}},"required":["x","y","z"]}"#;
-const QUAT: &str = r#"{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"},"w":{"type":"number"}},"required":["x","y","z","w"]}"#;
-const COLOR: &str = r#"{"type":"object","properties":{"r":{"type":"number"},"g":{"type":"number"},"b":{"type":"number"},"a":{"type":"number"}},"required":["r","g","b","a"]}"#;
+/// Every schema name a recording may carry.
+pub const ALL: [&str; 6] = [
+    SCENE_UPDATE,
+    FRAME_TRANSFORMS,
+    RAW_CHUNK,
+    PACKET,
+    ORIENTATION,
+    DIAGNOSTICS,
+];
 
-fn pose() -> String {
-    format!(
-        r#"{{"type":"object","properties":{{"position":{VEC3},"orientation":{QUAT}}},"required":["position","orientation"]}}"#
-    )
+const FOXGLOVE_SCENE_UPDATE: &str = include_str!("../schemas/foxglove/SceneUpdate.json");
+const FOXGLOVE_FRAME_TRANSFORMS: &str = include_str!("../schemas/foxglove/FrameTransforms.json");
+
+/// Schema text for a schema name; `None` for a name the daemon does not write.
+pub fn schema(name: &str) -> Option<String> {
+    let derived = |mut v: Value, description: &str| {
+        if let Value::Object(o) = &mut v {
+            o.remove("$schema");
+            o.insert("title".into(), Value::from(name));
+            o.insert("description".into(), Value::from(description));
+        }
+        foxglove_compatible(&mut v);
+        v.to_string()
+    };
+    Some(match name {
+        // Foxglove's text, minified (the pretty-printed file is for reading).
+        SCENE_UPDATE => minify(FOXGLOVE_SCENE_UPDATE),
+        FRAME_TRANSFORMS => minify(FOXGLOVE_FRAME_TRANSFORMS),
+        RAW_CHUNK => derived(
+            derive::<RawChunkMsg>(),
+            "Bytes exactly as one read of a bridge returned them; replayable",
+        ),
+        PACKET => derived(
+            derive::<PacketMsg>(),
+            "One decoded frame, raw counts (protocol/SPEC.md)",
+        ),
+        ORIENTATION => derived(
+            derive::<OrientationMsg>(),
+            "One sensor's orientation, board FLU to ENU",
+        ),
+        DIAGNOSTICS => derived(
+            derive::<Diagnostics>(),
+            "Decoder, source and per-sensor counters",
+        ),
+        _ => return None,
+    })
 }
 
-/// Schema text for a schema name.
-pub fn schema(name: &str) -> String {
-    let pose = pose();
-    match name {
-        SCENE_UPDATE => format!(
-            r#"{{"title":"foxglove.SceneUpdate","description":"Stick figure: a box for the torso, lines for the limbs","type":"object","properties":{{"deletions":{{"type":"array","items":{{"type":"object","properties":{{"timestamp":{TIME},"type":{{"type":"integer"}},"id":{{"type":"string"}}}}}}}},"entities":{{"type":"array","items":{{"type":"object","properties":{{"timestamp":{TIME},"frame_id":{{"type":"string"}},"id":{{"type":"string"}},"lifetime":{TIME},"frame_locked":{{"type":"boolean"}},"metadata":{{"type":"array","items":{{"type":"object","properties":{{"key":{{"type":"string"}},"value":{{"type":"string"}}}}}}}},"arrows":{{"type":"array"}},"cubes":{{"type":"array","items":{{"type":"object","properties":{{"pose":{pose},"size":{VEC3},"color":{COLOR}}}}}}},"spheres":{{"type":"array"}},"cylinders":{{"type":"array"}},"lines":{{"type":"array","items":{{"type":"object","properties":{{"type":{{"type":"integer","description":"0 LINE_STRIP, 1 LINE_LOOP, 2 LINE_LIST"}},"pose":{pose},"thickness":{{"type":"number"}},"scale_invariant":{{"type":"boolean"}},"points":{{"type":"array","items":{VEC3}}},"color":{COLOR},"colors":{{"type":"array","items":{COLOR}}},"indices":{{"type":"array","items":{{"type":"integer"}}}}}}}}}},"triangles":{{"type":"array"}},"texts":{{"type":"array"}},"models":{{"type":"array"}}}}}}}}}},"required":["deletions","entities"]}}"#
-        ),
-        FRAME_TRANSFORMS => format!(
-            r#"{{"title":"foxglove.FrameTransforms","description":"One frame per body segment","type":"object","properties":{{"transforms":{{"type":"array","items":{{"type":"object","properties":{{"timestamp":{TIME},"parent_frame_id":{{"type":"string"}},"child_frame_id":{{"type":"string"}},"translation":{VEC3},"rotation":{QUAT}}},"required":["timestamp","parent_frame_id","child_frame_id","translation","rotation"]}}}}}},"required":["transforms"]}}"#
-        ),
-        RAW_CHUNK => format!(
-            r#"{{"title":"etextile.RawChunk","description":"Bytes exactly as one read of a bridge returned them; replayable","type":"object","properties":{{"timestamp":{TIME},"source":{{"type":"integer","description":"index of the source in the order given"}},"data":{{"type":"string","contentEncoding":"base64"}}}},"required":["timestamp","source","data"]}}"#
-        ),
-        PACKET => format!(
-            r#"{{"title":"etextile.Packet","description":"One decoded frame, raw counts (protocol/SPEC.md)","type":"object","properties":{{"timestamp":{TIME},"sensor":{{"type":"integer"}},"kind":{{"type":"string","enum":["half","full","announce"]}},"seq":{{"type":"integer"}},"compass_frame":{{"type":"string"}},"faults":{{"type":"array","items":{{"type":"string"}}}},"saturated":{{"type":"array","items":{{"type":"string"}}}},"accel":{{"type":"array","items":{{"type":"integer"}}}},"gyro":{{"type":"array","items":{{"type":"integer"}},"description":"A x, A z, B y, B z ADC counts"}},"compass":{{"type":"array","items":{{"type":"integer"}},"description":"heading, pitch, roll in tenths of a degree"}},"vref":{{"type":"object","properties":{{"chip":{{"type":"string"}},"counts":{{"type":"integer"}}}}}},"announce":{{"type":"object"}}}},"required":["timestamp","sensor","kind","seq"]}}"#
-        ),
-        ORIENTATION => format!(
-            r#"{{"title":"etextile.Orientation","description":"One sensor's orientation, board FLU to ENU","type":"object","properties":{{"timestamp":{TIME},"sensor":{{"type":"integer"}},"segment":{{"type":"string"}},"filter":{{"type":"string"}},"orientation":{QUAT},"heading_deg":{{"type":"number"}},"pitch_deg":{{"type":"number"}},"roll_deg":{{"type":"number"}},"frame":{{"type":"string"}},"limb":{VEC3}}},"required":["timestamp","sensor","orientation","limb"]}}"#
-        ),
-        DIAGNOSTICS => format!(
-            r#"{{"title":"etextile.Diagnostics","description":"Decoder, source and per-sensor counters","type":"object","properties":{{"timestamp":{TIME},"frames_accepted":{{"type":"integer"}},"frames_rejected":{{"type":"integer"}},"crc_errors":{{"type":"integer"}},"bytes_discarded":{{"type":"integer"}},"bytes_dropped":{{"type":"integer"}},"sensors":{{"type":"array","items":{{"type":"object"}}}}}},"required":["timestamp"]}}"#
-        ),
-        _ => String::from(r#"{"type":"object"}"#),
+fn minify(text: &str) -> String {
+    serde_json::from_str::<Value>(text)
+        .map(|v| v.to_string())
+        .unwrap_or_else(|_| text.to_string())
+}
+
+/// The serialisation schema of `T`, every subschema inlined.
+fn derive<T: JsonSchema>() -> Value {
+    let settings = SchemaSettings::draft07().for_serialize().with(|s| {
+        s.inline_subschemas = true;
+        s.meta_schema = None;
+    });
+    settings.into_generator().into_root_schema_for::<T>().into()
+}
+
+/// Rewrite what Foxglove's parser cannot read: `"type": [T, "null"]` becomes `T`, an
+/// `anyOf` of one schema and `null` becomes that schema, and `format` (which it ignores,
+/// e.g. `uint8`) stays.
+fn foxglove_compatible(v: &mut Value) {
+    match v {
+        Value::Object(o) => {
+            if let Some(Value::Array(types)) = o.get("type") {
+                let kept: Vec<Value> = types.iter().filter(|t| *t != "null").cloned().collect();
+                if kept.len() == 1 {
+                    o.insert("type".into(), kept[0].clone());
+                }
+            }
+            if let Some(Value::Array(alternatives)) = o.get("anyOf") {
+                let kept: Vec<Value> = alternatives
+                    .iter()
+                    .filter(|a| a.get("type") != Some(&Value::from("null")))
+                    .cloned()
+                    .collect();
+                if let [Value::Object(only)] = kept.as_slice() {
+                    let only: Map<String, Value> = only.clone();
+                    o.remove("anyOf");
+                    for (k, val) in only {
+                        o.entry(k).or_insert(val);
+                    }
+                }
+            }
+            for child in o.values_mut() {
+                foxglove_compatible(child);
+            }
+        }
+        Value::Array(a) => a.iter_mut().for_each(foxglove_compatible),
+        _ => {}
     }
+}
+
+/// Places in `schema` that Foxglove's parser would refuse: an array without `items`, an
+/// object without `properties`, a `$ref`, an `anyOf`/`oneOf` of non-constants or a list of
+/// types. Each entry is a JSON path.
+pub fn unreadable_parts(schema: &Value) -> Vec<String> {
+    fn walk(v: &Value, path: &str, out: &mut Vec<String>) {
+        let Value::Object(o) = v else { return };
+        match o.get("type") {
+            Some(Value::String(t)) if t == "array" && !o.contains_key("items") => {
+                out.push(format!("{path}: array without items"))
+            }
+            Some(Value::String(t)) if t == "object" && !o.contains_key("properties") => {
+                out.push(format!("{path}: object without properties"))
+            }
+            Some(Value::Array(_)) => out.push(format!("{path}: list of types")),
+            _ => {}
+        }
+        if o.contains_key("$ref") || o.contains_key("anyOf") {
+            out.push(format!("{path}: $ref or anyOf"));
+        }
+        if let Some(Value::Array(alts)) = o.get("oneOf") {
+            if !alts
+                .iter()
+                .all(|a| a.get("const").is_some_and(Value::is_number))
+            {
+                out.push(format!("{path}: oneOf of non-constants"));
+            }
+        }
+        if let Some(Value::Object(props)) = o.get("properties") {
+            for (k, p) in props {
+                walk(p, &format!("{path}.{k}"), out);
+            }
+        }
+        if let Some(items) = o.get("items") {
+            walk(items, &format!("{path}[]"), out);
+        }
+    }
+    let mut out = Vec::new();
+    walk(schema, "$", &mut out);
+    out
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    fn parsed(name: &str) -> Value {
+        let text = schema(name).unwrap_or_else(|| panic!("{name}: no schema"));
+        serde_json::from_str(&text).unwrap_or_else(|e| panic!("{name}: {e}"))
+    }
+
     #[test]
-    fn every_schema_is_valid_json_with_its_title() {
-        for name in [
-            SCENE_UPDATE,
-            FRAME_TRANSFORMS,
-            RAW_CHUNK,
-            PACKET,
-            ORIENTATION,
-            DIAGNOSTICS,
-        ] {
-            let v: serde_json::Value =
-                serde_json::from_str(&schema(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
+    fn every_schema_is_an_object_titled_by_its_name() {
+        for name in ALL {
+            let v = parsed(name);
             assert_eq!(v["title"], name);
             assert_eq!(v["type"], "object");
+        }
+        assert_eq!(schema("etextile.Nothing"), None);
+    }
+
+    #[test]
+    fn every_array_has_items_and_every_object_properties() {
+        for name in ALL {
+            let bad = unreadable_parts(&parsed(name));
+            assert!(bad.is_empty(), "{name}: {bad:?}");
+        }
+        // The check itself finds what the issue found in the old schemas.
+        let old = serde_json::json!({"type":"object","properties":{
+            "arrows":{"type":"array"},"announce":{"type":"object"},
+            "accel":{"type":["array","null"],"items":{"type":"integer"}}}});
+        assert_eq!(unreadable_parts(&old).len(), 3);
+    }
+
+    #[test]
+    fn derived_schemas_name_every_serialised_field() {
+        let packet = parsed(PACKET);
+        for field in [
+            "timestamp",
+            "sensor",
+            "kind",
+            "seq",
+            "faults",
+            "accel",
+            "gyro",
+            "compass",
+            "vref",
+            "announce",
+        ] {
+            assert!(packet["properties"].get(field).is_some(), "{field}");
+        }
+        // Optional fields are typed as what they carry, not as `null`.
+        assert_eq!(packet["properties"]["accel"]["type"], "array");
+        assert_eq!(packet["properties"]["announce"]["type"], "object");
+        assert!(packet["properties"]["announce"]["properties"]["firmware"].is_object());
+        let diag = parsed(DIAGNOSTICS);
+        assert_eq!(diag["properties"]["sensors"]["items"]["type"], "object");
+        assert!(diag["properties"]["sensors"]["items"]["properties"]["lost"].is_object());
+    }
+
+    #[test]
+    fn foxglove_schemas_are_foxgloves_text() {
+        let scene = parsed(SCENE_UPDATE);
+        let entity = &scene["properties"]["entities"]["items"];
+        assert_eq!(entity["title"], "foxglove.SceneEntity");
+        for shape in [
+            "arrows",
+            "cubes",
+            "spheres",
+            "cylinders",
+            "lines",
+            "triangles",
+        ] {
+            assert!(entity["properties"][shape]["items"]["properties"].is_object());
         }
     }
 }

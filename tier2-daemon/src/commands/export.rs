@@ -101,6 +101,25 @@ fn segment_by_name(name: &str) -> Option<Segment> {
         .map(|(_, s)| *s)
 }
 
+/// Shift every time of `rec` so its first orientation (estimate or truth) or figure is at 0:
+/// recordings carry Unix times, the figures and `--at` count seconds into the recording.
+pub fn times_from_start(rec: &mut Recording) {
+    let tracks = rec.orientation.values().chain(rec.truth.values());
+    let first = tracks
+        .filter_map(|t| t.samples.first().map(|s| s.t_ns))
+        .chain(rec.scene.first().map(|f| f.t_ns))
+        .chain(rec.truth_scene.first().map(|f| f.t_ns))
+        .min()
+        .unwrap_or(0);
+    let tracks = rec.orientation.values_mut().chain(rec.truth.values_mut());
+    for s in tracks.flat_map(|t| t.samples.iter_mut()) {
+        s.t_ns = s.t_ns.saturating_sub(first);
+    }
+    for f in rec.scene.iter_mut().chain(rec.truth_scene.iter_mut()) {
+        f.t_ns = f.t_ns.saturating_sub(first);
+    }
+}
+
 /// Resample a recording's estimates into body frames (see the module docs).
 pub fn frames(rec: &Recording, config: &SuitConfig) -> Result<Frames> {
     let file = rec.path.display();

@@ -339,7 +339,7 @@ pub fn plot(
     if let Some(bad) = at.iter().find(|t| !t.is_finite()) {
         bail!("--at {bad} is not a time in seconds");
     }
-    let rec: Recording = recording::read(
+    let mut rec: Recording = recording::read(
         input,
         Want {
             orientation: true,
@@ -348,6 +348,7 @@ pub fn plot(
             ..Want::default()
         },
     )?;
+    crate::commands::export::times_from_start(&mut rec);
     if rec.orientation.is_empty() {
         bail!(
             "{} has no /sensor/N/orientation messages: nothing to plot",

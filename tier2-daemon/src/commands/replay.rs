@@ -80,7 +80,8 @@ pub fn replay(args: &ReplayArgs) -> Result<ReplaySummary> {
         std::fs::read(&args.input)
             .with_context(|| format!("cannot read {}", args.input.display()))?
     };
-    let chunks = if bytes.starts_with(MCAP_MAGIC) {
+    let recording = bytes.starts_with(MCAP_MAGIC);
+    let chunks = if recording {
         mcap_raw_chunks(&args.input, &bytes)?
     } else {
         raw_capture_chunks(&bytes)
@@ -89,7 +90,12 @@ pub fn replay(args: &ReplayArgs) -> Result<ReplaySummary> {
         bail!("{} holds no bridge bytes to replay", args.input.display());
     }
     let sources = chunks.iter().map(|c| c.source + 1).max().unwrap_or(1);
-    let recorder = Recorder::create(&args.out)?;
+    // A recording's times are Unix times already: keep them.
+    let recorder = if recording {
+        Recorder::create_keeping_times(&args.out)?
+    } else {
+        Recorder::create(&args.out)?
+    };
     let mut pipeline = Pipeline::new(config, sources, Some(recorder));
     for chunk in &chunks {
         pipeline.feed(chunk, &mut |_| {})?;
