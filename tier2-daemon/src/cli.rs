@@ -40,6 +40,17 @@ pub enum Command {
     Plot(PlotArgs),
     /// Reproduce the thesis' ch. 5 tables on the simulated rigs (real firmware, wire, pipeline).
     Reproduce,
+    /// Rewrite a recording cut short (a killed daemon) as a complete, indexed MCAP file.
+    Recover(RecoverArgs),
+}
+
+/// `tier2 recover`.
+#[derive(Debug, Clone, PartialEq, Args)]
+pub struct RecoverArgs {
+    /// The damaged or unfinished recording.
+    pub input: PathBuf,
+    /// The recovered file (never the input).
+    pub output: PathBuf,
 }
 
 /// `tier2 calibrate`.

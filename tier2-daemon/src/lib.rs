@@ -9,6 +9,7 @@ pub mod commands;
 pub mod config;
 pub mod live;
 pub mod messages;
+pub mod output;
 pub mod pipeline;
 pub mod record;
 pub mod recording;
@@ -175,6 +176,22 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Reproduce => commands::reproduce::reproduce_command(),
+        Command::Recover(args) => {
+            let s = commands::recover::recover(&args.input, &args.output)?;
+            eprintln!(
+                "recovered {} messages in {} chunks into {} ({} chunks and {} messages skipped{})",
+                s.total(),
+                s.chunks,
+                args.output.display(),
+                s.chunks_skipped,
+                s.messages_skipped,
+                s.stopped
+                    .as_deref()
+                    .map(|e| format!("; read stopped at a damaged record: {e}"))
+                    .unwrap_or_default()
+            );
+            Ok(())
+        }
         Command::Plot(args) => {
             let s = commands::plot::plot(&args.input, &args.out, &args.at, args.config.as_ref())?;
             for f in &s.files {

@@ -767,14 +767,15 @@ fn bvh_round_trip_matches_the_configured_body_and_the_csv() {
 
     // Frames: the garment's 60 Hz body frames, one CSV row per frame and segment.
     assert!(
-        (bvh.frame_time - 1.0 / 60.0).abs() < 2e-3,
-        "{}",
-        bvh.frame_time
+        (1.0 / bvh.frame_time - 60.0).abs() < 1e-6,
+        "{} fps",
+        1.0 / bvh.frame_time
     );
     let csv = std::fs::read_to_string(&csv_path).unwrap();
     let mut lines = csv.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    assert_eq!(header[..4], ["t", "segment", "sensor", "qw"]);
+    assert_eq!(header[..4], ["t_s", "segment", "sensor", "qw"]);
+    assert!(header.iter().filter(|h| h.ends_with("_m")).count() == 6);
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
     assert_eq!(rows.len(), bvh.frames.len() * 9);
     assert!(bvh.frames.len() > 250, "{} frames in 5 s", bvh.frames.len());
@@ -784,9 +785,9 @@ fn bvh_round_trip_matches_the_configured_body_and_the_csv() {
     let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
     let (sj, sx, ej, ex) = (
         col("start_joint"),
-        col("start_x"),
+        col("start_x_m"),
         col("end_joint"),
-        col("end_x"),
+        col("end_x_m"),
     );
     let bvh_name = |csv: &str| -> &str {
         match csv {

@@ -15,8 +15,10 @@
 //! that starts at it (LeftShoulder: the left upper arm; LeftElbow: the left forearm; …) and its
 //! child's OFFSET is that segment's configured length ([`BodyDimensions`]); shoulders are
 //! `shoulder_width/2` either side of the neck and `torso_length` above the pelvis, hips
-//! `hip_width/2` either side of it. Rest pose (all channels zero): standing, limbs hanging.
-//! Units: metres (Blender's importer: scale 1).
+//! `hip_width/2` either side of it. Rest pose (all channels zero): standing on the floor
+//! (the root's OFFSET is the leg length), limbs hanging.
+//! Units: metres (Blender's importer: scale 1). Frame Time: a whole number of frames per
+//! second when the garment's rate is one, written to ten decimals.
 //!
 //! Axes, Y up as Blender's BVH importer expects (its defaults: forward −Z, up Y): BVH
 //! `X = east`, `Y = up`, `Z = −north` (south) — a proper rotation of ENU. The rest pose faces
@@ -27,8 +29,8 @@
 //!
 //! # CSV
 //! Long format, one row per frame and segment:
-//! `t,segment,sensor,qw,qx,qy,qz,start_joint,start_x,start_y,start_z,end_joint,end_x,end_y,end_z`
-//! — time (s from the recording's first frame), the segment's orientation (segment → ENU,
+//! `t_s,segment,sensor,qw,qx,qy,qz,start_joint,start_x_m,start_y_m,start_z_m,end_joint,end_x_m,
+//! end_y_m,end_z_m` (units as suffixes) — time (s from the recording's first frame), the segment's orientation (segment → ENU,
 //! scalar first) and the positions (ENU, m, from the torso box centre) of the joints it spans,
 //! from the stick figure of sec. 4.8 ([`fusion::body::Body`]).
 
@@ -101,6 +103,19 @@ fn segment_by_name(name: &str) -> Option<Segment> {
         .map(|(_, s)| *s)
 }
 
+/// The frame period for a measured median spacing of `median_ns`: a whole number of frames
+/// per second when the spacing is within 0.05 % of one (the garment ticks at a configured whole
+/// rate; clock jitter must not make Blender read 59.998 fps), the measured period otherwise.
+pub fn nominal_frame_time(median_ns: u64) -> f64 {
+    let measured = median_ns as f64 * 1e-9;
+    let rate = (1.0 / measured).round();
+    if rate >= 1.0 && (measured * rate - 1.0).abs() <= 5e-4 {
+        1.0 / rate
+    } else {
+        measured
+    }
+}
+
 /// Shift every time of `rec` so its first orientation (estimate or truth) or figure is at 0:
 /// recordings carry Unix times, the figures and `--at` count seconds into the recording.
 pub fn times_from_start(rec: &mut Recording) {
@@ -160,7 +175,9 @@ pub fn frames(rec: &Recording, config: &SuitConfig) -> Result<Frames> {
         .filter(|d| *d > 0)
         .collect();
     dts.sort_unstable();
-    let frame_ns = dts.get(dts.len() / 2).copied().unwrap_or(16_666_667).max(1);
+    let median_ns = dts.get(dts.len() / 2).copied().unwrap_or(16_666_667).max(1);
+    let frame_time = nominal_frame_time(median_ns);
+    let frame_ns = ((frame_time * 1e9).round() as u64).max(1);
     let count = (t1 - t0) / frame_ns + 1;
     // A day of frames at the garment's rate, or frames far outnumbering the estimates (gaps
     // longer than the recording: four crafted timestamps can ask for 5 M frames, 0.6 GB of
@@ -195,7 +212,7 @@ pub fn frames(rec: &Recording, config: &SuitConfig) -> Result<Frames> {
         out.push(f);
     }
     Ok(Frames {
-        frame_time: frame_ns as f64 * 1e-9,
+        frame_time,
         t0_ns: t0,
         segments: out,
     })
@@ -227,7 +244,14 @@ pub fn bvh_skeleton(d: &BodyDimensions) -> Vec<BvhJoint> {
         end_site,
     };
     vec![
-        j("Pelvis", None, [0.0, 0.0, 0.0], Some(Segment::Torso), None),
+        // The rest pose stands on the floor: the pelvis a leg's length above it.
+        j(
+            "Pelvis",
+            None,
+            [0.0, d.thigh + d.shin, 0.0],
+            Some(Segment::Torso),
+            None,
+        ),
         j("Neck", Some(0), [0.0, l, 0.0], None, Some([0.0, 0.1, 0.0])),
         j(
             "LeftShoulder",
@@ -351,7 +375,8 @@ pub fn write_bvh(out: &mut dyn Write, frames: &Frames, d: &BodyDimensions) -> Re
     write_joint(out, &joints, 0, 0)?;
     writeln!(out, "MOTION")?;
     writeln!(out, "Frames: {}", frames.segments.len())?;
-    writeln!(out, "Frame Time: {:.6}", frames.frame_time)?;
+    // Ten decimals: 1/60 s written as 0.016667 reads back as 59.9988 fps.
+    writeln!(out, "Frame Time: {:.10}", frames.frame_time)?;
     let m = enu_to_bvh();
     let mi = m.inverse();
     let rest: [UnitQuaternion<f32>; 9] = Segment::ALL.map(rest_orientation);
@@ -423,12 +448,13 @@ pub fn frame_pose(f: &[Option<(UnitQuaternion<f32>, u8)>; 9], body: &Body) -> fu
     body.pose(&q)
 }
 
+/// The CSV header: units as name suffixes (`_s`, `_m`; quaternion components are unitless).
+pub const CSV_HEADER: &str = "t_s,segment,sensor,qw,qx,qy,qz,start_joint,start_x_m,start_y_m,\
+     start_z_m,end_joint,end_x_m,end_y_m,end_z_m";
+
 /// Write the tidy CSV of `frames`.
 pub fn write_csv(out: &mut dyn Write, frames: &Frames, d: &BodyDimensions) -> Result<()> {
-    writeln!(
-        out,
-        "t,segment,sensor,qw,qx,qy,qz,start_joint,start_x,start_y,start_z,end_joint,end_x,end_y,end_z"
-    )?;
+    writeln!(out, "{}", CSV_HEADER)?;
     let body = Body::new(*d);
     let progress = Progress::bar(frames.segments.len() as u64, "writing CSV");
     for (k, f) in frames.segments.iter().enumerate() {
@@ -500,30 +526,56 @@ pub fn export(
         rec.orientation = std::mem::take(&mut rec.truth);
     }
     let frames = frames(&rec, &config)?;
-    let tmp = out.with_extension("partial");
-    let file =
-        std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
-    let mut w = std::io::BufWriter::new(file);
-    let written = match format {
+    let mut w = crate::output::Output::create(out)?;
+    match format {
         ExportFormat::Bvh => write_bvh(&mut w, &frames, &config.body),
         ExportFormat::Csv => write_csv(&mut w, &frames, &config.body),
     }
-    .and_then(|()| {
-        w.flush()
-            .with_context(|| format!("cannot write {}", tmp.display()))
-    });
-    drop(w);
-    if let Err(e) = written {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(e.context(format!("cannot write {}", out.display())));
-    }
-    std::fs::rename(&tmp, out).with_context(|| format!("cannot write {}", out.display()))?;
+    .with_context(|| format!("cannot write {}", out.display()))?;
+    w.commit()?;
     Ok(frames.segments.len())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn bvh_rest_pose_stands_on_the_floor() {
+        let d = BodyDimensions::default();
+        let joints = bvh_skeleton(&d);
+        // Rest positions: OFFSETs summed down each chain; the lowest point is the floor (y 0).
+        let mut at = vec![[0.0f32; 3]; joints.len()];
+        let mut lowest = f32::MAX;
+        for (i, j) in joints.iter().enumerate() {
+            let base = j.parent.map_or([0.0; 3], |p| at[p]);
+            at[i] = [0, 1, 2].map(|k| base[k] + j.offset[k]);
+            lowest = lowest.min(at[i][1]);
+            if let Some(e) = j.end_site {
+                lowest = lowest.min(at[i][1] + e[1]);
+            }
+        }
+        assert!(lowest.abs() < 1e-6, "feet at {lowest} m");
+    }
+
+    #[test]
+    fn frame_time_is_a_whole_rate_when_the_garment_ticks_at_one() {
+        assert_eq!(nominal_frame_time(16_667_000), 1.0 / 60.0);
+        assert_eq!(nominal_frame_time(16_660_000), 1.0 / 60.0);
+        let odd = nominal_frame_time(3_500_000); // 285.714 Hz
+        assert!((odd - 3.5e-3).abs() < 1e-12);
+        let mut text = Vec::new();
+        let frames = Frames {
+            frame_time: 1.0 / 60.0,
+            t0_ns: 0,
+            segments: vec![[None; 9]],
+        };
+        write_bvh(&mut text, &frames, &BodyDimensions::default()).unwrap();
+        let text = String::from_utf8(text).unwrap();
+        let line = text.lines().find(|l| l.starts_with("Frame Time:")).unwrap();
+        let t: f64 = line["Frame Time:".len()..].trim().parse().unwrap();
+        assert!((1.0 / t - 60.0).abs() < 1e-6, "{line}");
+    }
 
     #[test]
     fn zxy_round_trip() {

@@ -7,6 +7,7 @@ pub mod export;
 pub mod fuse;
 pub mod plot;
 pub mod progress;
+pub mod recover;
 pub mod replay;
 pub mod reproduce;
 pub mod run;
