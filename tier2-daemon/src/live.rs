@@ -10,16 +10,26 @@
 //! Protocol (foxglove.websocket.v1, as published by Foxglove): the client requests the
 //! subprotocol `foxglove.websocket.v1`; the server sends `serverInfo` and `advertise` as JSON
 //! text; the client sends `subscribe` / `unsubscribe`; messages go out as binary frames
-//! `0x01 | subscription id (u32 LE) | receive time ns (u64 LE) | payload`.
+//! `0x01 | subscription id (u32 LE) | receive time ns (u64 LE) | payload`. A bad request is
+//! answered with a `status` message of level error ([`requests`]).
+//!
+//! Limits by design, so no client can harm the recording or the daemon: at most
+//! [`MAX_CONNECTIONS`] connections (handshaking or served; more are closed at once), a
+//! handshake must finish within [`HANDSHAKE_TIMEOUT`], a client message may be at most
+//! [`MAX_CLIENT_MESSAGE_BYTES`] (requests are a few hundred bytes), and publishing takes no lock
+//! a client request holds for longer than swapping one pointer.
 
-use std::collections::HashMap;
+mod requests;
+pub use requests::{handle as handle_request_text, Outcome, Subscriptions, STATUS_ERROR};
+
+use std::collections::{BTreeMap, BTreeSet};
 use std::io::ErrorKind;
 use std::net::{SocketAddr, TcpListener, TcpStream};
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender, TrySendError};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
 use serde_json::json;
@@ -39,6 +49,15 @@ pub const CLIENT_QUEUE: usize = 1024;
 pub const SEND_BUFFER_BYTES: usize = 64 * 1024;
 /// Opcode of a message-data binary frame.
 const OP_MESSAGE_DATA: u8 = 0x01;
+/// Most connections at once, handshaking or served: each costs a thread and a descriptor.
+pub const MAX_CONNECTIONS: usize = 16;
+/// Time a connection has to complete the WebSocket handshake.
+pub const HANDSHAKE_TIMEOUT: Duration = Duration::from_secs(5);
+/// Largest message or frame a client may send (subscribe requests for every channel of a
+/// recording are a few kB).
+pub const MAX_CLIENT_MESSAGE_BYTES: usize = 256 * 1024;
+/// Refused connections are logged at most this often (a burst is one line with a count).
+const REFUSAL_LOG_INTERVAL: Duration = Duration::from_secs(10);
 
 #[derive(Debug, Clone)]
 struct Advert {
@@ -66,10 +85,14 @@ enum Out {
     Binary(Vec<u8>),
 }
 
+/// Channel id → the client's subscription ids on it.
+type Routes = Arc<BTreeMap<u32, Vec<u32>>>;
+
 struct Client {
     tx: SyncSender<Out>,
-    /// channel id → subscription id.
-    subscriptions: Mutex<HashMap<u32, u32>>,
+    /// What publishing reads; the client's thread replaces it whole after a request, so the
+    /// lock is held only to clone or swap the pointer.
+    routes: Mutex<Routes>,
     alive: AtomicBool,
 }
 
@@ -82,14 +105,22 @@ pub struct LiveCounters {
     pub clients_dropped: AtomicU64,
     /// Messages queued to clients.
     pub messages_sent: AtomicU64,
+    /// Connections closed at once because [`MAX_CONNECTIONS`] were open.
+    pub connections_refused: AtomicU64,
+    /// Connections whose handshake failed or timed out.
+    pub handshakes_failed: AtomicU64,
 }
 
 struct Shared {
     adverts: Mutex<Vec<Advert>>,
     clients: Mutex<Vec<Arc<Client>>>,
     client_count: AtomicUsize,
+    /// Open connections, handshaking or served.
+    connections: AtomicUsize,
     stop: AtomicBool,
     counters: LiveCounters,
+    /// Rate limit of the warnings about refused or failed connections.
+    last_refusal_log: Mutex<Option<Instant>>,
 }
 
 /// A running live server.
@@ -122,8 +153,10 @@ impl LiveServer {
             adverts: Mutex::new(Vec::new()),
             clients: Mutex::new(Vec::new()),
             client_count: AtomicUsize::new(0),
+            connections: AtomicUsize::new(0),
             stop: AtomicBool::new(false),
             counters: LiveCounters::default(),
+            last_refusal_log: Mutex::new(None),
         });
         let s = shared.clone();
         let accept = std::thread::Builder::new()
@@ -217,12 +250,10 @@ impl Tap for LiveTap {
             return;
         };
         for c in clients.iter() {
-            let sub = c
-                .subscriptions
-                .lock()
-                .ok()
-                .and_then(|s| s.get(&id).copied());
-            if let Some(sub) = sub {
+            let Some(routes) = c.routes.lock().ok().map(|r| r.clone()) else {
+                continue;
+            };
+            for &sub in routes.get(&id).into_iter().flatten() {
                 let mut frame = Vec::with_capacity(13 + json.len());
                 frame.push(OP_MESSAGE_DATA);
                 frame.extend_from_slice(&sub.to_le_bytes());
@@ -262,11 +293,26 @@ fn accept_loop(listener: TcpListener, shared: Arc<Shared>) {
     while !shared.stop.load(Ordering::Relaxed) {
         match listener.accept() {
             Ok((stream, peer)) => {
+                if shared.connections.load(Ordering::Relaxed) >= MAX_CONNECTIONS {
+                    // Closed at once: no thread, no descriptor kept.
+                    drop(stream);
+                    shared
+                        .counters
+                        .connections_refused
+                        .fetch_add(1, Ordering::Relaxed);
+                    log_refusal(&shared, &peer, "too many connections");
+                    continue;
+                }
+                shared.connections.fetch_add(1, Ordering::Relaxed);
                 let s = shared.clone();
                 let spawned = std::thread::Builder::new()
                     .name(format!("live {peer}"))
-                    .spawn(move || serve(stream, peer, s));
+                    .spawn(move || {
+                        serve(stream, peer, &s);
+                        s.connections.fetch_sub(1, Ordering::Relaxed);
+                    });
                 if let Err(e) = spawned {
+                    shared.connections.fetch_sub(1, Ordering::Relaxed);
                     warn!(error = %e, "live view: cannot start a client thread");
                 }
             }
@@ -281,9 +327,32 @@ fn accept_loop(listener: TcpListener, shared: Arc<Shared>) {
     }
 }
 
-fn serve(stream: TcpStream, peer: SocketAddr, shared: Arc<Shared>) {
-    // The handshake runs blocking; afterwards reads poll so queued messages go out promptly.
+/// Warn about a refused or failed connection, at most once per [`REFUSAL_LOG_INTERVAL`]
+/// (with the totals so far), so a burst of connections is a line, not thousands.
+fn log_refusal(shared: &Shared, peer: &SocketAddr, why: &str) {
+    let Ok(mut last) = shared.last_refusal_log.lock() else {
+        return;
+    };
+    if last.is_some_and(|t| t.elapsed() < REFUSAL_LOG_INTERVAL) {
+        return;
+    }
+    *last = Some(Instant::now());
+    let c = &shared.counters;
+    warn!(
+        peer = %peer,
+        why,
+        refused_total = c.connections_refused.load(Ordering::Relaxed),
+        failed_handshakes_total = c.handshakes_failed.load(Ordering::Relaxed),
+        "live view: connection refused (further refusals within 10 s are only counted)"
+    );
+}
+
+fn serve(stream: TcpStream, peer: SocketAddr, shared: &Shared) {
+    // The handshake runs blocking, within HANDSHAKE_TIMEOUT; afterwards reads poll so queued
+    // messages go out promptly.
     let _ = stream.set_nonblocking(false);
+    let _ = stream.set_read_timeout(Some(HANDSHAKE_TIMEOUT));
+    let _ = stream.set_write_timeout(Some(HANDSHAKE_TIMEOUT));
     let _ = stream.set_nodelay(true);
     // A small kernel send buffer: a client that stops reading then backs up into its queue
     // within a fraction of a second and is dropped, instead of hiding megabytes in the socket.
@@ -309,10 +378,18 @@ fn serve(stream: TcpStream, peer: SocketAddr, shared: Arc<Shared>) {
         );
         Ok(resp)
     };
-    let mut ws = match tungstenite::accept_hdr(stream, callback) {
+    let config = tungstenite::protocol::WebSocketConfig::default()
+        .max_message_size(Some(MAX_CLIENT_MESSAGE_BYTES))
+        .max_frame_size(Some(MAX_CLIENT_MESSAGE_BYTES));
+    let mut ws = match tungstenite::accept_hdr_with_config(stream, callback, Some(config)) {
         Ok(ws) => ws,
         Err(e) => {
-            warn!(peer = %peer, error = %e, "live view: handshake refused");
+            shared
+                .counters
+                .handshakes_failed
+                .fetch_add(1, Ordering::Relaxed);
+            tracing::debug!(peer = %peer, error = %e, "live view: handshake refused");
+            log_refusal(shared, &peer, "handshake failed or timed out");
             return;
         }
     };
@@ -323,7 +400,7 @@ fn serve(stream: TcpStream, peer: SocketAddr, shared: Arc<Shared>) {
     let (tx, rx) = sync_channel(CLIENT_QUEUE);
     let client = Arc::new(Client {
         tx,
-        subscriptions: Mutex::new(HashMap::new()),
+        routes: Mutex::new(Arc::new(BTreeMap::new())),
         alive: AtomicBool::new(true),
     });
     // Greet and advertise under the clients lock, so no advertise slips between.
@@ -356,7 +433,7 @@ fn serve(stream: TcpStream, peer: SocketAddr, shared: Arc<Shared>) {
         .clients_served
         .fetch_add(1, Ordering::Relaxed);
     info!(peer = %peer, "live view: client connected");
-    client_loop(&mut ws, &client, &rx, &shared);
+    client_loop(&mut ws, &client, &rx, shared);
     if let Ok(mut clients) = shared.clients.lock() {
         clients.retain(|c| !Arc::ptr_eq(c, &client));
         shared.client_count.store(clients.len(), Ordering::Relaxed);
@@ -371,6 +448,7 @@ fn client_loop(
     rx: &Receiver<Out>,
     shared: &Shared,
 ) {
+    let mut subscriptions = Subscriptions::default();
     while client.alive.load(Ordering::Relaxed) && !shared.stop.load(Ordering::Relaxed) {
         while let Ok(out) = rx.try_recv() {
             let msg = match out {
@@ -382,7 +460,14 @@ fn client_loop(
             }
         }
         match ws.read() {
-            Ok(Message::Text(text)) => handle_request(client, text.as_str()),
+            Ok(Message::Text(text)) => {
+                request(client, shared, &mut subscriptions, text.as_str());
+            }
+            Ok(Message::Binary(_)) => {
+                let text = json!({"op": "status", "level": STATUS_ERROR,
+                    "message": "binary client messages need the clientPublish capability, not offered"});
+                offer(shared, client, Out::Text(text.to_string()));
+            }
             Ok(Message::Close(_)) => return,
             Ok(_) => {}
             Err(tungstenite::Error::Io(e))
@@ -392,30 +477,22 @@ fn client_loop(
     }
 }
 
-/// `subscribe` / `unsubscribe`; anything else a client sends is ignored (logged at debug).
-fn handle_request(client: &Client, text: &str) {
-    let Ok(v) = serde_json::from_str::<serde_json::Value>(text) else {
-        tracing::debug!(text, "live view: not JSON");
-        return;
-    };
-    let Ok(mut subs) = client.subscriptions.lock() else {
-        return;
-    };
-    match v["op"].as_str() {
-        Some("subscribe") => {
-            for s in v["subscriptions"].as_array().into_iter().flatten() {
-                if let (Some(id), Some(ch)) = (s["id"].as_u64(), s["channelId"].as_u64()) {
-                    subs.insert(ch as u32, id as u32);
-                }
-            }
+/// One text request: apply it to the client's own subscriptions (no shared lock held), then
+/// publish the new routes with one pointer swap, and queue the status replies.
+fn request(client: &Client, shared: &Shared, subscriptions: &mut Subscriptions, text: &str) {
+    let channels: BTreeSet<u32> = shared
+        .adverts
+        .lock()
+        .map(|a| a.iter().map(|c| c.id).collect())
+        .unwrap_or_default();
+    let outcome = requests::handle(text, subscriptions, &channels);
+    if outcome.changed {
+        let routes = Arc::new(subscriptions.by_channel());
+        if let Ok(mut r) = client.routes.lock() {
+            *r = routes;
         }
-        Some("unsubscribe") => {
-            for id in v["subscriptionIds"].as_array().into_iter().flatten() {
-                if let Some(id) = id.as_u64() {
-                    subs.retain(|_, s| u64::from(*s) != id);
-                }
-            }
-        }
-        other => tracing::debug!(op = ?other, "live view: request ignored"),
+    }
+    for status in outcome.status {
+        offer(shared, client, Out::Text(status));
     }
 }
