@@ -9,7 +9,8 @@ use clap::{Args, Parser, Subcommand};
 #[derive(Debug, Clone, PartialEq, Parser)]
 #[command(name = "tier2", version, about)]
 pub struct Cli {
-    /// Log filter (tracing's EnvFilter syntax), e.g. `info` or `tier2_daemon=debug`.
+    /// Log filter (tracing's EnvFilter syntax), e.g. `info` or `tier2_daemon=debug`; without it,
+    /// the `TIER2_LOG` environment variable.
     #[arg(long, global = true, default_value = "info")]
     pub log: String,
     /// What to do.

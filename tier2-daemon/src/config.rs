@@ -360,6 +360,33 @@ impl Default for SuitConfig {
     }
 }
 
+/// Parse and validate a calibration file (`[[sensor]]` tables, as `tier2 calibrate` writes):
+/// unknown keys (a typo, or a suit configuration given in its place), ids above 15, duplicate
+/// ids and non-finite or zero sensitivities are refused, naming the file and the entry.
+pub fn parse_calibration(text: &str, file: &Path) -> Result<CalibrationSet, ConfigError> {
+    let mut unknown = Vec::new();
+    let de = toml::Deserializer::new(text);
+    let set: CalibrationSet = serde_ignored::deserialize(de, |path| unknown.push(path.to_string()))
+        .map_err(|e| ConfigError::Parse {
+            file: file.to_path_buf(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+    if let Some(key) = unknown.into_iter().next() {
+        return Err(ConfigError::UnknownKey {
+            file: file.to_path_buf(),
+            key,
+        });
+    }
+    if let Err((i, e)) = set.validate() {
+        return Err(ConfigError::BadValue {
+            file: file.to_path_buf(),
+            key: format!("sensor[{i}]"),
+            reason: e.to_string(),
+        });
+    }
+    Ok(set)
+}
+
 impl SuitConfig {
     /// Read and validate `path`.
     pub fn load(path: &Path) -> Result<SuitConfig, ConfigError> {
@@ -576,10 +603,13 @@ impl SuitConfig {
                     format!("cannot read {}: {e}", cal_path.display()),
                 )
             })?;
-            calibration = toml::from_str(&text).map_err(|e| ConfigError::Parse {
-                file: cal_path.clone(),
-                message: e.to_string().trim_end().to_string(),
-            })?;
+            calibration = parse_calibration(&text, &cal_path)?;
+        }
+        // Inline entries: the same checks, named by their place in this file.
+        let mut inline = CalibrationSet::default();
+        inline.sensor = raw.calibration.sensor.clone();
+        if let Err((i, e)) = inline.validate() {
+            return Err(bad(format!("calibration.sensor[{i}]"), e.to_string()));
         }
         for cal in &raw.calibration.sensor {
             calibration.insert(*cal);

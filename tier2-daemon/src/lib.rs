@@ -58,6 +58,15 @@ use std::sync::Arc;
 use anyhow::{Context, Result};
 use cli::{Cli, Command};
 
+/// The log filter to use: `--log` when given (anything but its default `info`), else the
+/// `TIER2_LOG` environment variable (the systemd unit sets it), else `info`.
+pub fn log_spec(cli_log: &str, env: Option<String>) -> String {
+    match env {
+        Some(e) if cli_log == "info" && !e.trim().is_empty() => e,
+        _ => cli_log.to_string(),
+    }
+}
+
 /// A flag set by SIGINT or SIGTERM.
 pub fn shutdown_flag() -> Result<Arc<AtomicBool>> {
     let flag = Arc::new(AtomicBool::new(false));

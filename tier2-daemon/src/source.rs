@@ -103,8 +103,11 @@ impl Outlet {
         }
     }
 
+    /// Say the source has ended, without waiting: at shutdown the pipeline may have stopped
+    /// draining a full queue, and a blocking send would hang the join of this thread forever
+    /// (issue 15). A lost `Ended` is harmless: the queue disconnects when the thread ends.
     fn ended(&self) {
-        let _ = self.tx.send(SourceEvent::Ended {
+        let _ = self.tx.try_send(SourceEvent::Ended {
             source: self.source,
         });
     }
@@ -208,5 +211,33 @@ fn sleep_unless_shutdown(total: Duration, shutdown: &AtomicBool) {
     let start = Instant::now();
     while start.elapsed() < total && !shutdown.load(Ordering::Relaxed) {
         std::thread::sleep(step);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_reader_ends_at_shutdown_even_when_the_queue_is_full() {
+        let (tx, rx) = queue();
+        while tx.try_send(SourceEvent::Ended { source: 9 }).is_ok() {}
+        let shutdown = Arc::new(AtomicBool::new(true));
+        let reader = spawn_serial(
+            PathBuf::from("/nonexistent/tier2-test-port"),
+            115_200,
+            0,
+            tx,
+            Instant::now(),
+            shutdown,
+        );
+        let (done_tx, done_rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            reader.join();
+            let _ = done_tx.send(());
+        });
+        let joined = done_rx.recv_timeout(Duration::from_secs(2));
+        drop(rx);
+        assert!(joined.is_ok(), "the reader thread hung on a full queue");
     }
 }

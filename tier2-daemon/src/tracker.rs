@@ -144,7 +144,7 @@ impl Tracker {
             },
         };
         if self.last_seq.is_some() {
-            self.health.lost += u64::from(step - 1);
+            self.health.lost += self.unwrapped_step(step, arrival_ns) - 1;
         }
         self.last_seq = Some(header.seq);
         self.health.packets += 1;
@@ -206,6 +206,18 @@ impl Tracker {
         t
     }
 
+    /// The sequence step with the whole wraps of the 8-bit counter that the arrival gap since
+    /// the previous data packet implies: an outage of more than 256 packets (4.3 s at 60 Hz)
+    /// would otherwise count as at most 255 lost (issue 15: 131 counted for a 28-s gap).
+    fn unwrapped_step(&self, step: u8, arrival_ns: u64) -> u64 {
+        let Some(last) = self.last_arrival_ns else {
+            return u64::from(step);
+        };
+        let ticks = arrival_ns.saturating_sub(last) as f64 * 1e-9 / self.period_s;
+        let wraps = ((ticks - f64::from(step)) / 256.0).round().max(0.0);
+        u64::from(step) + 256 * wraps as u64
+    }
+
     fn track_rate(&mut self, arrival_ns: u64) {
         // A leaky packet counter with a 1 s time constant: r ← r·(1 − Δt) + 1 settles at
         // 1/Δt for evenly spaced packets and reads bursts as bursts.
@@ -217,5 +229,58 @@ impl Tracker {
             }
         }
         self.last_arrival_ns = Some(arrival_ns);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use protocol::{AccelCounts, CompassFrame, Faults, GyroCounts, HalfPacket, Header, Saturation};
+
+    #[test]
+    fn a_long_outage_is_counted_by_time_not_modulo_256() {
+        let config = crate::config::SuitConfig::default();
+        let placement = config.sensors[0];
+        let calibration = config.calibration.get_or_datasheet(placement.id);
+        let mut tracker = Tracker::new(
+            placement,
+            calibration,
+            config.filter.build_for(&calibration),
+            60.0,
+        );
+        let packet = |seq: u8| {
+            Packet::Half(HalfPacket {
+                header: Header {
+                    sensor: placement.id,
+                    compass_frame: CompassFrame::Level,
+                    faults: Faults::default(),
+                    saturation: Saturation::default(),
+                    seq,
+                },
+                accel: AccelCounts { x: 0, y: 0, z: 256 },
+                gyro: GyroCounts {
+                    a_x: 380,
+                    a_z: 380,
+                    b_y: 380,
+                    b_z: 380,
+                },
+            })
+        };
+        let period = 1e9 / 60.0;
+        for k in 0..10u64 {
+            tracker.on_packet((k as f64 * period) as u64, &packet(k as u8));
+        }
+        // 28 s without packets (1,680 lost), then the stream resumes where its counter is.
+        let resume = 10 + 1680u64;
+        for k in resume..resume + 10 {
+            tracker.on_packet((k as f64 * period) as u64, &packet(k as u8));
+        }
+        let lost = tracker.health().lost;
+        assert_eq!(lost, 1680, "the modulo-256 count would be {}", 1680 % 256);
+        // Ordinary single losses still count one each.
+        let before = tracker.health().lost;
+        let k = resume + 11;
+        tracker.on_packet((k as f64 * period) as u64, &packet(k as u8));
+        assert_eq!(tracker.health().lost - before, 1);
     }
 }

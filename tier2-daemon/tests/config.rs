@@ -173,3 +173,49 @@ fn quaternion_parameters_are_taken_and_unknown_ones_refused() {
         "{msg}"
     );
 }
+
+/// Calibrations are validated where they are loaded (issue 15, item 5): each of these was
+/// accepted silently before, and a NaN one froze the torso at identity.
+#[test]
+fn unusable_calibrations_are_refused_naming_file_and_entry() {
+    let dir = std::env::temp_dir().join(format!("tier2-calib-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let accel = |s: &str| {
+        format!("[[sensor]]\nid = 3\n[sensor.accel]\nsensitivity_mg = {s}\noffset_mg = [0.0, 0.0, 0.0]\n")
+    };
+    let suit = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../suit.toml"))
+        .unwrap();
+    for (name, text, needle) in [
+        ("nan", accel("[nan, 3.9, 3.9]"), "accel"),
+        ("zero", accel("[0.0, 3.9, 3.9]"), "accel"),
+        ("inf", accel("[inf, 3.9, 3.9]"), "accel"),
+        ("id99", "[[sensor]]\nid = 99\n".to_string(), "above 15"),
+        ("id200", "[[sensor]]\nid = 200\n".to_string(), "above 15"),
+        (
+            "dup",
+            "[[sensor]]\nid = 2\n[[sensor]]\nid = 2\n".to_string(),
+            "sensor[1]",
+        ),
+        (
+            "typo",
+            "[[sensor]]\nid = 2\n[sensor.accell]\n".to_string(),
+            "accell",
+        ),
+        ("suit", suit, "unknown key"),
+    ] {
+        let file = dir.join(format!("{name}.toml"));
+        std::fs::write(&file, &text).unwrap();
+        let e = parse(&format!(
+            "[calibration]\nfile = {:?}\n",
+            file.display().to_string()
+        ))
+        .expect_err(name);
+        let msg = e.to_string();
+        assert!(msg.contains(&format!("{name}.toml")), "{name}: {msg}");
+        assert!(msg.contains(needle), "{name}: {msg}");
+    }
+    // Inline entries are checked too.
+    let e = parse("[[calibration.sensor]]\nid = 1\n[calibration.sensor.gyro]\nzero_4x = [0.0, 0.0, 0.0, 0.0]\nzero_1x = [0.0, 0.0, 0.0, 0.0]\nsens_4x = [0.0, 1.0, 1.0, 1.0]\nsens_1x = [1.0, 1.0, 1.0, 1.0]\n")
+        .unwrap_err();
+    assert!(e.to_string().contains("calibration.sensor[0]"), "{e}");
+}

@@ -89,6 +89,70 @@ fn sigkill_leaves_every_closed_chunk_readable() {
         n >= 2 * 9 * 60 - 60,
         "only {n} packets readable after SIGKILL"
     );
+    // An indexed reader needs a summary, which the killed file lacks; `tier2 recover` writes
+    // one over the same messages.
+    assert!(!matches!(mcap::read::Summary::read(&bytes), Ok(Some(_))));
+    let recovered = tmp("kill-recovered.mcap");
+    let status = Command::new(env!("CARGO_BIN_EXE_tier2"))
+        .arg("recover")
+        .arg(&out)
+        .arg(&recovered)
+        .stderr(Stdio::null())
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let fixed = std::fs::read(&recovered).unwrap();
+    let summary = mcap::read::Summary::read(&fixed)
+        .unwrap()
+        .expect("a summary");
+    assert!(summary.chunk_indexes.len() >= 2);
+    let (m, _) = packet_messages(&fixed, enumset::EnumSet::empty());
+    assert_eq!(m, n, "recover keeps every readable packet");
+    // The recovered file's log times are Unix times (issue 14).
+    let first = summary.stats.unwrap().message_start_time;
+    assert!(first > 1_600_000_000 * 1_000_000_000, "{first}");
+}
+
+#[test]
+fn tier2_log_is_honoured_and_the_journal_gets_no_colour_codes() {
+    let out = Command::new(env!("CARGO_BIN_EXE_tier2"))
+        .args(["recover", "/nonexistent/in.mcap", "/tmp/out.mcap"])
+        .env("TIER2_LOG", "off")
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("cannot read /nonexistent/in.mcap"), "{err}");
+    // A run with warnings: at `off` none are printed, at the default they are, uncoloured.
+    let run = |log: Option<&str>| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_tier2"));
+        c.args([
+            "run",
+            "--port",
+            "/nonexistent/tty",
+            "--duration",
+            "1.5",
+            "--out",
+        ])
+        .arg(tmp("log.mcap"));
+        if let Some(l) = log {
+            c.env("TIER2_LOG", l);
+        } else {
+            c.env_remove("TIER2_LOG");
+        }
+        String::from_utf8_lossy(&c.output().unwrap().stderr).into_owned()
+    };
+    let quiet = run(Some("error"));
+    assert!(!quiet.contains("WARN"), "{quiet}");
+    let loud = run(None);
+    assert!(
+        loud.contains("WARN") && loud.contains("serial port unavailable"),
+        "{loud}"
+    );
+    assert!(
+        !loud.contains('\x1b'),
+        "ANSI codes in non-terminal output: {loud:?}"
+    );
 }
 
 #[test]

@@ -219,9 +219,15 @@ mod tests {
                 r#"{"op":"subscribe","subscriptions":[{"id":1,"channelId":99}]}"#,
                 "not advertised",
             ),
-            (r#"{"op":"unsubscribe","subscriptionIds":[5]}"#, "no subscription"),
+            (
+                r#"{"op":"unsubscribe","subscriptionIds":[5]}"#,
+                "no subscription",
+            ),
             (r#"{"op":"advertise","channels":[]}"#, "client publishing"),
-            (r#"{"op":"getParameters","parameterNames":[]}"#, "not supported"),
+            (
+                r#"{"op":"getParameters","parameterNames":[]}"#,
+                "not supported",
+            ),
             (r#"{"op":"subscribe","subscriptions":7}"#, "bad subscribe"),
             (r#"[1,2]"#, "not a JSON object"),
             (r#"{"x":1}"#, "no \"op\""),
@@ -251,7 +257,10 @@ mod tests {
         let many: Vec<String> = (0..2000)
             .map(|i| format!(r#"{{"id":{i},"channelId":1}}"#))
             .collect();
-        let text = format!(r#"{{"op":"subscribe","subscriptions":[{}]}}"#, many.join(","));
+        let text = format!(
+            r#"{{"op":"subscribe","subscriptions":[{}]}}"#,
+            many.join(",")
+        );
         let _ = handle(&text, &mut subs, &channels());
         assert_eq!(subs.len(), MAX_SUBSCRIPTIONS);
     }
