@@ -156,6 +156,10 @@ pub struct FuseArgs {
     /// sample by sample (quaternion filter).
     #[arg(long)]
     pub offline: bool,
+    /// Parameters of the quaternion filter: a TOML file of `QuaternionConfig` fields (those
+    /// not given keep their defaults), e.g. for tuning on held-out trials.
+    #[arg(long)]
+    pub quaternion_config: Option<PathBuf>,
 }
 
 /// `tier2 simulate`.

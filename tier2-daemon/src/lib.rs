@@ -108,7 +108,22 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Fuse(args) => {
-            let filter = args.filter.with_defaults();
+            let mut filter = args.filter.with_defaults();
+            if let Some(path) = &args.quaternion_config {
+                let text = std::fs::read_to_string(path)
+                    .with_context(|| format!("cannot read {}", path.display()))?;
+                let c: fusion::QuaternionConfig = toml::from_str(&text)
+                    .with_context(|| format!("in {}", path.display()))?;
+                if !c.is_valid() {
+                    anyhow::bail!("{}: {}", path.display(), fusion::InvalidQuaternionConfig);
+                }
+                match filter {
+                    config::FilterChoice::Quaternion(_) => {
+                        filter = config::FilterChoice::Quaternion(c)
+                    }
+                    _ => anyhow::bail!("--quaternion-config needs --filter quaternion"),
+                }
+            }
             // A spinner only when the output is a file (not the CSV on stdout).
             let progress = if args.out == "-" {
                 commands::progress::Progress::hidden()

@@ -104,6 +104,17 @@ pub struct QuaternionConfig {
     pub mag_max_rejection_time: f32,
     /// Slow-down of the heading correction with a field used after the rejection time. Default 2.
     pub mag_rejection_factor: f32,
+    /// Estimate a board-fixed field offset (hard iron: a calibration residual, a magnet that
+    /// travels with the sensor) online and remove it (`hard_iron.rs`). Default true.
+    pub hard_iron: bool,
+    /// Length of the hard-iron fit's sliding window, s. Default 20.
+    pub hard_iron_time: f32,
+    /// A hard-iron fit is used only if the corrected field's norm then varies by at most this
+    /// (RMS, relative). Default 0.02.
+    pub hard_iron_max_residual: f32,
+    /// … and if the field has spread at least this far (relative to its norm, standard
+    /// deviation in the least-spread direction) within the forgetting time. Default 0.2.
+    pub hard_iron_min_spread: f32,
     /// Compass readings whose up vector differs from ours by more than this are skipped, °.
     /// Must exceed the accelerometer's calibration error (the ADXL345's 0 g offsets are
     /// 40 mg, ≈ 2.3°, 1σ per axis with datasheet calibration). Default 10.
@@ -154,6 +165,10 @@ impl QuaternionConfig {
         mag_new_min_gyro_dps: 20.0,
         mag_max_rejection_time: 120.0,
         mag_rejection_factor: 2.0,
+        hard_iron: true,
+        hard_iron_time: 20.0,
+        hard_iron_max_residual: 0.02,
+        hard_iron_min_spread: 0.2,
         compass_max_tilt_deg: 10.0,
         compass_dip_deg: 65.0,
         compass_dip_correction: true,
@@ -190,6 +205,9 @@ impl QuaternionConfig {
             self.mag_new_min_gyro_dps,
             self.mag_max_rejection_time,
             self.compass_max_tilt_deg,
+            self.hard_iron_time,
+            self.hard_iron_max_residual,
+            self.hard_iron_min_spread,
         ]
         .iter()
         .all(|v| pos(*v))

@@ -72,6 +72,7 @@
 mod bias;
 mod compass_words;
 mod config;
+mod hard_iron;
 mod inclination;
 mod magnetic;
 mod offline;
@@ -89,6 +90,7 @@ use crate::estimator::{ImuSample, OrientationEstimator, SampleError};
 use bias::BiasAccumulator;
 use config::Gains;
 pub use config::{InvalidQuaternionConfig, QuaternionConfig};
+use hard_iron::{FitLimits, HardIron};
 use magnetic::MagState;
 pub use offline::smooth;
 use vecmath::{conj, dot, qmul, qrot, to_unit, Quat, Vec3, IDENTITY};
@@ -141,6 +143,8 @@ pub struct QuaternionFilter {
     /// Time since the first sample, s (saturates; only compared with `tau_acc`).
     run_time: f32,
     mag: MagState,
+    /// The online hard-iron fit.
+    hard_iron: HardIron,
     /// Time since the last compass heading update, s.
     compass_dt: f32,
     /// Compass words have been seen (the garment): inclination from their tilt if configured.
@@ -202,6 +206,7 @@ impl QuaternionFilter {
             rest_field_valid: false,
             run_time: 0.0,
             mag: MagState::default(),
+            hard_iron: HardIron::default(),
             compass_dt: 0.0,
             compass_seen: false,
             compass_tilt_dt: 0.0,
@@ -236,6 +241,11 @@ impl QuaternionFilter {
     /// Whether the rest detector currently sees the board at rest.
     pub fn at_rest(&self) -> bool {
         self.rest
+    }
+
+    /// The board-fixed field offset removed from the magnetometer, µT, once a fit was accepted.
+    pub fn hard_iron(&self) -> Option<[f32; 3]> {
+        self.hard_iron.valid.then_some(self.hard_iron.offset)
     }
 
     /// Whether the latest field sample was judged magnetically disturbed (and not used).
@@ -275,7 +285,16 @@ impl OrientationEstimator for QuaternionFilter {
         self.compass_dt += dt;
         self.head_dt += dt;
         self.rate_now = libm::sqrtf(dot(sample.gyro, sample.gyro));
-        let mag_usable = sample.mag.filter(|m| dot(*m, *m) <= MAG_LIMIT * MAG_LIMIT);
+        let mut mag_usable = sample.mag.filter(|m| dot(*m, *m) <= MAG_LIMIT * MAG_LIMIT);
+        if let (Some(m), true) = (mag_usable, self.config.hard_iron) {
+            let limits = FitLimits {
+                time: self.config.hard_iron_time,
+                max_residual: self.config.hard_iron_max_residual,
+                min_spread: self.config.hard_iron_min_spread,
+            };
+            self.hard_iron.feed(m, dt, &limits);
+            mag_usable = Some(self.hard_iron.correct(m));
+        }
         if let Some(m) = mag_usable {
             let n2 = dot(m, m);
             if n2 > 1e-12 {
