@@ -1,8 +1,8 @@
 //! Issue 18's failure classes as single-sensor, BROAD-like simulated trials (285.7 Hz, one IMU
 //! with a raw magnetometer, exact truth): slow rotation with small magnetometer calibration
 //! errors, magnets attached 3, 4 and 5 cm from the sensor for part of the trial, fast rotation
-//! with rest breaks, and translations. Each is run before (the filter without the online
-//! hard-iron fit, i.e. main's mechanisms) and after (the default filter), online and offline.
+//! with rest breaks, and translations. Each is run before (main's filter: no online hard-iron
+//! fit, `tau_mag` 9 s) and after (the default filter), online and offline.
 //!
 //! `cargo test --release -p fusion --test broad_like -- --nocapture` prints the table.
 //!
@@ -212,8 +212,10 @@ fn offline(config: QuaternionConfig, samples: &[ImuSample]) -> Vec<UnitQuaternio
 
 /// (before online, after online, after offline) per trial, seed 1.
 fn table() -> Vec<(&'static str, [f32; 3])> {
+    // Main's filter before issue 18: no hard-iron fit, tau_mag 9 s.
     let before = QuaternionConfig {
         hard_iron: false,
+        tau_mag: 9.0,
         ..QuaternionConfig::DEFAULT
     };
     let after = QuaternionConfig::DEFAULT;
@@ -240,11 +242,23 @@ fn table() -> Vec<(&'static str, [f32; 3])> {
 fn failure_classes_before_and_after() {
     let rows = table();
     let get = |name: &str| rows.iter().find(|(n, _)| *n == name).unwrap().1;
-    // The bounds are about 1.5× the values measured when this test was written.
     for (n, r) in &rows {
         assert!(r.iter().all(|v| v.is_finite()), "{n}: {r:?}");
+        // Offline is never much worse than online (3 cm: 0.57 vs 0.47; elsewhere better).
+        assert!(r[2] < 1.5 * r[1], "{n}: offline {} vs online {}", r[2], r[1]);
     }
-    let cal = get("slow rotation, mag cal. error");
-    assert!(cal[1] < cal[0], "hard-iron fit does not help the calibration error: {cal:?}");
-    let _ = get("attached magnet 4 cm");
+    // Bounds about 1.5x the values measured when this test was written (seed 1).
+    // The 4-cm magnet is the class that failed on unseen BROAD trials, and it fails here too
+    // without the hard-iron fit (2.16°, against 0.76° at 3 cm, where the gates reject all of it).
+    let m4 = get("attached magnet 4 cm");
+    assert!(m4[0] > 1.6, "the failure is no longer reproduced: {m4:?}");
+    assert!(m4[1] < 1.5 && m4[1] < 0.6 * m4[0], "4 cm: {m4:?}");
+    let m5 = get("attached magnet 5 cm");
+    assert!(m5[1] < 0.9 && m5[1] < 0.6 * m5[0], "5 cm: {m5:?}");
+    let m3 = get("attached magnet 3 cm");
+    assert!(m3[1] < 0.75, "3 cm: {m3:?}");
+    let calibrated = get("slow rotation, calibrated");
+    assert!(calibrated[1] < 0.3, "calibrated: {calibrated:?}");
+    let rests = get("fast rotation, rest breaks");
+    assert!(rests[1] < 0.6, "rest breaks: {rests:?}");
 }

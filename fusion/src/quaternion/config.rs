@@ -2,8 +2,8 @@
 
 use super::DEG;
 
-/// Parameters of [`QuaternionFilter`]. Defaults are one set tuned on the six BROAD trials
-/// (fusion/README.md) and used for every sensor.
+/// Parameters of [`QuaternionFilter`]. Defaults are one set, developed on the six BROAD trials
+/// and used for every sensor; docs/filter.md gives their leave-one-trial-out figures.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "std", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "std", serde(default, deny_unknown_fields))]
@@ -12,7 +12,8 @@ pub struct QuaternionConfig {
     /// (each of the two first-order stages has half of it). Longer rejects more linear
     /// acceleration; shorter corrects gyro drift faster. Default 4 s.
     pub tau_acc: f32,
-    /// Time constant of the heading correction from the magnetometer, s. Default 9 s.
+    /// Time constant of the heading correction from the magnetometer, s. Default 15 s (the
+    /// choice of the leave-one-out procedure on all six BROAD trials, docs/filter.md).
     pub tau_mag: f32,
     /// Time constant of the heading correction from compass words when the inclination comes
     /// from the accelerometer, s: the north direction is then recovered from the compass' east
@@ -136,7 +137,7 @@ impl QuaternionConfig {
     /// The defaults, as a constant.
     pub const DEFAULT: QuaternionConfig = QuaternionConfig {
         tau_acc: 4.0,
-        tau_mag: 9.0,
+        tau_mag: 15.0,
         tau_compass: 5.0,
         tau_compass_own_tilt: 0.5,
         compass_inclination: true,
