@@ -2,8 +2,8 @@
 
 use super::DEG;
 
-/// Parameters of [`QuaternionFilter`]. Defaults are one set tuned on the six BROAD trials
-/// (fusion/README.md) and used for every sensor.
+/// Parameters of [`QuaternionFilter`]. Defaults are one set, developed on the six BROAD trials
+/// and used for every sensor; docs/filter.md gives their leave-one-trial-out figures.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "std", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "std", serde(default, deny_unknown_fields))]
@@ -12,7 +12,8 @@ pub struct QuaternionConfig {
     /// (each of the two first-order stages has half of it). Longer rejects more linear
     /// acceleration; shorter corrects gyro drift faster. Default 4 s.
     pub tau_acc: f32,
-    /// Time constant of the heading correction from the magnetometer, s. Default 9 s.
+    /// Time constant of the heading correction from the magnetometer, s. Default 15 s (the
+    /// choice of the leave-one-out procedure on all six BROAD trials, docs/filter.md).
     pub tau_mag: f32,
     /// Time constant of the heading correction from compass words when the inclination comes
     /// from the accelerometer, s: the north direction is then recovered from the compass' east
@@ -104,6 +105,17 @@ pub struct QuaternionConfig {
     pub mag_max_rejection_time: f32,
     /// Slow-down of the heading correction with a field used after the rejection time. Default 2.
     pub mag_rejection_factor: f32,
+    /// Estimate a board-fixed field offset (hard iron: a calibration residual, a magnet that
+    /// travels with the sensor) online and remove it (`hard_iron.rs`). Default true.
+    pub hard_iron: bool,
+    /// Length of the hard-iron fit's sliding window, s. Default 20.
+    pub hard_iron_time: f32,
+    /// A hard-iron fit is used only if the corrected field's norm then varies by at most this
+    /// (RMS, relative). Default 0.02.
+    pub hard_iron_max_residual: f32,
+    /// … and if the field has spread at least this far (relative to its norm, standard
+    /// deviation in the least-spread direction) within the forgetting time. Default 0.2.
+    pub hard_iron_min_spread: f32,
     /// Compass readings whose up vector differs from ours by more than this are skipped, °.
     /// Must exceed the accelerometer's calibration error (the ADXL345's 0 g offsets are
     /// 40 mg, ≈ 2.3°, 1σ per axis with datasheet calibration). Default 10.
@@ -125,7 +137,7 @@ impl QuaternionConfig {
     /// The defaults, as a constant.
     pub const DEFAULT: QuaternionConfig = QuaternionConfig {
         tau_acc: 4.0,
-        tau_mag: 9.0,
+        tau_mag: 15.0,
         tau_compass: 5.0,
         tau_compass_own_tilt: 0.5,
         compass_inclination: true,
@@ -154,6 +166,10 @@ impl QuaternionConfig {
         mag_new_min_gyro_dps: 20.0,
         mag_max_rejection_time: 120.0,
         mag_rejection_factor: 2.0,
+        hard_iron: true,
+        hard_iron_time: 20.0,
+        hard_iron_max_residual: 0.02,
+        hard_iron_min_spread: 0.2,
         compass_max_tilt_deg: 10.0,
         compass_dip_deg: 65.0,
         compass_dip_correction: true,
@@ -190,6 +206,9 @@ impl QuaternionConfig {
             self.mag_new_min_gyro_dps,
             self.mag_max_rejection_time,
             self.compass_max_tilt_deg,
+            self.hard_iron_time,
+            self.hard_iron_max_residual,
+            self.hard_iron_min_spread,
         ]
         .iter()
         .all(|v| pos(*v))
