@@ -19,6 +19,7 @@
 //! - [`quaternion`]: [`QuaternionFilter`], a quaternion filter with accelerometer inclination,
 //!   magnetic-disturbance rejection and gyro bias estimation.
 //! - [`kinematics`]: eq. 4.6 and the exact ZYX Euler rates.
+//! - [`joint`]: the relative orientation of two IMUs across a joint, magnetometer-free.
 //! - [`kalman`]: the (corrected) Kalman filter of sec. 2.2/4.6.
 //! - [`compass`]: the HMC6343's tilt compensation, frame maps, compass words.
 //! - [`emulate`]: an emulated HMC6343 from accel + mag, for sources without the part (BROAD).
@@ -43,6 +44,7 @@ pub mod calibration;
 pub mod compass;
 pub mod emulate;
 pub mod estimator;
+pub mod joint;
 pub mod kalman;
 pub mod kinematics;
 pub mod metrics;

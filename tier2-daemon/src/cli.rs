@@ -30,6 +30,8 @@ pub enum Command {
     Decode(DecodeArgs),
     /// Offline orientation for any IMU log (CSV in, quaternion CSV out).
     Fuse(FuseArgs),
+    /// Relative orientation of two IMUs across a joint, magnetometer-free (two CSVs in).
+    Joint(JointArgs),
     /// Measure throughput, latency and memory on this machine.
     Bench(BenchArgs),
     /// Calibrate one sensor's accelerometer, gyros or compass from a recording of still poses.
@@ -136,6 +138,64 @@ pub struct FuseArgs {
     /// Rate of the emulated compass for filters that need compass words, Hz.
     #[arg(long, default_value_t = 10.0)]
     pub compass_rate: f64,
+}
+
+/// `tier2 joint`.
+#[derive(Debug, Clone, PartialEq, Args)]
+pub struct JointArgs {
+    /// Log of sensor a, the reference segment (`t,gx,gy,gz,ax,ay,az`: s, rad/s, m/s²).
+    #[arg(long)]
+    pub a: PathBuf,
+    /// Log of sensor b, row for row with A.
+    #[arg(long)]
+    pub b: PathBuf,
+    /// Output CSV (`t,qw,qx,qy,qz`: b's frame in a's).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Sample rate of both logs, Hz.
+    #[arg(long)]
+    pub rate: f64,
+    /// Rotational degrees of freedom of the joint.
+    #[arg(long, value_enum, default_value = "3")]
+    pub dof: DofArg,
+    /// Position of sensor a from the joint centre (centre → sensor), in a's frame, m (`X,Y,Z`,
+    /// the convention of `dfjimu` and `shared/data/joints`); estimated online when not given.
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, requires = "lever_b", allow_hyphen_values = true)]
+    pub lever_a: Option<[f32; 3]>,
+    /// Position of sensor b from the joint centre, in b's frame, m (`X,Y,Z`).
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, requires = "lever_a", allow_hyphen_values = true)]
+    pub lever_b: Option<[f32; 3]>,
+}
+
+/// `--dof`: 1 (hinge), 2 (universal joint), 3 (ball joint).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum DofArg {
+    /// A hinge.
+    #[value(name = "1")]
+    One,
+    /// Two axes (universal joint).
+    #[value(name = "2")]
+    Two,
+    /// A ball joint.
+    #[value(name = "3")]
+    Three,
+}
+
+/// `X,Y,Z` → three finite numbers.
+fn parse_vec3(text: &str) -> Result<[f32; 3], String> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    if parts.len() != 3 {
+        return Err(format!("expected X,Y,Z (three numbers), got `{text}`"));
+    }
+    let mut v = [0.0f32; 3];
+    for (i, p) in parts.iter().enumerate() {
+        v[i] = p
+            .parse::<f32>()
+            .ok()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| format!("`{p}` is not a finite number"))?;
+    }
+    Ok(v)
 }
 
 /// `tier2 simulate`.

@@ -130,6 +130,19 @@ pub fn run(cli: Cli) -> Result<()> {
             progress.finish();
             r
         }
+        Command::Joint(args) => {
+            use fusion::joint::{JointDof, LeverArms};
+            let dof = match args.dof {
+                cli::DofArg::One => JointDof::Hinge,
+                cli::DofArg::Two => JointDof::Universal,
+                cli::DofArg::Three => JointDof::Ball,
+            };
+            let levers = args
+                .lever_a
+                .zip(args.lever_b)
+                .map(|(a, b)| LeverArms { a, b });
+            commands::joint::joint_command(&args.a, &args.b, &args.out, args.rate, dof, levers)
+        }
         Command::Bench(args) => {
             let progress = commands::progress::Progress::spinner("bench");
             let figures = commands::bench::bench(args.repeats, &mut |what| {

@@ -5,6 +5,7 @@ pub mod calibrate;
 pub mod decode;
 pub mod export;
 pub mod fuse;
+pub mod joint;
 pub mod plot;
 pub mod progress;
 pub mod replay;

@@ -1,0 +1,276 @@
+//! [`JointEstimator`]: the relative orientation of two IMUs across a joint, one sample pair at
+//! a time, from gyros and accelerometers only.
+
+use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
+
+use super::centre::{lever_matrix, Kinematics, SensorHistory};
+use super::config::{JointConfig, JointDof};
+use super::error::{InvalidJointConfig, JointSampleError, Side};
+use super::filter::{ProcessNoise, RelativeFilter, BIAS_A, BIAS_B, LEVER_A, LEVER_B, N};
+use super::hinge::{hinge_measurement, AxisEstimate};
+use super::universal::UniversalAxes;
+use crate::estimator::{MAX_DT, MAX_RATE};
+
+/// Largest specific force accepted, m/s² (far beyond any accelerometer's range).
+const MAX_ACCEL: f32 = 1.0e4;
+
+/// One sensor's sample, its own frame, SI units.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SensorSample {
+    /// Angular rate, rad/s.
+    pub gyro: [f32; 3],
+    /// Specific force, m/s².
+    pub accel: [f32; 3],
+}
+
+/// Where each sensor sits relative to the joint centre: centre → sensor, in that sensor's
+/// frame, m (the convention of `dfjimu` and `../shared/data/joints`).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LeverArms {
+    /// Sensor a, in a's frame.
+    pub a: [f32; 3],
+    /// Sensor b, in b's frame.
+    pub b: [f32; 3],
+}
+
+impl LeverArms {
+    fn is_valid(&self) -> bool {
+        self.a
+            .iter()
+            .chain(self.b.iter())
+            .all(|v| v.is_finite() && v.abs() <= 10.0)
+    }
+}
+
+/// The estimator. Fixed size (no allocation), bounded work per sample pair: one 15-state
+/// prediction and at most two small updates (3 and 3 or 1 components).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointEstimator {
+    config: JointConfig,
+    dof: JointDof,
+    known_levers: Option<LeverArms>,
+    filter: RelativeFilter,
+    history_a: SensorHistory,
+    history_b: SensorHistory,
+    hinge: AxisEstimate,
+    universal: UniversalAxes,
+    started: bool,
+}
+
+fn vec3(v: [f32; 3]) -> Vector3<f32> {
+    Vector3::new(v[0], v[1], v[2])
+}
+
+impl JointEstimator {
+    /// A new estimator. `lever_arms`: `Some` when the joint centre is known from each sensor
+    /// (measured), `None` to estimate both online.
+    pub fn new(
+        config: JointConfig,
+        dof: JointDof,
+        lever_arms: Option<LeverArms>,
+    ) -> Result<JointEstimator, InvalidJointConfig> {
+        config.validate()?;
+        if let Some(l) = lever_arms {
+            if !l.is_valid() {
+                return Err(InvalidJointConfig::LeverArm);
+            }
+        }
+        Ok(JointEstimator {
+            config,
+            dof,
+            known_levers: lever_arms,
+            filter: Self::initial_filter(&config, lever_arms),
+            history_a: SensorHistory::default(),
+            history_b: SensorHistory::default(),
+            hinge: AxisEstimate::default(),
+            universal: UniversalAxes::default(),
+            started: false,
+        })
+    }
+
+    fn initial_filter(config: &JointConfig, levers: Option<LeverArms>) -> RelativeFilter {
+        let (r_a, r_b, sigma) = match levers {
+            Some(l) => (vec3(l.a), vec3(l.b), 0.0),
+            None => (Vector3::zeros(), Vector3::zeros(), config.lever_sigma_m),
+        };
+        RelativeFilter::new(
+            UnitQuaternion::identity(),
+            r_a,
+            r_b,
+            config.initial_sigma_rad,
+            sigma,
+            config.bias_sigma,
+        )
+    }
+
+    /// Forget everything (back to identity, lever arms as given or unknown).
+    pub fn reset(&mut self) {
+        *self = JointEstimator {
+            filter: Self::initial_filter(&self.config, self.known_levers),
+            history_a: SensorHistory::default(),
+            history_b: SensorHistory::default(),
+            hinge: AxisEstimate::default(),
+            universal: UniversalAxes::default(),
+            started: false,
+            ..*self
+        };
+    }
+
+    /// The joint type this estimator constrains.
+    pub fn dof(&self) -> JointDof {
+        self.dof
+    }
+
+    /// b's frame in a's frame (`v_a = q * v_b`), after the latest sample pair.
+    pub fn relative_orientation(&self) -> UnitQuaternion<f32> {
+        self.filter.q
+    }
+
+    /// The lever arms in use (as given, or the current estimate).
+    pub fn lever_arms(&self) -> LeverArms {
+        let r = |v: Vector3<f32>| [v.x, v.y, v.z];
+        LeverArms {
+            a: r(self.filter.r_a),
+            b: r(self.filter.r_b),
+        }
+    }
+
+    /// Take one pair of simultaneous samples, `dt` s after the previous pair, and return the
+    /// updated relative orientation. The first pair only starts the clock (identity).
+    pub fn update(
+        &mut self,
+        dt: f32,
+        a: &SensorSample,
+        b: &SensorSample,
+    ) -> Result<UnitQuaternion<f32>, JointSampleError> {
+        check(dt, a, b)?;
+        self.history_a.push(vec3(a.gyro), vec3(a.accel));
+        self.history_b.push(vec3(b.gyro), vec3(b.accel));
+        if !self.started {
+            self.started = true;
+            return Ok(self.filter.q);
+        }
+        // Correct at k−1, where the central difference gives ω̇, then predict to k.
+        if let (Some(ka), Some(kb)) = (self.history_a.previous(dt), self.history_b.previous(dt)) {
+            self.correct_centre(&ka, &kb);
+            match self.dof {
+                JointDof::Hinge => self.correct_hinge(&ka, &kb, dt),
+                JointDof::Universal => self.correct_universal(&ka, &kb, dt),
+                JointDof::Ball => {}
+            }
+        }
+        let rate_a = self.history_a.rate();
+        let rate_b = self.history_b.rate();
+        let c = &self.config;
+        let noise = ProcessNoise {
+            orientation: c.orientation_walk * c.orientation_walk * dt,
+            lever: if self.known_levers.is_some() {
+                0.0
+            } else {
+                c.lever_walk * c.lever_walk * dt
+            },
+            bias: c.bias_walk * c.bias_walk * dt,
+        };
+        self.filter.predict(&rate_a, &rate_b, dt, &noise);
+        Ok(self.filter.q)
+    }
+
+    /// Both accelerometers see the joint centre (Weygers & Kok 2020, MEKF-acc's measurement,
+    /// here on the relative orientation): `ã_a − q ã_b = 0`, `ã = a − K(ω, ω̇) r`.
+    fn correct_centre(&mut self, ka: &Kinematics, kb: &Kinematics) {
+        let f = &self.filter;
+        let rot: Matrix3<f32> = f.q.to_rotation_matrix().into_inner();
+        let (ka, kb) = (ka.unbiased(&f.bias_a), kb.unbiased(&f.bias_b));
+        let lever_a = lever_matrix(&ka.rate, &ka.rate_dot);
+        let lever_b = lever_matrix(&kb.rate, &kb.rate_dot);
+        let centre_a = ka.centre_accel(&f.r_a);
+        let u = rot * kb.centre_accel(&f.r_b);
+        let mut h = SMatrix::<f32, 3, N>::zeros();
+        h.fixed_view_mut::<3, 3>(0, 0).copy_from(&u.cross_matrix());
+        h.fixed_view_mut::<3, 3>(0, LEVER_A).copy_from(&(-lever_a));
+        h.fixed_view_mut::<3, 3>(0, LEVER_B)
+            .copy_from(&(rot * lever_b));
+        // The mismatch grows with the lever terms: a centimetre of lever-arm error (or skin
+        // motion) costs `|K| · 1 cm`.
+        let spin = |k: &Kinematics| k.rate.norm_squared() + k.rate_dot.norm();
+        let sigma =
+            self.config.accel_sigma + self.config.accel_sigma_per_lever * spin(&ka).max(spin(&kb));
+        let var = SVector::<f32, 3>::repeat(sigma * sigma);
+        self.filter.update(&h, &(u - centre_a), &var);
+    }
+
+    /// The relative rate `w = q ω_b − ω_a` (a frame, biases removed) and `u = q ω_b`.
+    fn relative_rate(&self, ka: &Kinematics, kb: &Kinematics) -> (Vector3<f32>, Vector3<f32>) {
+        let f = &self.filter;
+        let u = f.q * (kb.rate - f.bias_b);
+        (u - (ka.rate - f.bias_a), u)
+    }
+
+    /// The bias columns of a rate measurement `projection · w`: with `ω_true = ω − b̂ − δb`,
+    /// `w` changes by `δb_a − q δb_b`.
+    fn add_bias_columns<const M: usize>(
+        &self,
+        h: &mut SMatrix<f32, M, N>,
+        projection: &SMatrix<f32, M, 3>,
+    ) {
+        let rot: Matrix3<f32> = self.filter.q.to_rotation_matrix().into_inner();
+        h.fixed_view_mut::<M, 3>(0, BIAS_A).copy_from(projection);
+        h.fixed_view_mut::<M, 3>(0, BIAS_B)
+            .copy_from(&(-projection * rot));
+    }
+
+    fn rate_var(&self, w: &Vector3<f32>) -> f32 {
+        let s = self.config.rate_sigma + self.config.rate_sigma_rel * w.norm();
+        s * s
+    }
+
+    fn correct_hinge(&mut self, ka: &Kinematics, kb: &Kinematics, dt: f32) {
+        let (w, u) = self.relative_rate(ka, kb);
+        self.hinge.update(&w, dt / self.config.axis_tau_s);
+        let (energy, share) = self.hinge.confidence();
+        if energy < self.config.axis_min_energy || share < self.config.axis_confidence {
+            return;
+        }
+        let axis = self.hinge.axis();
+        let (mut h, y, var) = hinge_measurement(&axis, &w, &u, self.rate_var(&w));
+        let p = Matrix3::identity() - axis * axis.transpose();
+        self.add_bias_columns(&mut h, &p);
+        self.filter.update(&h, &y, &var);
+    }
+
+    fn correct_universal(&mut self, ka: &Kinematics, kb: &Kinematics, dt: f32) {
+        let (w, u) = self.relative_rate(ka, kb);
+        let k = dt / self.config.axis_tau_s;
+        self.universal.update(&w, &self.filter.q, k);
+        if !self
+            .universal
+            .is_confident(self.config.axis_min_energy, self.config.axis_confidence)
+        {
+            return;
+        }
+        if let Some((mut h, y, normal)) = self.universal.measurement(&w, &u, &self.filter.q) {
+            self.add_bias_columns(&mut h, &normal.transpose());
+            let var = SVector::<f32, 1>::repeat(self.rate_var(&w));
+            self.filter.update(&h, &y, &var);
+        }
+    }
+}
+
+fn check(dt: f32, a: &SensorSample, b: &SensorSample) -> Result<(), JointSampleError> {
+    if !(dt.is_finite() && dt > 0.0 && dt <= MAX_DT) {
+        return Err(JointSampleError::BadDt);
+    }
+    for (s, side) in [(a, Side::A), (b, Side::B)] {
+        if !s.gyro.iter().all(|g| g.is_finite() && g.abs() <= MAX_RATE) {
+            return Err(JointSampleError::BadGyro(side));
+        }
+        if !s
+            .accel
+            .iter()
+            .all(|v| v.is_finite() && v.abs() <= MAX_ACCEL)
+        {
+            return Err(JointSampleError::BadAccel(side));
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,189 @@
+//! The error-state (multiplicative) Kalman filter behind the joint estimator: the relative
+//! orientation `q` (b's frame → a's frame), the two lever arms and the two gyro biases, fifteen
+//! error states `[δθ (a frame), δr_a, δr_b, δb_a, δb_b]` with `q_true = Exp(δθ) ⊗ q` (Markley
+//! 2003; Solà 2017, sec. 7). Keeping only the *relative* orientation drops the two absolute
+//! headings that MEKF-acc (Weygers & Kok 2020) carries but no measurement reaches, so the
+//! filter has nothing unobservable to drift in. Fixed sizes, no allocation.
+
+use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
+
+/// Number of error states.
+pub const N: usize = 15;
+/// Covariance.
+pub type Cov = SMatrix<f32, N, N>;
+
+/// Offsets of the error-state blocks.
+pub const THETA: usize = 0;
+/// Lever arm a.
+pub const LEVER_A: usize = 3;
+/// Lever arm b.
+pub const LEVER_B: usize = 6;
+/// Gyro bias a.
+pub const BIAS_A: usize = 9;
+/// Gyro bias b.
+pub const BIAS_B: usize = 12;
+
+/// Process noise per step: variances added to each block.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ProcessNoise {
+    /// Orientation, rad².
+    pub orientation: f32,
+    /// Each lever-arm component, m² (ignored for known lever arms).
+    pub lever: f32,
+    /// Each bias component, (rad/s)².
+    pub bias: f32,
+}
+
+/// State and covariance.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RelativeFilter {
+    /// b's frame → a's frame.
+    pub q: UnitQuaternion<f32>,
+    /// Lever arm of sensor a (joint centre → sensor, a frame), m.
+    pub r_a: Vector3<f32>,
+    /// Lever arm of sensor b (b frame), m.
+    pub r_b: Vector3<f32>,
+    /// Gyro bias of sensor a, rad/s.
+    pub bias_a: Vector3<f32>,
+    /// Gyro bias of sensor b, rad/s.
+    pub bias_b: Vector3<f32>,
+    /// Error covariance.
+    pub p: Cov,
+}
+
+impl RelativeFilter {
+    /// Start at `q` with orientation sigma `sigma_rad`, lever-arm sigma `sigma_lever`
+    /// (0: the lever arms are known and never change) and bias sigma `sigma_bias`.
+    pub fn new(
+        q: UnitQuaternion<f32>,
+        r_a: Vector3<f32>,
+        r_b: Vector3<f32>,
+        sigma_rad: f32,
+        sigma_lever: f32,
+        sigma_bias: f32,
+    ) -> RelativeFilter {
+        let mut p = Cov::zeros();
+        for i in 0..3 {
+            p[(THETA + i, THETA + i)] = sigma_rad * sigma_rad;
+            p[(LEVER_A + i, LEVER_A + i)] = sigma_lever * sigma_lever;
+            p[(LEVER_B + i, LEVER_B + i)] = sigma_lever * sigma_lever;
+            p[(BIAS_A + i, BIAS_A + i)] = sigma_bias * sigma_bias;
+            p[(BIAS_B + i, BIAS_B + i)] = sigma_bias * sigma_bias;
+        }
+        RelativeFilter {
+            q,
+            r_a,
+            r_b,
+            bias_a: Vector3::zeros(),
+            bias_b: Vector3::zeros(),
+            p,
+        }
+    }
+
+    /// Propagate over one step with both sensors' measured rates (biases removed here):
+    /// `q ← Exp(−ω_a dt) ⊗ q ⊗ Exp(ω_b dt)`. The a-frame error turns with a's frame and picks
+    /// up the bias errors: `δθ ← Aᵀ δθ + dt (δb_a − q δb_b)`.
+    pub fn predict(
+        &mut self,
+        rate_a: &Vector3<f32>,
+        rate_b: &Vector3<f32>,
+        dt: f32,
+        noise: &ProcessNoise,
+    ) {
+        let step_a = UnitQuaternion::from_scaled_axis((rate_a - self.bias_a) * dt);
+        let step_b = UnitQuaternion::from_scaled_axis((rate_b - self.bias_b) * dt);
+        let rot: Matrix3<f32> = self.q.to_rotation_matrix().into_inner();
+        self.q = step_a.inverse() * self.q * step_b;
+        let at: Matrix3<f32> = step_a.inverse().to_rotation_matrix().into_inner();
+        let mut f = Cov::identity();
+        f.fixed_view_mut::<3, 3>(THETA, THETA).copy_from(&at);
+        f.fixed_view_mut::<3, 3>(THETA, BIAS_A)
+            .copy_from(&(Matrix3::identity() * dt));
+        f.fixed_view_mut::<3, 3>(THETA, BIAS_B)
+            .copy_from(&(-rot * dt));
+        self.p = f * self.p * f.transpose();
+        for i in 0..3 {
+            self.p[(THETA + i, THETA + i)] += noise.orientation;
+            self.p[(BIAS_A + i, BIAS_A + i)] += noise.bias;
+            self.p[(BIAS_B + i, BIAS_B + i)] += noise.bias;
+        }
+        if noise.lever > 0.0 {
+            for i in LEVER_A..BIAS_A {
+                // Known lever arms have zero variance and keep it.
+                if self.p[(i, i)] > 0.0 {
+                    self.p[(i, i)] += noise.lever;
+                }
+            }
+        }
+    }
+
+    /// A measurement `y = H δx + v`, `v ~ N(0, diag(var))`, of `M` components; `innovation` is
+    /// the measured minus the predicted value. Joseph form, so P stays symmetric and positive
+    /// in f32. Returns false (state unchanged) if the innovation covariance is singular.
+    pub fn update<const M: usize>(
+        &mut self,
+        h: &SMatrix<f32, M, N>,
+        innovation: &SVector<f32, M>,
+        var: &SVector<f32, M>,
+    ) -> bool {
+        let ph = self.p * h.transpose();
+        let mut s = h * ph;
+        for i in 0..M {
+            s[(i, i)] += var[i];
+        }
+        let Some(s_inv) = s.try_inverse() else {
+            return false;
+        };
+        let k = ph * s_inv;
+        let dx = k * innovation;
+        if !dx.iter().all(|v| v.is_finite()) {
+            return false;
+        }
+        let ikh = Cov::identity() - k * h;
+        let mut krk = SMatrix::<f32, N, N>::zeros();
+        for i in 0..M {
+            let col = k.column(i);
+            krk += col * col.transpose() * var[i];
+        }
+        self.p = ikh * self.p * ikh.transpose() + krk;
+        self.p = (self.p + self.p.transpose()) * 0.5;
+        let block = |i: usize| Vector3::new(dx[i], dx[i + 1], dx[i + 2]);
+        self.q = UnitQuaternion::from_scaled_axis(block(THETA)) * self.q;
+        self.r_a += block(LEVER_A);
+        self.r_b += block(LEVER_B);
+        self.bias_a += block(BIAS_A);
+        self.bias_b += block(BIAS_B);
+        true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn predict_composes_both_rates() {
+        let mut f = RelativeFilter::new(
+            UnitQuaternion::identity(),
+            Vector3::zeros(),
+            Vector3::zeros(),
+            0.1,
+            0.0,
+            0.0,
+        );
+        let none = ProcessNoise {
+            orientation: 0.0,
+            lever: 0.0,
+            bias: 0.0,
+        };
+        // Both sensors turning together about the same axis: the relative orientation stays.
+        let w = Vector3::new(0.0, 0.0, 1.0);
+        for _ in 0..100 {
+            f.predict(&w, &w, 0.01, &none);
+        }
+        assert!(f.q.angle() < 1e-5);
+        // Only b turning: b's frame turns in a's by the same angle.
+        f.predict(&Vector3::zeros(), &(w * 50.0), 0.01, &none);
+        assert!((f.q.angle() - 0.5).abs() < 1e-5);
+    }
+}

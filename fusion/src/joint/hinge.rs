@@ -1,0 +1,104 @@
+//! The hinge constraint (1 DoF): the relative angular rate, in a's frame, lies along one axis
+//! fixed in a (Seel et al. 2012, "Joint axis and position estimation from inertial measurement
+//! data by exploiting kinematic constraints"; Laidig et al. 2017, "Exploiting kinematic
+//! constraints to compensate magnetic disturbances when calculating joint angles of
+//! approximate hinge joints from orientations estimated by inertial sensors"). The axis is
+//! learned online as the principal direction of the relative rate; its perpendicular part is
+//! then a measurement of the relative orientation: a wrong estimate `q̂` turns a's rate into b's
+//! frame wrongly whenever the two segments turn together about another axis.
+
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+
+use super::filter::N;
+
+/// Online estimate of a direction fixed in a's frame: the principal eigenvector of the
+/// exponentially weighted second moment of the relative rate (one power-iteration step per
+/// sample: bounded cost, and the estimate follows slowly-changing straps).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AxisEstimate {
+    moment: Matrix3<f32>,
+    axis: Vector3<f32>,
+    started: bool,
+}
+
+impl Default for AxisEstimate {
+    fn default() -> AxisEstimate {
+        AxisEstimate {
+            moment: Matrix3::zeros(),
+            axis: Vector3::x(),
+            started: false,
+        }
+    }
+}
+
+impl AxisEstimate {
+    /// Take one relative rate `w` with forgetting gain `k` (= dt / τ).
+    pub fn update(&mut self, w: &Vector3<f32>, k: f32) {
+        self.moment += (w * w.transpose() - self.moment) * k;
+        if !self.started {
+            // Start from the first clear rotation rather than an arbitrary axis.
+            if w.norm_squared() > 0.01 {
+                self.axis = w.normalize();
+                self.started = true;
+            }
+            return;
+        }
+        let next = self.moment * self.axis;
+        let n = next.norm();
+        if n > 1e-12 && n.is_finite() {
+            self.axis = next / n;
+        }
+    }
+
+    /// The axis (unit), meaningful once [`AxisEstimate::confidence`] is high.
+    pub fn axis(&self) -> Vector3<f32> {
+        self.axis
+    }
+
+    /// Energy of the relative rate, (rad/s)², and the share of it along the axis.
+    pub fn confidence(&self) -> (f32, f32) {
+        let energy = self.moment.trace();
+        if energy <= 0.0 {
+            return (0.0, 0.0);
+        }
+        (
+            energy,
+            (self.axis.transpose() * self.moment * self.axis)[0] / energy,
+        )
+    }
+}
+
+/// The hinge measurement at one sample: `P⊥ (q̂ ω_b − ω_a) = 0`, `P⊥ = I − j jᵀ`. With
+/// `q = Exp(δθ) q̂`, the relative rate is `ŵ − [u]× δθ` (`u = q̂ ω_b`), so `H = [−P⊥ [u]×, 0]`.
+pub fn hinge_measurement(
+    axis: &Vector3<f32>,
+    w: &Vector3<f32>,
+    u: &Vector3<f32>,
+    var: f32,
+) -> (SMatrix<f32, 3, N>, SVector<f32, 3>, SVector<f32, 3>) {
+    let p = Matrix3::identity() - axis * axis.transpose();
+    let mut h = SMatrix::<f32, 3, N>::zeros();
+    h.fixed_view_mut::<3, 3>(0, 0)
+        .copy_from(&(-p * u.cross_matrix()));
+    (h, -(p * w), SVector::<f32, 3>::repeat(var))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn axis_converges_to_the_dominant_direction() {
+        let mut a = AxisEstimate::default();
+        let j = Vector3::new(0.2, 0.9, -0.3).normalize();
+        let side = Vector3::new(1.0, 0.0, 0.0).cross(&j).normalize();
+        for i in 0..5000 {
+            let t = i as f32 * 0.01;
+            let w = j * (3.0 * (2.0 * t).sin()) + side * (0.1 * (7.0 * t).cos());
+            a.update(&w, 0.01 / 10.0);
+        }
+        assert!(a.axis().dot(&j).abs() > 0.999);
+        let (energy, share) = a.confidence();
+        assert!(energy > 1.0 && share > 0.99);
+    }
+}

@@ -1,0 +1,169 @@
+//! The universal-joint constraint (2 DoF): axis j₁ fixed in a, axis j₂ fixed in b, and the
+//! relative rate `w = θ̇₁ j₁ + θ̇₂ q j₂` (a frame) never has a component along their common
+//! normal `n = j₁ × q j₂` (Laidig et al. 2022, "Magnetometer-free realtime inertial motion
+//! tracking by exploitation of kinematic constraints in 2-DoF joints"; Olsson et al. 2020 for
+//! the 2-DoF model). A wrong relative heading tilts `n` and shows up as a component along it.
+//!
+//! The axes are learned online without an initial guess: two relative rates a moment apart
+//! span the plane of j₁ and the current `q j₂`, so their cross product is perpendicular to j₁
+//! in a's frame (and, seen in b's frame, to j₂). Each axis is the least-excited direction of
+//! the moment of those cross products (one inverse power-iteration step per sample).
+
+use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
+
+use super::filter::N;
+
+/// Samples between the two rates whose cross product gives a plane normal.
+const LAG: usize = 5;
+
+/// The two axes and the statistics that learn them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UniversalAxes {
+    /// Moment of the plane normals in a's frame (its null direction is j₁).
+    normals_a: Matrix3<f32>,
+    /// The same in b's frame (j₂).
+    normals_b: Matrix3<f32>,
+    j1: Vector3<f32>,
+    j2: Vector3<f32>,
+    /// Recent relative rates, a frame and b frame (ring buffer).
+    recent_a: [Vector3<f32>; LAG],
+    recent_b: [Vector3<f32>; LAG],
+    next: usize,
+    filled: usize,
+    /// Mean square relative rate, and mean square of its part along the normal.
+    energy: f32,
+    residual: f32,
+}
+
+impl Default for UniversalAxes {
+    fn default() -> UniversalAxes {
+        UniversalAxes {
+            normals_a: Matrix3::zeros(),
+            normals_b: Matrix3::zeros(),
+            j1: Vector3::new(1.0, 1.0, 1.0).normalize(),
+            j2: Vector3::new(1.0, -1.0, 1.0).normalize(),
+            recent_a: [Vector3::zeros(); LAG],
+            recent_b: [Vector3::zeros(); LAG],
+            next: 0,
+            filled: 0,
+            energy: 0.0,
+            residual: 0.0,
+        }
+    }
+}
+
+/// One step of inverse power iteration towards the smallest eigenvector of a PSD moment.
+fn towards_null(moment: &Matrix3<f32>, v: &Vector3<f32>) -> Vector3<f32> {
+    let shifted = Matrix3::identity() * moment.trace() - moment;
+    let next = shifted * v;
+    let n = next.norm();
+    if n > 1e-12 && n.is_finite() {
+        next / n
+    } else {
+        *v
+    }
+}
+
+impl UniversalAxes {
+    /// Take the relative rate `w` (a frame) under the current estimate `q`, forgetting gain `k`.
+    pub fn update(&mut self, w: &Vector3<f32>, q: &UnitQuaternion<f32>, k: f32) {
+        let w_b = q.inverse() * w;
+        if self.filled == LAG {
+            let c_a = w.cross(&self.recent_a[self.next]);
+            let c_b = w_b.cross(&self.recent_b[self.next]);
+            self.normals_a += (c_a * c_a.transpose() - self.normals_a) * k;
+            self.normals_b += (c_b * c_b.transpose() - self.normals_b) * k;
+            self.j1 = towards_null(&self.normals_a, &self.j1);
+            self.j2 = towards_null(&self.normals_b, &self.j2);
+        }
+        self.recent_a[self.next] = *w;
+        self.recent_b[self.next] = w_b;
+        self.next = (self.next + 1) % LAG;
+        self.filled = (self.filled + 1).min(LAG);
+        if let Some(n) = self.normal(q) {
+            let along = n.dot(w);
+            self.energy += (w.norm_squared() - self.energy) * k;
+            self.residual += (along * along - self.residual) * k;
+        }
+    }
+
+    /// The unit normal `j₁ × q j₂`, if the axes are not (nearly) parallel.
+    fn normal(&self, q: &UnitQuaternion<f32>) -> Option<Vector3<f32>> {
+        let n = self.j1.cross(&(q * self.j2));
+        let len = n.norm();
+        (len > 0.2).then(|| n / len)
+    }
+
+    /// Enough relative motion, and at least `share` of it in the plane of the axes.
+    pub fn is_confident(&self, min_energy: f32, share: f32) -> bool {
+        self.energy >= min_energy && self.residual <= (1.0 - share) * self.energy
+    }
+
+    /// Axis j₁ (a frame) and j₂ (b frame).
+    pub fn axes(&self) -> (Vector3<f32>, Vector3<f32>) {
+        (self.j1, self.j2)
+    }
+
+    /// The measurement `n · w = 0` at one sample (`u = q ω_b`, `n = c/|c|`, `c = j₁ × m`,
+    /// `m = q j₂`). With `q = Exp(δθ) q̂`: `δw = δθ × u` and `δc = j₁ × (δθ × m)`, whose effect
+    /// on the unit normal is `(I − n nᵀ) δc / |c|`; so `∂(n·w)/∂δθ = u × n + m × (w⊥ × j₁) / |c|`
+    /// with `w⊥ = w − n (n·w)`.
+    pub fn measurement(
+        &self,
+        w: &Vector3<f32>,
+        u: &Vector3<f32>,
+        q: &UnitQuaternion<f32>,
+    ) -> Option<(SMatrix<f32, 1, N>, SVector<f32, 1>, Vector3<f32>)> {
+        let m = q * self.j2;
+        let c = self.j1.cross(&m);
+        let len = c.norm();
+        if len <= 0.2 {
+            return None;
+        }
+        let n = c / len;
+        let w_perp = w - n * n.dot(w);
+        let grad = u.cross(&n) + m.cross(&w_perp.cross(&self.j1)) / len;
+        let mut h = SMatrix::<f32, 1, N>::zeros();
+        h[(0, 0)] = grad.x;
+        h[(0, 1)] = grad.y;
+        h[(0, 2)] = grad.z;
+        Some((h, SVector::<f32, 1>::new(-n.dot(w)), n))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn measurement_jacobian_matches_finite_differences() {
+        let axes = UniversalAxes {
+            j1: Vector3::new(0.1, 0.2, 0.97).normalize(),
+            j2: Vector3::new(0.05, 0.99, 0.1).normalize(),
+            ..UniversalAxes::default()
+        };
+        let q = UnitQuaternion::from_scaled_axis(Vector3::new(0.3, -0.2, 0.5));
+        let rate_a = Vector3::new(0.4, -1.0, 0.7);
+        let rate_b = Vector3::new(-0.3, 0.8, 1.1);
+        let value = |q: &UnitQuaternion<f32>| {
+            let w = q * rate_b - rate_a;
+            let c = axes.j1.cross(&(q * axes.j2));
+            c.dot(&w) / c.norm()
+        };
+        let u = q * rate_b;
+        let (h, y, _) = axes.measurement(&(u - rate_a), &u, &q).unwrap();
+        assert!((y[0] + value(&q)).abs() < 1e-5);
+        for i in 0..3 {
+            let mut d = Vector3::zeros();
+            d[i] = 1e-3;
+            let plus = value(&(UnitQuaternion::from_scaled_axis(d) * q));
+            let minus = value(&(UnitQuaternion::from_scaled_axis(-d) * q));
+            let numeric = (plus - minus) / 2e-3;
+            assert!(
+                (numeric - h[(0, i)]).abs() < 2e-2,
+                "{i}: {numeric} vs {}",
+                h[(0, i)]
+            );
+        }
+    }
+}
