@@ -25,8 +25,8 @@ use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m_rt::{entry, exception, ExceptionFrame};
 use cortex_m_semihosting::{debug, hio};
 use sim_bus::motions::FullBodySequence;
-use sim_garment::{after_boot, boot_node, garment_node_config, FirmwareNode, BOOT_NS};
 use sim_bus::{Garment, GarmentConfig, SimNode};
+use sim_garment::{after_boot, boot_node, garment_node_config, FirmwareNode, BOOT_NS};
 
 use args::Args;
 use uart::Uart0;
