@@ -230,7 +230,7 @@ mod tests {
             ),
             (r#"{"op":"subscribe","subscriptions":7}"#, "bad subscribe"),
             (r#"[1,2]"#, "not a JSON object"),
-            (r#"{"x":1}"#, "no \"op\""),
+            (r#"{"x":1}"#, "has no"),
         ] {
             let o = handle(text, &mut subs, &channels());
             assert_eq!(o.status.len(), 1, "{text}");

@@ -23,6 +23,7 @@ mod op {
     pub const CHANNEL: u8 = 0x04;
     pub const MESSAGE: u8 = 0x05;
     pub const CHUNK: u8 = 0x06;
+    pub const MESSAGE_INDEX: u8 = 0x07;
     pub const DATA_END: u8 = 0x0F;
     /// 0x80..=0xFF are private records (skipped); 0x10..=0x7F are reserved.
     pub const LAST_DEFINED: u8 = 0x0F;
@@ -378,6 +379,12 @@ pub fn walk(bytes: &[u8], each: &mut dyn FnMut(RawMessage<'_>)) -> Damage {
                 damage.records += 1;
                 false
             }
+            // A message index whose length disagrees with its own array: a damaged length,
+            // which may hide the next chunk inside its claimed extent.
+            Some((op::MESSAGE_INDEX, content)) if !message_index_consistent(content) => {
+                damage.records += 1;
+                false
+            }
             // Not a record: damage.
             Some((o, _)) if o == 0 || (o > op::LAST_DEFINED && o < op::FIRST_PRIVATE) => {
                 damage.records += 1;
@@ -415,6 +422,16 @@ pub fn walk(bytes: &[u8], each: &mut dyn FnMut(RawMessage<'_>)) -> Damage {
         }
     }
     damage
+}
+
+/// Whether a message index's content is exactly its channel id, its array's byte length and
+/// that array of (time, offset) pairs.
+fn message_index_consistent(content: &[u8]) -> bool {
+    let Some(array) = content.get(2..6) else {
+        return false;
+    };
+    let n = u32::from_le_bytes([array[0], array[1], array[2], array[3]]) as usize;
+    n % 16 == 0 && content.len() == 6 + n
 }
 
 /// The next position at or after `from` where a plausible chunk starts.
