@@ -5,7 +5,8 @@
 //! 285.7 Hz (BROAD's rate) samples of a board turning about a slowly wandering axis at up to
 //! ≈ 200 °/s in a homogeneous field (every sample takes the full path: strapdown, accelerometer
 //! low-pass and correction, bias collection, disturbance checks, heading correction), then the
-//! same with the magnetometer removed (6-D). Each update is followed by `orientation()`, as
+//! same with the magnetometer removed (6-D), and the offline smoother over the 9-D stream. Each
+//! update is followed by `orientation()`, as
 //! VQF's `updateBatch` returns one quaternion per sample.
 use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughput};
 use fusion::{ImuSample, OrientationEstimator, QuaternionFilter};
@@ -57,6 +58,15 @@ fn bench(c: &mut Criterion) {
             })
         });
     }
+    // Offline: the whole stream smoothed (three filter passes and the mean), per sample.
+    g.bench_function("9-D offline", |b| {
+        let mut out = vec![UnitQuaternion::identity(); data.len()];
+        b.iter(|| {
+            let mut f = QuaternionFilter::default();
+            fusion::quaternion::smooth(&mut f, black_box(&data), &mut out);
+            black_box(out[data.len() / 2]);
+        })
+    });
     g.finish();
 }
 

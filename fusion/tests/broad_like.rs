@@ -129,7 +129,12 @@ fn motion(tr: &Trial, t: f32) -> (Vector3<f32>, Vector3<f32>) {
     };
     // Translation: a bounded back-and-forth (the acceleration of a sinusoidal position).
     let a = if on && tr.accel > 0.0 {
-        tr.accel * Vector3::new((2.1 * t).sin(), (1.7 * t + 1.0).sin(), 0.5 * (2.9 * t).sin())
+        tr.accel
+            * Vector3::new(
+                (2.1 * t).sin(),
+                (1.7 * t + 1.0).sin(),
+                0.5 * (2.9 * t).sin(),
+            )
     } else {
         Vector3::zeros()
     };
@@ -231,7 +236,10 @@ fn table() -> Vec<(&'static str, [f32; 3])> {
             (tr.name, r)
         })
         .collect();
-    println!("{:32} {:>8} {:>8} {:>8}", "trial (seed 1)", "before", "after", "offline");
+    println!(
+        "{:32} {:>8} {:>8} {:>8}",
+        "trial (seed 1)", "before", "after", "offline"
+    );
     for (n, r) in &rows {
         println!("{n:32} {:8.2} {:8.2} {:8.2}", r[0], r[1], r[2]);
     }
@@ -245,7 +253,12 @@ fn failure_classes_before_and_after() {
     for (n, r) in &rows {
         assert!(r.iter().all(|v| v.is_finite()), "{n}: {r:?}");
         // Offline is never much worse than online (3 cm: 0.57 vs 0.47; elsewhere better).
-        assert!(r[2] < 1.5 * r[1], "{n}: offline {} vs online {}", r[2], r[1]);
+        assert!(
+            r[2] < 1.5 * r[1],
+            "{n}: offline {} vs online {}",
+            r[2],
+            r[1]
+        );
     }
     // Bounds about 1.5x the values measured when this test was written (seed 1).
     // The 4-cm magnet is the class that failed on unseen BROAD trials, and it fails here too

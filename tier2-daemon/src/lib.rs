@@ -121,8 +121,8 @@ pub fn run(cli: Cli) -> Result<()> {
             if let Some(path) = &args.quaternion_config {
                 let text = std::fs::read_to_string(path)
                     .with_context(|| format!("cannot read {}", path.display()))?;
-                let c: fusion::QuaternionConfig = toml::from_str(&text)
-                    .with_context(|| format!("in {}", path.display()))?;
+                let c: fusion::QuaternionConfig =
+                    toml::from_str(&text).with_context(|| format!("in {}", path.display()))?;
                 if !c.is_valid() {
                     anyhow::bail!("{}: {}", path.display(), fusion::InvalidQuaternionConfig);
                 }

@@ -16,6 +16,9 @@
 //! f64: they are sums of |m|⁴ over thousands of samples, decimated to 50 Hz, so the cost is
 //! negligible.
 
+// Index loops over the 3-vectors read like the maths they implement.
+#![allow(clippy::needless_range_loop)]
+
 use super::vecmath::Vec3;
 
 /// Samples enter the fit at most this often, s.
@@ -158,7 +161,7 @@ impl HardIron {
         ];
         let hh = h[0] * h[0] + h[1] * h[1] + h[2] * h[2];
         let b2 = ybar - 2.0 * (mean[0] * h[0] + mean[1] * h[1] + mean[2] * h[2]) + hh;
-        if !(b2 > 0.0) {
+        if !b2.is_finite() || b2 <= 0.0 {
             return;
         }
         // Residual of the least-squares fit: var(|m|²) − var(2 m·h), with |m|² ≈ B² + 2B·δ for a

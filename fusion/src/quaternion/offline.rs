@@ -78,7 +78,11 @@ pub fn smooth(
     out[0] = mean(out[0], filter.q_out);
     for i in 1..n {
         let _ = filter.update(&samples[i]);
-        out[i] = match mode.as_str() { "b" => out[i], "f" => super::vecmath::to_unit(filter.q_out), _ => mean(out[i], filter.q_out) };
+        out[i] = match mode.as_str() {
+            "b" => out[i],
+            "f" => super::vecmath::to_unit(filter.q_out),
+            _ => mean(out[i], filter.q_out),
+        };
     }
 }
 
