@@ -8,7 +8,7 @@
 use nalgebra::{Matrix3, Vector3};
 
 /// `K(ω, ω̇) = [ω]×² + [ω̇]×`, so that `K r = ω×(ω×r) + ω̇×r` (linear in the lever arm).
-pub fn lever_matrix(rate: &Vector3<f32>, rate_dot: &Vector3<f32>) -> Matrix3<f32> {
+pub fn lever_matrix(rate: &Vector3<f64>, rate_dot: &Vector3<f64>) -> Matrix3<f64> {
     let w = rate.cross_matrix();
     w * w + rate_dot.cross_matrix()
 }
@@ -19,11 +19,11 @@ pub fn lever_matrix(rate: &Vector3<f32>, rate_dot: &Vector3<f32>) -> Matrix3<f32
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SensorHistory {
     /// Rates at k−2, k−1, k (rad/s); `len` of them are valid, newest last.
-    rates: [Vector3<f32>; 3],
+    rates: [Vector3<f64>; 3],
     /// Specific force at k−1 (m/s²), the sample the measurement is taken at.
-    accel_prev: Vector3<f32>,
+    accel_prev: Vector3<f64>,
     /// Specific force at k.
-    accel: Vector3<f32>,
+    accel: Vector3<f64>,
     len: usize,
 }
 
@@ -42,21 +42,21 @@ impl Default for SensorHistory {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Kinematics {
     /// ω, rad/s.
-    pub rate: Vector3<f32>,
+    pub rate: Vector3<f64>,
     /// ω̇, rad/s².
-    pub rate_dot: Vector3<f32>,
+    pub rate_dot: Vector3<f64>,
     /// Specific force, m/s².
-    pub accel: Vector3<f32>,
+    pub accel: Vector3<f64>,
 }
 
 impl Kinematics {
     /// The joint centre's specific force for lever arm `r` (centre → sensor, sensor frame).
-    pub fn centre_accel(&self, r: &Vector3<f32>) -> Vector3<f32> {
+    pub fn centre_accel(&self, r: &Vector3<f64>) -> Vector3<f64> {
         self.accel - lever_matrix(&self.rate, &self.rate_dot) * r
     }
 
     /// The same with a gyro bias removed from the rate (a constant bias leaves ω̇ alone).
-    pub fn unbiased(&self, bias: &Vector3<f32>) -> Kinematics {
+    pub fn unbiased(&self, bias: &Vector3<f64>) -> Kinematics {
         Kinematics {
             rate: self.rate - bias,
             ..*self
@@ -66,7 +66,7 @@ impl Kinematics {
 
 impl SensorHistory {
     /// Take sample k.
-    pub fn push(&mut self, rate: Vector3<f32>, accel: Vector3<f32>) {
+    pub fn push(&mut self, rate: Vector3<f64>, accel: Vector3<f64>) {
         self.rates = [self.rates[1], self.rates[2], rate];
         self.accel_prev = self.accel;
         self.accel = accel;
@@ -75,7 +75,7 @@ impl SensorHistory {
 
     /// Kinematics at sample k−1 (`None` before the second sample): ω̇ by the central
     /// difference over k−2…k, one-sided at the start.
-    pub fn previous(&self, dt: f32) -> Option<Kinematics> {
+    pub fn previous(&self, dt: f64) -> Option<Kinematics> {
         let rate_dot = match self.len {
             3 => (self.rates[2] - self.rates[0]) / (2.0 * dt),
             2 => (self.rates[2] - self.rates[1]) / dt,
@@ -89,12 +89,12 @@ impl SensorHistory {
     }
 
     /// The newest rate (sample k).
-    pub fn rate(&self) -> Vector3<f32> {
+    pub fn rate(&self) -> Vector3<f64> {
         self.rates[2]
     }
 
     /// The rate at k−1.
-    pub fn previous_rate(&self) -> Vector3<f32> {
+    pub fn previous_rate(&self) -> Vector3<f64> {
         self.rates[1]
     }
 }
@@ -118,7 +118,7 @@ mod tests {
         let dt = 0.02;
         assert!(h.previous(dt).is_none());
         for k in 0..3 {
-            let t = k as f32 * dt;
+            let t = k as f64 * dt;
             h.push(Vector3::new(1.0 + 3.0 * t, -2.0 * t, 0.5), Vector3::z());
         }
         let k = h.previous(dt).unwrap();

@@ -30,36 +30,36 @@ impl JointDof {
 pub struct JointConfig {
     /// Orientation random walk of the relative orientation, rad/√s: both gyros' noise and
     /// bias drift together.
-    pub orientation_walk: f32,
+    pub orientation_walk: f64,
     /// Initial orientation sigma, rad (the frames are aligned at the start, as after a
     /// calibration pose, to within this).
-    pub initial_sigma_rad: f32,
+    pub initial_sigma_rad: f64,
     /// Sigma of the joint-centre acceleration mismatch, m/s² (accelerometer noise, skin and
     /// strap motion).
-    pub accel_sigma: f32,
+    pub accel_sigma: f64,
     /// Extra mismatch sigma per (rad/s)² of the larger of the two sensors' centripetal terms
     /// and per rad/s² of angular acceleration, m: lever-arm errors grow with both.
-    pub accel_sigma_per_lever: f32,
+    pub accel_sigma_per_lever: f64,
     /// Initial sigma of an estimated lever arm, m (per component; start at zero).
-    pub lever_sigma_m: f32,
+    pub lever_sigma_m: f64,
     /// Random walk of an estimated lever arm, m/√s (lets it follow strap movement).
-    pub lever_walk: f32,
+    pub lever_walk: f64,
     /// Initial sigma of each gyro bias component, rad/s (start at zero).
-    pub bias_sigma: f32,
+    pub bias_sigma: f64,
     /// Random walk of the gyro biases, rad/s/√s.
-    pub bias_walk: f32,
+    pub bias_walk: f64,
     /// Sigma of the relative angular rate across the constrained axes, rad/s (gyro noise,
     /// joint play).
-    pub rate_sigma: f32,
+    pub rate_sigma: f64,
     /// Extra sigma per rad/s of relative rate, for the error of the estimated axes.
-    pub rate_sigma_rel: f32,
+    pub rate_sigma_rel: f64,
     /// Time constant of the joint-axis estimate (exponential forgetting), s.
-    pub axis_tau_s: f32,
+    pub axis_tau_s: f64,
     /// Relative-rate energy (rad/s)² the axis estimate needs before it is used.
-    pub axis_min_energy: f32,
+    pub axis_min_energy: f64,
     /// The axis is used once this share of the relative-rate energy lies along it (hinge) or
     /// this share lies outside the normal (universal joint).
-    pub axis_confidence: f32,
+    pub axis_confidence: f64,
 }
 
 impl JointConfig {
@@ -67,7 +67,7 @@ impl JointConfig {
     pub const DEFAULT: JointConfig = JointConfig {
         orientation_walk: 0.003,
         initial_sigma_rad: 1.0,
-        accel_sigma: 0.2,
+        accel_sigma: 0.3,
         accel_sigma_per_lever: 0.01,
         lever_sigma_m: 0.2,
         lever_walk: 1e-4,

@@ -57,8 +57,12 @@ pub struct JointEstimator {
     started: bool,
 }
 
-fn vec3(v: [f32; 3]) -> Vector3<f32> {
-    Vector3::new(v[0], v[1], v[2])
+fn vec3(v: [f32; 3]) -> Vector3<f64> {
+    Vector3::new(v[0] as f64, v[1] as f64, v[2] as f64)
+}
+
+fn single(q: &UnitQuaternion<f64>) -> UnitQuaternion<f32> {
+    UnitQuaternion::new_unchecked(q.quaternion().cast::<f32>())
 }
 
 impl JointEstimator {
@@ -123,12 +127,12 @@ impl JointEstimator {
 
     /// b's frame in a's frame (`v_a = q * v_b`), after the latest sample pair.
     pub fn relative_orientation(&self) -> UnitQuaternion<f32> {
-        self.filter.q
+        single(&self.filter.q)
     }
 
     /// The lever arms in use (as given, or the current estimate).
     pub fn lever_arms(&self) -> LeverArms {
-        let r = |v: Vector3<f32>| [v.x, v.y, v.z];
+        let r = |v: Vector3<f64>| [v.x as f32, v.y as f32, v.z as f32];
         LeverArms {
             a: r(self.filter.r_a),
             b: r(self.filter.r_b),
@@ -144,11 +148,12 @@ impl JointEstimator {
         b: &SensorSample,
     ) -> Result<UnitQuaternion<f32>, JointSampleError> {
         check(dt, a, b)?;
+        let dt = dt as f64;
         self.history_a.push(vec3(a.gyro), vec3(a.accel));
         self.history_b.push(vec3(b.gyro), vec3(b.accel));
         if !self.started {
             self.started = true;
-            return Ok(self.filter.q);
+            return Ok(single(&self.filter.q));
         }
         // Correct at k−1, where the central difference gives ω̇, then predict to k.
         if let (Some(ka), Some(kb)) = (self.history_a.previous(dt), self.history_b.previous(dt)) {
@@ -172,20 +177,20 @@ impl JointEstimator {
             bias: c.bias_walk * c.bias_walk * dt,
         };
         self.filter.predict(&rate_a, &rate_b, dt, &noise);
-        Ok(self.filter.q)
+        Ok(single(&self.filter.q))
     }
 
     /// Both accelerometers see the joint centre (Weygers & Kok 2020, MEKF-acc's measurement,
     /// here on the relative orientation): `ã_a − q ã_b = 0`, `ã = a − K(ω, ω̇) r`.
     fn correct_centre(&mut self, ka: &Kinematics, kb: &Kinematics) {
         let f = &self.filter;
-        let rot: Matrix3<f32> = f.q.to_rotation_matrix().into_inner();
+        let rot: Matrix3<f64> = f.q.to_rotation_matrix().into_inner();
         let (ka, kb) = (ka.unbiased(&f.bias_a), kb.unbiased(&f.bias_b));
         let lever_a = lever_matrix(&ka.rate, &ka.rate_dot);
         let lever_b = lever_matrix(&kb.rate, &kb.rate_dot);
         let centre_a = ka.centre_accel(&f.r_a);
         let u = rot * kb.centre_accel(&f.r_b);
-        let mut h = SMatrix::<f32, 3, N>::zeros();
+        let mut h = SMatrix::<f64, 3, N>::zeros();
         h.fixed_view_mut::<3, 3>(0, 0).copy_from(&u.cross_matrix());
         h.fixed_view_mut::<3, 3>(0, LEVER_A).copy_from(&(-lever_a));
         h.fixed_view_mut::<3, 3>(0, LEVER_B)
@@ -195,12 +200,12 @@ impl JointEstimator {
         let spin = |k: &Kinematics| k.rate.norm_squared() + k.rate_dot.norm();
         let sigma =
             self.config.accel_sigma + self.config.accel_sigma_per_lever * spin(&ka).max(spin(&kb));
-        let var = SVector::<f32, 3>::repeat(sigma * sigma);
+        let var = SVector::<f64, 3>::repeat(sigma * sigma);
         self.filter.update(&h, &(u - centre_a), &var);
     }
 
     /// The relative rate `w = q ω_b − ω_a` (a frame, biases removed) and `u = q ω_b`.
-    fn relative_rate(&self, ka: &Kinematics, kb: &Kinematics) -> (Vector3<f32>, Vector3<f32>) {
+    fn relative_rate(&self, ka: &Kinematics, kb: &Kinematics) -> (Vector3<f64>, Vector3<f64>) {
         let f = &self.filter;
         let u = f.q * (kb.rate - f.bias_b);
         (u - (ka.rate - f.bias_a), u)
@@ -210,21 +215,21 @@ impl JointEstimator {
     /// `w` changes by `δb_a − q δb_b`.
     fn add_bias_columns<const M: usize>(
         &self,
-        h: &mut SMatrix<f32, M, N>,
-        projection: &SMatrix<f32, M, 3>,
+        h: &mut SMatrix<f64, M, N>,
+        projection: &SMatrix<f64, M, 3>,
     ) {
-        let rot: Matrix3<f32> = self.filter.q.to_rotation_matrix().into_inner();
+        let rot: Matrix3<f64> = self.filter.q.to_rotation_matrix().into_inner();
         h.fixed_view_mut::<M, 3>(0, BIAS_A).copy_from(projection);
         h.fixed_view_mut::<M, 3>(0, BIAS_B)
             .copy_from(&(-projection * rot));
     }
 
-    fn rate_var(&self, w: &Vector3<f32>) -> f32 {
+    fn rate_var(&self, w: &Vector3<f64>) -> f64 {
         let s = self.config.rate_sigma + self.config.rate_sigma_rel * w.norm();
         s * s
     }
 
-    fn correct_hinge(&mut self, ka: &Kinematics, kb: &Kinematics, dt: f32) {
+    fn correct_hinge(&mut self, ka: &Kinematics, kb: &Kinematics, dt: f64) {
         let (w, u) = self.relative_rate(ka, kb);
         self.hinge.update(&w, dt / self.config.axis_tau_s);
         let (energy, share) = self.hinge.confidence();
@@ -238,7 +243,7 @@ impl JointEstimator {
         self.filter.update(&h, &y, &var);
     }
 
-    fn correct_universal(&mut self, ka: &Kinematics, kb: &Kinematics, dt: f32) {
+    fn correct_universal(&mut self, ka: &Kinematics, kb: &Kinematics, dt: f64) {
         let (w, u) = self.relative_rate(ka, kb);
         let k = dt / self.config.axis_tau_s;
         self.universal.update(&w, &self.filter.q, k);
@@ -250,7 +255,7 @@ impl JointEstimator {
         }
         if let Some((mut h, y, normal)) = self.universal.measurement(&w, &u, &self.filter.q) {
             self.add_bias_columns(&mut h, &normal.transpose());
-            let var = SVector::<f32, 1>::repeat(self.rate_var(&w));
+            let var = SVector::<f64, 1>::repeat(self.rate_var(&w));
             self.filter.update(&h, &y, &var);
         }
     }

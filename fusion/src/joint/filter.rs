@@ -10,7 +10,7 @@ use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
 /// Number of error states.
 pub const N: usize = 15;
 /// Covariance.
-pub type Cov = SMatrix<f32, N, N>;
+pub type Cov = SMatrix<f64, N, N>;
 
 /// Offsets of the error-state blocks.
 pub const THETA: usize = 0;
@@ -27,26 +27,26 @@ pub const BIAS_B: usize = 12;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ProcessNoise {
     /// Orientation, rad².
-    pub orientation: f32,
+    pub orientation: f64,
     /// Each lever-arm component, m² (ignored for known lever arms).
-    pub lever: f32,
+    pub lever: f64,
     /// Each bias component, (rad/s)².
-    pub bias: f32,
+    pub bias: f64,
 }
 
 /// State and covariance.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RelativeFilter {
     /// b's frame → a's frame.
-    pub q: UnitQuaternion<f32>,
+    pub q: UnitQuaternion<f64>,
     /// Lever arm of sensor a (joint centre → sensor, a frame), m.
-    pub r_a: Vector3<f32>,
+    pub r_a: Vector3<f64>,
     /// Lever arm of sensor b (b frame), m.
-    pub r_b: Vector3<f32>,
+    pub r_b: Vector3<f64>,
     /// Gyro bias of sensor a, rad/s.
-    pub bias_a: Vector3<f32>,
+    pub bias_a: Vector3<f64>,
     /// Gyro bias of sensor b, rad/s.
-    pub bias_b: Vector3<f32>,
+    pub bias_b: Vector3<f64>,
     /// Error covariance.
     pub p: Cov,
 }
@@ -55,12 +55,12 @@ impl RelativeFilter {
     /// Start at `q` with orientation sigma `sigma_rad`, lever-arm sigma `sigma_lever`
     /// (0: the lever arms are known and never change) and bias sigma `sigma_bias`.
     pub fn new(
-        q: UnitQuaternion<f32>,
-        r_a: Vector3<f32>,
-        r_b: Vector3<f32>,
-        sigma_rad: f32,
-        sigma_lever: f32,
-        sigma_bias: f32,
+        q: UnitQuaternion<f64>,
+        r_a: Vector3<f64>,
+        r_b: Vector3<f64>,
+        sigma_rad: f64,
+        sigma_lever: f64,
+        sigma_bias: f64,
     ) -> RelativeFilter {
         let mut p = Cov::zeros();
         for i in 0..3 {
@@ -85,23 +85,31 @@ impl RelativeFilter {
     /// up the bias errors: `δθ ← Aᵀ δθ + dt (δb_a − q δb_b)`.
     pub fn predict(
         &mut self,
-        rate_a: &Vector3<f32>,
-        rate_b: &Vector3<f32>,
-        dt: f32,
+        rate_a: &Vector3<f64>,
+        rate_b: &Vector3<f64>,
+        dt: f64,
         noise: &ProcessNoise,
     ) {
         let step_a = UnitQuaternion::from_scaled_axis((rate_a - self.bias_a) * dt);
         let step_b = UnitQuaternion::from_scaled_axis((rate_b - self.bias_b) * dt);
-        let rot: Matrix3<f32> = self.q.to_rotation_matrix().into_inner();
+        let rot: Matrix3<f64> = self.q.to_rotation_matrix().into_inner();
         self.q = step_a.inverse() * self.q * step_b;
-        let at: Matrix3<f32> = step_a.inverse().to_rotation_matrix().into_inner();
-        let mut f = Cov::identity();
-        f.fixed_view_mut::<3, 3>(THETA, THETA).copy_from(&at);
-        f.fixed_view_mut::<3, 3>(THETA, BIAS_A)
-            .copy_from(&(Matrix3::identity() * dt));
-        f.fixed_view_mut::<3, 3>(THETA, BIAS_B)
-            .copy_from(&(-rot * dt));
-        self.p = f * self.p * f.transpose();
+        let at: Matrix3<f64> = step_a.inverse().to_rotation_matrix().into_inner();
+        // P ← F P Fᵀ where F is the identity but for the δθ rows `[Aᵀ, 0, 0, dt I, −dt q]`:
+        // only the δθ rows and columns change (≈ 500 multiplications instead of 2·15³).
+        let rows = |p: &Cov, i: usize| p.fixed_view::<3, N>(i, 0).into_owned();
+        let t: SMatrix<f64, 3, N> = at * rows(&self.p, THETA) + rows(&self.p, BIAS_A) * dt
+            - rot * rows(&self.p, BIAS_B) * dt;
+        let cols = |i: usize| t.fixed_view::<3, 3>(0, i).into_owned();
+        let corner =
+            cols(THETA) * at.transpose() + cols(BIAS_A) * dt - cols(BIAS_B) * rot.transpose() * dt;
+        self.p.fixed_view_mut::<3, N>(THETA, 0).copy_from(&t);
+        self.p
+            .fixed_view_mut::<N, 3>(0, THETA)
+            .copy_from(&t.transpose());
+        self.p
+            .fixed_view_mut::<3, 3>(THETA, THETA)
+            .copy_from(&corner);
         for i in 0..3 {
             self.p[(THETA + i, THETA + i)] += noise.orientation;
             self.p[(BIAS_A + i, BIAS_A + i)] += noise.bias;
@@ -118,15 +126,24 @@ impl RelativeFilter {
     }
 
     /// A measurement `y = H δx + v`, `v ~ N(0, diag(var))`, of `M` components; `innovation` is
-    /// the measured minus the predicted value. Joseph form, so P stays symmetric and positive
-    /// in f32. Returns false (state unchanged) if the innovation covariance is singular.
+    /// the measured minus the predicted value. `P ← P − K (H P)`, symmetrised (f64 keeps it
+    /// positive; the Joseph form would cost four times the multiplications). Returns false
+    /// (state unchanged) if the innovation covariance is singular.
     pub fn update<const M: usize>(
         &mut self,
-        h: &SMatrix<f32, M, N>,
-        innovation: &SVector<f32, M>,
-        var: &SVector<f32, M>,
+        h: &SMatrix<f64, M, N>,
+        innovation: &SVector<f64, M>,
+        var: &SVector<f64, M>,
     ) -> bool {
-        let ph = self.p * h.transpose();
+        // P Hᵀ over H's non-zero 3-column blocks only (known lever arms and the biases of
+        // the joint-centre measurement contribute nothing).
+        let mut ph = SMatrix::<f64, N, M>::zeros();
+        for b in (0..N).step_by(3) {
+            let hb = h.fixed_view::<M, 3>(0, b);
+            if hb.iter().any(|v| *v != 0.0) {
+                ph += self.p.fixed_view::<N, 3>(0, b) * hb.transpose();
+            }
+        }
         let mut s = h * ph;
         for i in 0..M {
             s[(i, i)] += var[i];
@@ -139,14 +156,17 @@ impl RelativeFilter {
         if !dx.iter().all(|v| v.is_finite()) {
             return false;
         }
-        let ikh = Cov::identity() - k * h;
-        let mut krk = SMatrix::<f32, N, N>::zeros();
-        for i in 0..M {
-            let col = k.column(i);
-            krk += col * col.transpose() * var[i];
+        // Upper triangle of K (P Hᵀ)ᵀ, mirrored: symmetric by construction, half the work.
+        for j in 0..N {
+            let phj = ph.row(j);
+            for i in 0..=j {
+                let d = k.row(i).dot(&phj);
+                self.p[(i, j)] -= d;
+                if i != j {
+                    self.p[(j, i)] = self.p[(i, j)];
+                }
+            }
         }
-        self.p = ikh * self.p * ikh.transpose() + krk;
-        self.p = (self.p + self.p.transpose()) * 0.5;
         let block = |i: usize| Vector3::new(dx[i], dx[i + 1], dx[i + 2]);
         self.q = UnitQuaternion::from_scaled_axis(block(THETA)) * self.q;
         self.r_a += block(LEVER_A);

@@ -16,8 +16,8 @@ use super::filter::N;
 /// sample: bounded cost, and the estimate follows slowly-changing straps).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AxisEstimate {
-    moment: Matrix3<f32>,
-    axis: Vector3<f32>,
+    moment: Matrix3<f64>,
+    axis: Vector3<f64>,
     started: bool,
 }
 
@@ -33,7 +33,7 @@ impl Default for AxisEstimate {
 
 impl AxisEstimate {
     /// Take one relative rate `w` with forgetting gain `k` (= dt / τ).
-    pub fn update(&mut self, w: &Vector3<f32>, k: f32) {
+    pub fn update(&mut self, w: &Vector3<f64>, k: f64) {
         self.moment += (w * w.transpose() - self.moment) * k;
         if !self.started {
             // Start from the first clear rotation rather than an arbitrary axis.
@@ -51,12 +51,12 @@ impl AxisEstimate {
     }
 
     /// The axis (unit), meaningful once [`AxisEstimate::confidence`] is high.
-    pub fn axis(&self) -> Vector3<f32> {
+    pub fn axis(&self) -> Vector3<f64> {
         self.axis
     }
 
     /// Energy of the relative rate, (rad/s)², and the share of it along the axis.
-    pub fn confidence(&self) -> (f32, f32) {
+    pub fn confidence(&self) -> (f64, f64) {
         let energy = self.moment.trace();
         if energy <= 0.0 {
             return (0.0, 0.0);
@@ -71,16 +71,16 @@ impl AxisEstimate {
 /// The hinge measurement at one sample: `P⊥ (q̂ ω_b − ω_a) = 0`, `P⊥ = I − j jᵀ`. With
 /// `q = Exp(δθ) q̂`, the relative rate is `ŵ − [u]× δθ` (`u = q̂ ω_b`), so `H = [−P⊥ [u]×, 0]`.
 pub fn hinge_measurement(
-    axis: &Vector3<f32>,
-    w: &Vector3<f32>,
-    u: &Vector3<f32>,
-    var: f32,
-) -> (SMatrix<f32, 3, N>, SVector<f32, 3>, SVector<f32, 3>) {
+    axis: &Vector3<f64>,
+    w: &Vector3<f64>,
+    u: &Vector3<f64>,
+    var: f64,
+) -> (SMatrix<f64, 3, N>, SVector<f64, 3>, SVector<f64, 3>) {
     let p = Matrix3::identity() - axis * axis.transpose();
-    let mut h = SMatrix::<f32, 3, N>::zeros();
+    let mut h = SMatrix::<f64, 3, N>::zeros();
     h.fixed_view_mut::<3, 3>(0, 0)
         .copy_from(&(-p * u.cross_matrix()));
-    (h, -(p * w), SVector::<f32, 3>::repeat(var))
+    (h, -(p * w), SVector::<f64, 3>::repeat(var))
 }
 
 #[cfg(test)]
@@ -93,7 +93,7 @@ mod tests {
         let j = Vector3::new(0.2, 0.9, -0.3).normalize();
         let side = Vector3::new(1.0, 0.0, 0.0).cross(&j).normalize();
         for i in 0..5000 {
-            let t = i as f32 * 0.01;
+            let t = i as f64 * 0.01;
             let w = j * (3.0 * (2.0 * t).sin()) + side * (0.1 * (7.0 * t).cos());
             a.update(&w, 0.01 / 10.0);
         }

@@ -20,19 +20,19 @@ const LAG: usize = 5;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct UniversalAxes {
     /// Moment of the plane normals in a's frame (its null direction is j₁).
-    normals_a: Matrix3<f32>,
+    normals_a: Matrix3<f64>,
     /// The same in b's frame (j₂).
-    normals_b: Matrix3<f32>,
-    j1: Vector3<f32>,
-    j2: Vector3<f32>,
+    normals_b: Matrix3<f64>,
+    j1: Vector3<f64>,
+    j2: Vector3<f64>,
     /// Recent relative rates, a frame and b frame (ring buffer).
-    recent_a: [Vector3<f32>; LAG],
-    recent_b: [Vector3<f32>; LAG],
+    recent_a: [Vector3<f64>; LAG],
+    recent_b: [Vector3<f64>; LAG],
     next: usize,
     filled: usize,
     /// Mean square relative rate, and mean square of its part along the normal.
-    energy: f32,
-    residual: f32,
+    energy: f64,
+    residual: f64,
 }
 
 impl Default for UniversalAxes {
@@ -53,7 +53,7 @@ impl Default for UniversalAxes {
 }
 
 /// One step of inverse power iteration towards the smallest eigenvector of a PSD moment.
-fn towards_null(moment: &Matrix3<f32>, v: &Vector3<f32>) -> Vector3<f32> {
+fn towards_null(moment: &Matrix3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
     let shifted = Matrix3::identity() * moment.trace() - moment;
     let next = shifted * v;
     let n = next.norm();
@@ -66,7 +66,7 @@ fn towards_null(moment: &Matrix3<f32>, v: &Vector3<f32>) -> Vector3<f32> {
 
 impl UniversalAxes {
     /// Take the relative rate `w` (a frame) under the current estimate `q`, forgetting gain `k`.
-    pub fn update(&mut self, w: &Vector3<f32>, q: &UnitQuaternion<f32>, k: f32) {
+    pub fn update(&mut self, w: &Vector3<f64>, q: &UnitQuaternion<f64>, k: f64) {
         let w_b = q.inverse() * w;
         if self.filled == LAG {
             let c_a = w.cross(&self.recent_a[self.next]);
@@ -88,19 +88,19 @@ impl UniversalAxes {
     }
 
     /// The unit normal `j₁ × q j₂`, if the axes are not (nearly) parallel.
-    fn normal(&self, q: &UnitQuaternion<f32>) -> Option<Vector3<f32>> {
+    fn normal(&self, q: &UnitQuaternion<f64>) -> Option<Vector3<f64>> {
         let n = self.j1.cross(&(q * self.j2));
         let len = n.norm();
         (len > 0.2).then(|| n / len)
     }
 
     /// Enough relative motion, and at least `share` of it in the plane of the axes.
-    pub fn is_confident(&self, min_energy: f32, share: f32) -> bool {
+    pub fn is_confident(&self, min_energy: f64, share: f64) -> bool {
         self.energy >= min_energy && self.residual <= (1.0 - share) * self.energy
     }
 
     /// Axis j₁ (a frame) and j₂ (b frame).
-    pub fn axes(&self) -> (Vector3<f32>, Vector3<f32>) {
+    pub fn axes(&self) -> (Vector3<f64>, Vector3<f64>) {
         (self.j1, self.j2)
     }
 
@@ -110,10 +110,10 @@ impl UniversalAxes {
     /// with `w⊥ = w − n (n·w)`.
     pub fn measurement(
         &self,
-        w: &Vector3<f32>,
-        u: &Vector3<f32>,
-        q: &UnitQuaternion<f32>,
-    ) -> Option<(SMatrix<f32, 1, N>, SVector<f32, 1>, Vector3<f32>)> {
+        w: &Vector3<f64>,
+        u: &Vector3<f64>,
+        q: &UnitQuaternion<f64>,
+    ) -> Option<(SMatrix<f64, 1, N>, SVector<f64, 1>, Vector3<f64>)> {
         let m = q * self.j2;
         let c = self.j1.cross(&m);
         let len = c.norm();
@@ -123,11 +123,11 @@ impl UniversalAxes {
         let n = c / len;
         let w_perp = w - n * n.dot(w);
         let grad = u.cross(&n) + m.cross(&w_perp.cross(&self.j1)) / len;
-        let mut h = SMatrix::<f32, 1, N>::zeros();
+        let mut h = SMatrix::<f64, 1, N>::zeros();
         h[(0, 0)] = grad.x;
         h[(0, 1)] = grad.y;
         h[(0, 2)] = grad.z;
-        Some((h, SVector::<f32, 1>::new(-n.dot(w)), n))
+        Some((h, SVector::<f64, 1>::new(-n.dot(w)), n))
     }
 }
 
@@ -145,7 +145,7 @@ mod tests {
         let q = UnitQuaternion::from_scaled_axis(Vector3::new(0.3, -0.2, 0.5));
         let rate_a = Vector3::new(0.4, -1.0, 0.7);
         let rate_b = Vector3::new(-0.3, 0.8, 1.1);
-        let value = |q: &UnitQuaternion<f32>| {
+        let value = |q: &UnitQuaternion<f64>| {
             let w = q * rate_b - rate_a;
             let c = axes.j1.cross(&(q * axes.j2));
             c.dot(&w) / c.norm()
