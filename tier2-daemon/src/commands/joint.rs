@@ -245,12 +245,14 @@ pub fn check_pairs(
     Ok(())
 }
 
-/// Run the estimator over paired rows and write `t,qw,qx,qy,qz` (t from A).
+/// Run the estimator over paired rows and write `t,qw,qx,qy,qz` (t from A); `names` are the
+/// two files' names for error messages.
 pub fn estimate(
     a: &[JointRow],
     b: &[JointRow],
     estimator: &mut JointEstimator,
     rate_hz: f64,
+    names: (&str, &str),
     out: &mut dyn Write,
 ) -> Result<()> {
     let dt = (1.0 / rate_hz) as f32;
@@ -258,7 +260,12 @@ pub fn estimate(
     for (ra, rb) in a.iter().zip(b) {
         let q = estimator
             .update(dt, &ra.sample, &rb.sample)
-            .with_context(|| format!("sample pair at line {} of A / {} of B", ra.line, rb.line))?;
+            .with_context(|| {
+                format!(
+                    "sample pair {} line {} / {} line {}",
+                    names.0, ra.line, names.1, rb.line
+                )
+            })?;
         let c = q.quaternion().coords;
         writeln!(
             out,
@@ -283,19 +290,22 @@ pub fn joint_command(
     }
     let rows_a = read_joint_file(a)?;
     let rows_b = read_joint_file(b)?;
-    check_pairs(
-        &rows_a,
-        &rows_b,
-        rate_hz,
-        (&a.display().to_string(), &b.display().to_string()),
-    )?;
+    let names = (a.display().to_string(), b.display().to_string());
+    check_pairs(&rows_a, &rows_b, rate_hz, (&names.0, &names.1))?;
     let mut estimator = JointEstimator::new(JointConfig::DEFAULT, dof, lever_arms)
         .context("cannot start the joint estimator")?;
     let f =
         std::fs::File::create(out).with_context(|| format!("cannot create {}", out.display()))?;
     let mut w = std::io::BufWriter::new(f);
-    estimate(&rows_a, &rows_b, &mut estimator, rate_hz, &mut w)
-        .with_context(|| format!("writing {}", out.display()))?;
+    estimate(
+        &rows_a,
+        &rows_b,
+        &mut estimator,
+        rate_hz,
+        (&names.0, &names.1),
+        &mut w,
+    )
+    .with_context(|| format!("writing {}", out.display()))?;
     w.flush()
         .with_context(|| format!("cannot write {}", out.display()))?;
     Ok(())
