@@ -84,9 +84,12 @@ pub mod link;
 pub mod lpr530al;
 pub mod math;
 pub mod motions;
+pub mod mounting;
 pub mod rng;
 pub mod skeleton;
 pub mod truth;
+pub mod walk;
+pub mod wearer;
 
 pub use board::{Board, BoardConfig, BoardFaults, GyroPairAdc, Scene, TruthSource};
 pub use garment::{Garment, GarmentConfig, NodeHandles, RunStats, SimNode};

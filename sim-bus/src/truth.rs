@@ -71,6 +71,54 @@ impl Ang {
             dd: -c * self.d * self.d - s * self.dd,
         }
     }
+    /// Square root (chain rule); the signal must stay positive.
+    pub fn sqrt(self) -> Ang {
+        let r = libm::sqrt(self.v.max(0.0));
+        if r <= 0.0 {
+            return Ang::default();
+        }
+        let d = self.d / (2.0 * r);
+        Ang {
+            v: r,
+            d,
+            dd: (self.dd - 2.0 * d * d) / (2.0 * r),
+        }
+    }
+    /// `acos` of the signal (chain rule), clamped to [−1, 1]; the derivatives are those of the
+    /// unclamped function, so keep the signal inside (−1, 1).
+    pub fn acos(self) -> Ang {
+        let x = self.v.clamp(-1.0, 1.0);
+        let s2 = (1.0 - x * x).max(1e-12);
+        let s = libm::sqrt(s2);
+        // d/dt acos x = −ẋ/√(1−x²); d²/dt² = −ẍ/√(1−x²) − x ẋ²/(1−x²)^{3/2}.
+        Ang {
+            v: libm::acos(x),
+            d: -self.d / s,
+            dd: -self.dd / s - x * self.d * self.d / (s2 * s),
+        }
+    }
+    /// `atan2(self, x)` (chain rule); not both zero.
+    pub fn atan2(self, x: Ang) -> Ang {
+        let y = self;
+        let r2 = (x.v * x.v + y.v * y.v).max(1e-24);
+        // θ̇ = (x ẏ − y ẋ)/r²; θ̈ = (x ÿ − y ẍ)/r² − 2 θ̇ (x ẋ + y ẏ)/r².
+        let d = (x.v * y.d - y.v * x.d) / r2;
+        Ang {
+            v: libm::atan2(y.v, x.v),
+            d,
+            dd: (x.v * y.dd - y.v * x.dd) / r2 - 2.0 * d * (x.v * x.d + y.v * y.d) / r2,
+        }
+    }
+    /// Quotient (`self / o`, `o` nonzero).
+    pub fn over(self, o: Ang) -> Ang {
+        let q = self.v / o.v;
+        let d = (self.d - q * o.d) / o.v;
+        Ang {
+            v: q,
+            d,
+            dd: (self.dd - 2.0 * d * o.d - q * o.dd) / o.v,
+        }
+    }
     /// In radians, from a signal in degrees.
     pub fn deg(self) -> Ang {
         self.scale(core::f64::consts::PI / 180.0)
