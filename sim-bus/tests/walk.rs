@@ -3,7 +3,6 @@
 //! turns.
 
 use sim_bus::skeleton::Segment;
-use sim_bus::truth::Motion;
 use sim_bus::walk::Walk;
 use sim_bus::wearer::Wearer;
 
