@@ -73,6 +73,7 @@
 
 pub mod adxl345;
 pub mod board;
+pub mod body_poses;
 pub mod calibration_poses;
 pub mod clock;
 pub mod fault;
