@@ -25,6 +25,10 @@
 
 use nalgebra::{UnitQuaternion, Vector3};
 
+pub mod alignment;
+pub mod isb;
+pub use isb::{JointAngles, ShoulderAngles, ZxyAngles};
+
 pub use frames::segment::{Joint, Segment, JOINT_COUNT};
 
 /// Segment lengths and torso box, m.
