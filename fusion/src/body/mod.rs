@@ -27,6 +27,7 @@ use nalgebra::{UnitQuaternion, Vector3};
 
 pub mod alignment;
 pub mod isb;
+pub mod root;
 pub use isb::{JointAngles, ShoulderAngles, ZxyAngles};
 
 pub use frames::segment::{Joint, Segment, JOINT_COUNT};
