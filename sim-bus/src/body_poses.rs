@@ -5,13 +5,17 @@
 //! measurement for gait analysis", Sensors 14, 2014: the limbs must move in varied directions
 //! for both of a hinge's axes to be identifiable, so the proximal segment moves too).
 //!
-//! | window (s) | what |
+//! Times below are after [`SETTLE_S`] of standing in the N-pose first, which lets the
+//! orientation filters converge (their compass correction has a 5 s time constant) before the
+//! pose is used.
+//!
+//! | window (s, after the settle) | what |
 //! |---|---|
 //! | 0–4 | N-pose |
 //! | 4–6, 6–9, 9–11 | arms up sideways, T-pose held, down |
 //! | 11–15 | a bow: the torso bends 40° forward and back |
 //! | 15–25 | both arms: shoulders swing (flexion, abduction, twist), elbows bend 0–92° |
-//! | 25–33, 33–41 | left, then right leg: the hip swings, the knee bends 0–57° (standing on the other) |
+//! | 25–33, 33–41 | left, then right leg: the hip swings and turns, the knee bends 0–57° (standing on the other) |
 //! | 41–45 | N-pose |
 
 use crate::skeleton::{Pose, Segment, Skeleton};
@@ -50,13 +54,20 @@ pub struct CalibrationWindows {
     pub legs: [(f64, f64); 2],
 }
 
-/// The windows of [`BodyCalibrationPoses`] (the still ones shrunk by 0.5 s at each end).
+/// Standing in the N-pose before the script, s.
+pub const SETTLE_S: f64 = 8.0;
+
+/// The windows of [`BodyCalibrationPoses`], from its start (the still ones shrunk by 0.5 s at
+/// each end).
 pub const WINDOWS: CalibrationWindows = CalibrationWindows {
-    npose: (0.5, 3.5),
-    tpose: (6.5, 8.5),
-    bow: (11.0, 15.0),
-    arms: (15.0, 25.0),
-    legs: [(25.0, 33.0), (33.0, 41.0)],
+    npose: (SETTLE_S + 0.5, SETTLE_S + 3.5),
+    tpose: (SETTLE_S + 6.5, SETTLE_S + 8.5),
+    bow: (SETTLE_S + 11.0, SETTLE_S + 15.0),
+    arms: (SETTLE_S + 15.0, SETTLE_S + 25.0),
+    legs: [
+        (SETTLE_S + 25.0, SETTLE_S + 33.0),
+        (SETTLE_S + 33.0, SETTLE_S + 41.0),
+    ],
 };
 
 impl BodyCalibrationPoses {
@@ -70,6 +81,7 @@ impl BodyCalibrationPoses {
 
     /// The pose at `t`.
     pub fn pose(&self, t: f64) -> Pose {
+        let t = t - SETTLE_S;
         let mut p = self.skeleton.standing(self.heading);
         let inf = f64::INFINITY;
         let window = |a: f64, b: f64| {
@@ -104,9 +116,12 @@ impl BodyCalibrationPoses {
         }
         for (k, leg) in [&mut p.left_leg, &mut p.right_leg].into_iter().enumerate() {
             let (a, b) = WINDOWS.legs[k];
-            let e = window(a, b);
+            let e = window(a - SETTLE_S, b - SETTLE_S);
+            // The hip turning about the thigh too: with flexion alone the thigh would turn
+            // about the knee's own axis, which leaves that axis unidentifiable in the thigh.
             leg.flexion = Ang::sine(t, 0.4, 0.4, 0.0, 0.1).times(e);
-            leg.abduction = Ang::sine(t, 0.15, 0.55, 0.0, 0.1).times(e);
+            leg.abduction = Ang::sine(t, 0.25, 0.55, 0.0, 0.25).times(e);
+            leg.twist = Ang::sine(t, 0.3, 0.3, 0.7, 0.0).times(e);
             leg.distal_flexion =
                 Ang::sine(t, 0.5, 0.65, -0.5 * core::f64::consts::PI, 0.5).times(e);
         }
@@ -128,7 +143,7 @@ impl Motion for BodyCalibrationPoses {
             .default_mount(Segment::from_index(body).unwrap_or(Segment::Torso))
     }
     fn duration(&self) -> f64 {
-        45.0
+        SETTLE_S + 45.0
     }
 }
 
@@ -139,7 +154,7 @@ mod tests {
     #[test]
     fn poses_are_still_where_the_windows_say() {
         let m = BodyCalibrationPoses::default();
-        for (a, b) in [WINDOWS.npose, WINDOWS.tpose, (41.5, 44.5)] {
+        for (a, b) in [WINDOWS.npose, WINDOWS.tpose, (0.0, SETTLE_S), (49.5, 52.5)] {
             for k in 0..20 {
                 let t = a + (b - a) * k as f64 / 19.0;
                 for s in 0..9 {
@@ -148,14 +163,15 @@ mod tests {
             }
         }
         // N-pose: limbs hang (x down), the torso stands (x up).
-        let t = 2.0;
+        let t = WINDOWS.npose.0;
         assert!(m.body(0, t).rotation.col(0).z > 0.999);
         for s in 1..9 {
             assert!(m.body(s, t).rotation.col(0).z < -0.99, "{s}");
         }
         // T-pose: upper arms horizontal.
-        assert!(m.body(1, 7.0).rotation.col(0).z.abs() < 1e-9);
+        assert!(m.body(1, WINDOWS.tpose.0).rotation.col(0).z.abs() < 1e-9);
         // The functional step moves what it should.
-        assert!(m.body(2, 20.0).omega.norm() > 0.1 && m.body(6, 29.0).omega.norm() > 0.1);
+        let (arms, legs) = (WINDOWS.arms.0 + 5.0, WINDOWS.legs[0].0 + 4.0);
+        assert!(m.body(2, arms).omega.norm() > 0.1 && m.body(6, legs).omega.norm() > 0.1);
     }
 }

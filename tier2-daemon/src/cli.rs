@@ -173,6 +173,17 @@ pub struct SimulateArgs {
     /// Print the summary as one JSON object on stdout instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// How the boards sit on their segments.
+    #[arg(long, value_enum, default_value_t = crate::commands::simulate::body::MountingChoice::Nominal)]
+    pub mounting: crate::commands::simulate::body::MountingChoice,
+    /// A wearer of this stature, m, with segment proportions drawn from the seed (default: the
+    /// motions' 1.75 m skeleton).
+    #[arg(long, value_name = "M")]
+    pub wearer_height: Option<f64>,
+    /// Also calibrate the garment on its wearer (body-calibration script, same seed) and score
+    /// the body: joint angles per calibration stage and, on `walk`, the pelvis from the legs.
+    #[arg(long)]
+    pub body: bool,
     /// Serve the Foxglove WebSocket protocol on ADDR:PORT and pace the simulation in real time.
     #[arg(long, value_name = "ADDR:PORT")]
     pub live: Option<String>,

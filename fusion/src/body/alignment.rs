@@ -126,8 +126,10 @@ pub fn tpose_arms(
     Ok(out)
 }
 
-/// Replace a segment's y axis (board axes) keeping its x: the functional step's result. The
-/// axis' sign is taken so that it is closer to the current y (an axis fit has no sign).
+/// Take a segment's y axis (board axes) from a fitted axis, exactly, and its x from the current
+/// x made orthogonal to it: the functional step's result (a hinge axis is sharper than the
+/// N-pose's gravity, which also carries how far the limb hung from vertical). The axis' sign is
+/// taken so that it is closer to the current y (an axis fit has no sign).
 pub fn with_y_axis(
     current: &UnitQuaternion<f32>,
     axis: Vector3<f32>,
@@ -136,8 +138,13 @@ pub fn with_y_axis(
     let m = segment_axes(current);
     let (x, y) = (m.column(0).into_owned(), m.column(1).into_owned());
     let a = unit(axis, seg)?;
-    let a = if a.dot(&y) < 0.0 { -a } else { a };
-    from_axes(x, a, seg)
+    let y = if a.dot(&y) < 0.0 { -a } else { a };
+    let x = unit(x - y * y.dot(&x), seg)?;
+    let z = x.cross(&y);
+    let m = Matrix3::from_columns(&[x, y, z]);
+    Ok(UnitQuaternion::from_rotation_matrix(
+        &Rotation3::from_matrix_unchecked(m.transpose()),
+    ))
 }
 
 /// The principal axis of angular rates (board axes): the axis of a movement about one axis,

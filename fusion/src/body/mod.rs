@@ -76,7 +76,41 @@ impl Default for BodyDimensions {
     }
 }
 
+/// Segment lengths as fractions of stature: D. A. Winter, *Biomechanics and Motor Control of
+/// Human Movement*, table 4.1 (upper arm 0.186, forearm 0.146, thigh 0.245, shin 0.246, ankle
+/// height 0.039); torso and joint-centre widths as [`BodyDimensions::default`] at 1.75 m.
+const STATURE_FRACTIONS: BodyDimensions = BodyDimensions {
+    torso_length: 0.286,
+    torso_depth: 0.114,
+    shoulder_width: 0.229,
+    hip_width: 0.103,
+    upper_arm: 0.186,
+    forearm: 0.146,
+    thigh: 0.245,
+    shin: 0.246,
+};
+
 impl BodyDimensions {
+    /// A wearer of stature `height` m with Winter's mean proportions.
+    pub fn from_height(height: f32) -> BodyDimensions {
+        let f = STATURE_FRACTIONS;
+        BodyDimensions {
+            torso_length: f.torso_length * height,
+            torso_depth: f.torso_depth * height,
+            shoulder_width: f.shoulder_width * height,
+            hip_width: f.hip_width * height,
+            upper_arm: f.upper_arm * height,
+            forearm: f.forearm * height,
+            thigh: f.thigh * height,
+            shin: f.shin * height,
+        }
+    }
+
+    /// Ankle joint above the sole for stature `height` m (Winter: 0.039 H).
+    pub fn ankle_height(height: f32) -> f32 {
+        0.039 * height
+    }
+
     /// Length of a limb segment (the torso: its box height).
     pub fn length(&self, s: Segment) -> f32 {
         match s {

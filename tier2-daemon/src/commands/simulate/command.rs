@@ -61,7 +61,14 @@ pub fn simulate_command(args: &SimulateArgs) -> Result<()> {
             compass_eeproms,
             ..GarmentOptions::default()
         },
+        body: super::body::BodyOptions {
+            mounting: args.mounting,
+            wearer_height_m: args.wearer_height,
+        },
     };
+    let body_options = options.body;
+    let garment_options = options.garment;
+    let body_config = options.config.clone().unwrap_or_default();
     let s = simulate(
         args.motion,
         args.seed,
@@ -69,10 +76,28 @@ pub fn simulate_command(args: &SimulateArgs) -> Result<()> {
         options,
         Some(recorder),
     )?;
+    let body = if args.body {
+        Some(super::body::body_report(
+            args.motion,
+            args.seed,
+            args.duration,
+            &body_options,
+            &garment_options,
+            &body_config,
+        )?)
+    } else {
+        None
+    };
     if args.json {
         crate::outln!("{}", serde_json::to_string(&s)?)?;
+        if let Some(b) = &body {
+            crate::outln!("{}", serde_json::to_string(b)?)?;
+        }
     } else {
         crate::out!("{}", s.table(calibration_note.as_deref()))?;
+        if let Some(b) = &body {
+            crate::out!("{}", b.table())?;
+        }
     }
     Ok(())
 }

@@ -7,9 +7,11 @@
 //! - [`motion`]: the motions by name;
 //! - [`garment`]: the simulated garment as the daemon's byte source;
 //! - [`summary`]: what a run reports, and its table;
+//! - [`body`]: `--body`, `--mounting`, `--wearer-height`: the calibrated body scored;
 //! - [`calibrated`]: `--calibrated`, the thesis' calibrations on simulated jigs first;
 //! - [`command`]: the command line.
 
+pub mod body;
 pub mod calibrated;
 pub mod command;
 pub mod garment;
@@ -46,6 +48,8 @@ pub struct SimOptions {
     /// How the garment is built: line noise, `--ideal-sensors`, the compasses' EEPROM at
     /// power-up (e.g. after [`calibrate_garment`]'s hard-iron calibration).
     pub garment: GarmentOptions,
+    /// The wearer and how the boards sit on them.
+    pub body: body::BodyOptions,
 }
 
 /// Run a simulation through the pipeline into `recorder`.
@@ -56,8 +60,9 @@ pub fn simulate(
     options: SimOptions,
     recorder: Option<Recorder>,
 ) -> Result<SimSummary> {
-    let motion = choice
-        .motion()
+    let motion = options
+        .body
+        .motion(choice, seed)
         .context("`list` is not a motion to simulate")?;
     let bodies = motion.body_count().clamp(1, 9);
     // Placements follow the simulated mounts exactly, so segment truth and estimate compare.

@@ -26,6 +26,10 @@ pub enum MotionChoice {
     HardIronTurns,
     /// 71 s: 18 still poses on a jig, axis extremes and slanted, for tier2 calibrate (9 sensors).
     CalibrationPoses,
+    /// 70 s: across the room and back three times, turning on the spot, feet on the floor (9 sensors).
+    Walk,
+    /// 53 s: N-pose, T-pose, a bow, arm and leg movements, for calibrating the body (9 sensors).
+    BodyCalibration,
     /// Print the motions with what they are, and exit.
     List,
 }
@@ -42,6 +46,8 @@ impl MotionChoice {
             MotionChoice::HeadingSweeps => "heading-sweeps",
             MotionChoice::HardIronTurns => "hard-iron-turns",
             MotionChoice::CalibrationPoses => "calibration-poses",
+            MotionChoice::Walk => "walk",
+            MotionChoice::BodyCalibration => "body-calibration",
             MotionChoice::List => "list",
         }
     }
@@ -57,6 +63,10 @@ impl MotionChoice {
             MotionChoice::HeadingSweeps => Box::new(Yardstick::new(YardstickTest::HeadingSweeps)),
             MotionChoice::CalibrationPoses => Box::new(CalibrationPoses::default()),
             MotionChoice::HardIronTurns => Box::new(HardIronTurns::default()),
+            MotionChoice::Walk => Box::new(sim_bus::walk::Walk::default()),
+            MotionChoice::BodyCalibration => {
+                Box::new(sim_bus::body_poses::BodyCalibrationPoses::default())
+            }
             MotionChoice::List => return None,
         })
     }

@@ -1,0 +1,555 @@
+//! `tier2 simulate --body`: the body a mocap user gets, scored against truth. The garment of
+//! the seed (its boards, its crooked mounts with `--mounting random`, its wearer with
+//! `--wearer-height`) first performs the body calibration script (sim-bus `body_poses`: N-pose,
+//! T-pose, bow, arm and leg movements); the boards' rotations to their segments are found from
+//! it by `fusion::body::alignment` in three stages; then the motion runs on the same boards and
+//! the ISB joint angles of each stage's segments are scored against the truth's, and (on the
+//! walk) the pelvis placed from the legs (`fusion::body::root`) against the true pelvis.
+
+use anyhow::{Context, Result};
+use fusion::body::alignment::{self, segment_axes};
+use fusion::body::root::RootTracker;
+use fusion::body::{BodyDimensions, JointAngles, Segment};
+use nalgebra::{UnitQuaternion, Vector3};
+use serde::Serialize;
+use sim_bus::body_poses::{BodyCalibrationPoses, WINDOWS};
+use sim_bus::mounting::MountingSpec;
+use sim_bus::truth::{BodyState, Motion, Mount};
+use sim_bus::walk::Walk;
+use sim_bus::wearer::Wearer;
+use sim_bus::{Garment, GarmentConfig};
+
+use super::{run_garment, to_quaternion, GarmentOptions, MotionChoice};
+use crate::config::{SensorPlacement, SuitConfig};
+use crate::pipeline::Pipeline;
+
+/// How boards sit on their segments (`--mounting`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum MountingChoice {
+    /// Square on the segment, as sewn by the book (the default).
+    #[default]
+    Nominal,
+    /// Turned by up to 30° about a random axis and shifted by up to 4 cm, drawn from the seed.
+    Random,
+}
+
+/// The wearer and the mounts (`--wearer-height`, `--mounting`).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct BodyOptions {
+    /// How the boards sit.
+    pub mounting: MountingChoice,
+    /// A wearer of this stature with proportions drawn from the seed; `None`: the default
+    /// skeleton (1.75 m, the motions' own).
+    pub wearer_height_m: Option<f64>,
+}
+
+/// A boxed motion with crooked mounts (sim-bus [`MountingSpec::draw`]).
+struct MountedBox {
+    inner: Box<dyn Motion>,
+    seed: u64,
+    spec: MountingSpec,
+}
+
+impl Motion for MountedBox {
+    fn body_count(&self) -> usize {
+        self.inner.body_count()
+    }
+    fn body(&self, body: usize, t: f64) -> BodyState {
+        self.inner.body(body, t)
+    }
+    fn default_mount(&self, body: usize) -> Mount {
+        self.spec
+            .draw(self.seed, body, self.inner.default_mount(body))
+    }
+    fn duration(&self) -> f64 {
+        self.inner.duration()
+    }
+}
+
+impl BodyOptions {
+    /// The wearer, if one is asked for.
+    pub fn wearer(&self, seed: u64) -> Option<Wearer> {
+        self.wearer_height_m.map(|h| Wearer::drawn(seed, h))
+    }
+
+    /// The motion of `choice` on this wearer with these mounts (`None` for `list`).
+    pub fn motion(&self, choice: MotionChoice, seed: u64) -> Option<Box<dyn Motion>> {
+        let wearer = self.wearer(seed);
+        let w = wearer.unwrap_or_else(|| Wearer::mean(1.75));
+        let inner: Box<dyn Motion> = match (choice, wearer) {
+            (MotionChoice::Walk, _) => Box::new(Walk::for_wearer(&w)),
+            (MotionChoice::BodyCalibration, _) => Box::new(BodyCalibrationPoses::for_wearer(&w)),
+            (MotionChoice::Natural, Some(w)) => Box::new(sim_bus::motions::FullBodySequence {
+                skeleton: w.skeleton(),
+                ..Default::default()
+            }),
+            (MotionChoice::Still, Some(w)) => Box::new(sim_bus::motions::StillPose {
+                skeleton: w.skeleton(),
+                ..Default::default()
+            }),
+            (MotionChoice::Fast, Some(w)) => Box::new(sim_bus::motions::FastSequence {
+                skeleton: w.skeleton(),
+                ..Default::default()
+            }),
+            _ => choice.motion()?,
+        };
+        Some(match self.mounting {
+            MountingChoice::Nominal => inner,
+            MountingChoice::Random => Box::new(MountedBox {
+                inner,
+                seed,
+                spec: MountingSpec::default(),
+            }),
+        })
+    }
+}
+
+/// One board's estimates over a run: time (s) and board orientation.
+type Track = Vec<(f64, UnitQuaternion<f32>)>;
+
+/// Run `motion` through the pipeline with square placements; every sensor's estimates.
+fn track(
+    motion: &dyn Motion,
+    seed: u64,
+    duration_s: f64,
+    garment: &GarmentOptions,
+    config: &SuitConfig,
+    mut on_tick: impl FnMut(&[Option<(f64, UnitQuaternion<f32>)>; 9], &dyn Motion),
+) -> Result<[Track; 9]> {
+    let mut cfg = config.clone();
+    cfg.sensors = (0..9)
+        .map(|i| SensorPlacement {
+            id: protocol::SensorId::from_nibble(i as u8),
+            segment: Segment::ALL[i],
+            board_to_segment: UnitQuaternion::identity(),
+        })
+        .collect();
+    let mut pipeline = Pipeline::new(cfg, 1, None);
+    let mut tracks: [Track; 9] = Default::default();
+    let mut latest: [Option<(f64, UnitQuaternion<f32>)>; 9] = [None; 9];
+    let mut estimates = Vec::new();
+    run_garment(motion, seed, duration_s, garment, &mut |chunk, _| {
+        estimates.clear();
+        pipeline.feed(chunk, &mut |e| estimates.push(*e))?;
+        for e in &estimates {
+            let i = e.sensor.index();
+            if i < 9 {
+                let s = (e.t_ns as f64 * 1e-9, e.board);
+                tracks[i].push(s);
+                latest[i] = Some(s);
+                if i == 0 {
+                    on_tick(&latest, motion);
+                }
+            }
+        }
+        Ok(())
+    })?;
+    Ok(tracks)
+}
+
+/// Motion time (s) of a pipeline time: both count from the garment's power-up.
+fn motion_time(t: f64) -> f64 {
+    t
+}
+
+/// Angular rate in board axes between consecutive estimates, rad/s, at their midpoint, with a
+/// 3-sample median per axis: the filter's orientation steps by about 1.4° every 30th estimate
+/// (a correction applied at once), which differencing would turn into a 1.5 rad/s spike.
+fn rates(track: &Track) -> Vec<(f64, Vector3<f32>)> {
+    let raw = raw_rates(track);
+    (0..raw.len())
+        .map(|k| {
+            if k == 0 || k + 1 == raw.len() {
+                return raw[k];
+            }
+            let med = |i: usize| {
+                let mut v = [raw[k - 1].1[i], raw[k].1[i], raw[k + 1].1[i]];
+                v.sort_by(f32::total_cmp);
+                v[1]
+            };
+            (raw[k].0, Vector3::new(med(0), med(1), med(2)))
+        })
+        .collect()
+}
+
+fn raw_rates(track: &Track) -> Vec<(f64, Vector3<f32>)> {
+    track
+        .windows(2)
+        .filter_map(|w| {
+            let dt = (w[1].0 - w[0].0) as f32;
+            (dt > 1e-4 && dt < 0.1).then(|| {
+                (
+                    0.5 * (w[0].0 + w[1].0),
+                    (w[0].1.inverse() * w[1].1).scaled_axis() / dt,
+                )
+            })
+        })
+        .collect()
+}
+
+/// `r` at time `t` by linear interpolation (`r` sorted by time).
+fn rate_at(r: &[(f64, Vector3<f32>)], t: f64) -> Option<Vector3<f32>> {
+    let k = r.partition_point(|s| s.0 < t);
+    if k == 0 || k >= r.len() {
+        return None;
+    }
+    let (a, b) = (r[k - 1], r[k]);
+    let f = ((t - a.0) / (b.0 - a.0)) as f32;
+    Some(a.1 * (1.0 - f) + b.1 * f)
+}
+
+fn in_window(t: f64, w: (f64, f64)) -> bool {
+    let m = motion_time(t);
+    m >= w.0 && m <= w.1
+}
+
+/// Mean gravity direction (up, board axes) and the middle orientation over a still window.
+fn still(track: &Track, w: (f64, f64), seg: usize) -> Result<(Vector3<f32>, UnitQuaternion<f32>)> {
+    let inside: Vec<_> = track.iter().filter(|s| in_window(s.0, w)).collect();
+    let mid = inside
+        .get(inside.len() / 2)
+        .with_context(|| format!("sensor {seg} reported nothing in the still window {w:?} s"))?;
+    let up = inside
+        .iter()
+        .fold(Vector3::zeros(), |acc, s| acc + s.1.inverse() * Vector3::z());
+    Ok((up, mid.1))
+}
+
+/// The alignments of each stage, `board_to_segment` by segment.
+#[derive(Debug, Clone)]
+pub struct Alignments {
+    /// N-pose alone.
+    pub npose: [UnitQuaternion<f32>; 9],
+    /// N-pose and T-pose.
+    pub tpose: [UnitQuaternion<f32>; 9],
+    /// Plus the functional step (bow, elbow and knee hinge axes).
+    pub functional: [UnitQuaternion<f32>; 9],
+}
+
+/// Calibrate the garment on its wearer from its estimates over the body calibration script.
+pub fn align(tracks: &[Track; 9]) -> Result<Alignments> {
+    let mut up = [Vector3::zeros(); 9];
+    let mut boards = [UnitQuaternion::identity(); 9];
+    let mut up_t = [Vector3::zeros(); 9];
+    for i in 0..9 {
+        (up[i], boards[i]) = still(&tracks[i], WINDOWS.npose, i)?;
+        up_t[i] = still(&tracks[i], WINDOWS.tpose, i)?.0;
+    }
+    let npose = alignment::npose(&up, &boards)?;
+    let tpose = alignment::tpose_arms(&npose, &up_t)?;
+    let mut functional = tpose;
+    let r: Vec<_> = tracks.iter().map(rates).collect();
+    let bow: Vec<Vector3<f32>> = r[0]
+        .iter()
+        .filter(|s| in_window(s.0, WINDOWS.bow))
+        .map(|s| s.1)
+        .collect();
+    let axis = alignment::principal_axis(&bow).context("the torso did not turn in the bow")?;
+    functional[0] = alignment::with_y_axis(&tpose[0], axis, 0)?;
+    let hinges = [
+        (Segment::LeftUpperArm, Segment::LeftForearm, WINDOWS.arms),
+        (Segment::RightUpperArm, Segment::RightForearm, WINDOWS.arms),
+        (Segment::LeftThigh, Segment::LeftShin, WINDOWS.legs[0]),
+        (Segment::RightThigh, Segment::RightShin, WINDOWS.legs[1]),
+    ];
+    for (p, d, w) in hinges {
+        let (pi, di) = (p.index(), d.index());
+        let pairs: Vec<[Vector3<f32>; 2]> = r[pi]
+            .iter()
+            .filter(|s| in_window(s.0, w))
+            .filter_map(|s| Some([s.1, rate_at(&r[di], s.0)?]))
+            .collect();
+        let y = |q: &UnitQuaternion<f32>| segment_axes(q).column(1).into_owned();
+        let (j1, j2, _rms) = alignment::hinge_axes(&pairs, y(&tpose[pi]), y(&tpose[di]))
+            .with_context(|| format!("the hinge between {p:?} and {d:?}"))?;
+        functional[pi] = alignment::with_y_axis(&tpose[pi], j1, pi)?;
+        functional[di] = alignment::with_y_axis(&tpose[di], j2, di)?;
+    }
+    Ok(Alignments {
+        npose,
+        tpose,
+        functional,
+    })
+}
+
+/// RMS errors of one stage's joint angles, degrees.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct StageScore {
+    /// Stage name.
+    pub stage: &'static str,
+    /// Rotation between estimated and true `board_to_segment`, rms over the nine boards, °.
+    pub mount_error_deg: f64,
+    /// Largest of those, °.
+    pub mount_error_max_deg: f64,
+    /// Knee flexion, both knees.
+    pub knee_flexion_deg: f64,
+    /// Hip flexion.
+    pub hip_flexion_deg: f64,
+    /// Elbow flexion.
+    pub elbow_flexion_deg: f64,
+    /// Shoulder elevation.
+    pub shoulder_elevation_deg: f64,
+    /// Torso inclination.
+    pub torso_inclination_deg: f64,
+}
+
+/// Where the body went (the walk only).
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct RootScore {
+    /// Distance the true pelvis travelled over the floor, m.
+    pub distance_m: f64,
+    /// Horizontal distance between estimated and true pelvis at the end, m.
+    pub final_error_m: f64,
+    /// Largest horizontal error, m.
+    pub max_error_m: f64,
+    /// Final error per distance walked, %.
+    pub drift_percent: f64,
+    /// RMS height above the floor of the estimated ankles of feet truly in stance, minus the
+    /// ankle height (sinking negative), m.
+    pub stance_floor_rms_m: f64,
+    /// Largest |that|, m.
+    pub stance_floor_max_m: f64,
+    /// RMS pelvis height error, m.
+    pub pelvis_height_rms_m: f64,
+    /// Stance changes the tracker made.
+    pub steps: u32,
+}
+
+/// What `--body` reports.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct BodyReport {
+    /// Wearer stature, m.
+    pub wearer_height_m: f64,
+    /// Mounting.
+    pub mounting: &'static str,
+    /// Per stage.
+    pub stages: Vec<StageScore>,
+    /// The pelvis from the legs with the functional alignment and proportions from stature.
+    pub root: Option<RootScore>,
+}
+
+#[derive(Default, Clone, Copy)]
+struct Sums {
+    sq: [f64; 5],
+    n: u64,
+}
+
+impl Sums {
+    fn add(&mut self, est: &JointAngles, truth: &JointAngles) {
+        let d = |a: f32, b: f32| f64::from((a - b).to_degrees()).powi(2);
+        for k in 0..2 {
+            self.sq[0] += d(est.knees[k].flexion, truth.knees[k].flexion) / 2.0;
+            self.sq[1] += d(est.hips[k].flexion, truth.hips[k].flexion) / 2.0;
+            self.sq[2] += d(est.elbows[k].flexion, truth.elbows[k].flexion) / 2.0;
+            self.sq[3] += d(est.shoulders[k].elevation, truth.shoulders[k].elevation) / 2.0;
+        }
+        self.sq[4] += d(est.torso_inclination, truth.torso_inclination);
+        self.n += 1;
+    }
+    fn rms(&self, k: usize) -> f64 {
+        (self.sq[k] / self.n.max(1) as f64).sqrt()
+    }
+}
+
+/// Joint angles are scored from this motion time on (the filters settle in the first second).
+pub const BODY_SCORE_FROM_S: f64 = 2.0;
+
+/// Calibrate the garment of `seed` on its wearer, run `choice` on it, score the body.
+pub fn body_report(
+    choice: MotionChoice,
+    seed: u64,
+    duration_s: f64,
+    body: &BodyOptions,
+    garment: &GarmentOptions,
+    config: &SuitConfig,
+) -> Result<BodyReport> {
+    let wearer = body.wearer(seed).unwrap_or_else(|| Wearer::mean(1.75));
+    let cal_motion = body
+        .motion(MotionChoice::BodyCalibration, seed)
+        .context("the calibration motion")?;
+    let tracks = track(
+        &*cal_motion,
+        seed,
+        cal_motion.duration(),
+        garment,
+        config,
+        |_, _| {},
+    )?;
+    let a = align(&tracks).context("calibrating the garment on its wearer")?;
+    let motion = body.motion(choice, seed).context("`list` is not a motion")?;
+    if motion.body_count() < 9 {
+        anyhow::bail!("--body needs a whole-body motion (nine segments)");
+    }
+    let probe = Garment::new(&*motion, GarmentConfig::<9>::new(seed));
+    let true_mounts: Vec<UnitQuaternion<f32>> = (0..9)
+        .map(|i| to_quaternion(&probe.board(i).map(|b| b.mount.rotation).unwrap_or_default()))
+        .collect();
+    let stages: [(&'static str, [UnitQuaternion<f32>; 9]); 4] = [
+        ("uncalibrated", [UnitQuaternion::identity(); 9]),
+        ("N-pose", a.npose),
+        ("N-pose + T-pose", a.tpose),
+        ("+ functional", a.functional),
+    ];
+    let walk = (choice == MotionChoice::Walk).then(|| Walk::for_wearer(&wearer));
+    let dims = BodyDimensions::from_height(wearer.height_m as f32);
+    let mut root = RootTracker::new(dims, BodyDimensions::ankle_height(wearer.height_m as f32));
+    let mut sums = [Sums::default(); 4];
+    let mut prev_shin: [Option<(f64, UnitQuaternion<f32>)>; 2] = [None; 2];
+    let mut root_err = (0.0f64, 0.0f64, 0.0f64, 0u64);
+    let mut floor = (0.0f64, 0.0f64, 0u64);
+    let mut last_root = None;
+    let mut distance = 0.0;
+    let mut last_true: Option<Vector3<f64>> = None;
+    track(&*motion, seed, duration_s, garment, config, |latest, m| {
+        let Some(all) = latest.iter().copied().collect::<Option<Vec<_>>>() else {
+            return;
+        };
+        let t_torso = motion_time(all[0].0);
+        let truth: [UnitQuaternion<f32>; 9] =
+            core::array::from_fn(|i| to_quaternion(&m.body(i, motion_time(all[i].0)).rotation));
+        let true_angles = JointAngles::from_segments(&truth);
+        let seg = |b2s: &[UnitQuaternion<f32>; 9]| -> [UnitQuaternion<f32>; 9] {
+            core::array::from_fn(|i| all[i].1 * b2s[i].inverse())
+        };
+        if t_torso >= BODY_SCORE_FROM_S {
+            for (k, (_, b2s)) in stages.iter().enumerate() {
+                sums[k].add(&JointAngles::from_segments(&seg(b2s)), &true_angles);
+            }
+        }
+        let Some(w) = &walk else { return };
+        let segments = seg(&a.functional);
+        let mut shin_rate = |k: usize, s: Segment| -> f32 {
+            let now = all[s.index()];
+            let r = prev_shin[k]
+                .filter(|p| now.0 > p.0)
+                .map(|p| (p.1.inverse() * now.1).angle() / (now.0 - p.0) as f32)
+                .unwrap_or(0.0);
+            prev_shin[k] = Some(now);
+            r
+        };
+        let rates = [shin_rate(0, Segment::LeftShin), shin_rate(1, Segment::RightShin)];
+        let e = root.update(&segments, rates);
+        let p = m.body(0, t_torso).position;
+        let truth_p = Vector3::new(p.x, p.y, p.z);
+        if let Some(l) = last_true {
+            distance += (truth_p.xy() - l.xy()).norm();
+        }
+        last_true = Some(truth_p);
+        let err = (e.pelvis.xy().cast::<f64>() - truth_p.xy()).norm();
+        root_err.0 = root_err.0.max(err);
+        root_err.1 = err;
+        root_err.2 += (f64::from(e.pelvis.z) - truth_p.z).powi(2);
+        root_err.3 += 1;
+        for (k, side) in [(0usize, 1.0), (1, -1.0)] {
+            if w.in_stance(t_torso, side) {
+                let h = f64::from(e.ankles[k].z) - w.ankle_height;
+                floor.0 += h * h;
+                floor.1 = floor.1.max(h.abs());
+                floor.2 += 1;
+            }
+        }
+        last_root = Some(e.steps);
+    })?;
+    let mount_error = |b2s: &[UnitQuaternion<f32>; 9]| {
+        let e: Vec<f64> = (0..9)
+            .map(|i| f64::from(b2s[i].angle_to(&true_mounts[i]).to_degrees()))
+            .collect();
+        (
+            (e.iter().map(|v| v * v).sum::<f64>() / 9.0).sqrt(),
+            e.iter().cloned().fold(0.0, f64::max),
+        )
+    };
+    let stages = stages
+        .iter()
+        .zip(&sums)
+        .map(|((name, b2s), s)| {
+            let (rms, max) = mount_error(b2s);
+            StageScore {
+                stage: name,
+                mount_error_deg: rms,
+                mount_error_max_deg: max,
+                knee_flexion_deg: s.rms(0),
+                hip_flexion_deg: s.rms(1),
+                elbow_flexion_deg: s.rms(2),
+                shoulder_elevation_deg: s.rms(3),
+                torso_inclination_deg: s.rms(4),
+            }
+        })
+        .collect();
+    let root = walk.map(|_| RootScore {
+        distance_m: distance,
+        final_error_m: root_err.1,
+        max_error_m: root_err.0,
+        drift_percent: 100.0 * root_err.1 / distance.max(1e-9),
+        stance_floor_rms_m: (floor.0 / floor.2.max(1) as f64).sqrt(),
+        stance_floor_max_m: floor.1,
+        pelvis_height_rms_m: (root_err.2 / root_err.3.max(1) as f64).sqrt(),
+        steps: last_root.unwrap_or(0),
+    });
+    Ok(BodyReport {
+        wearer_height_m: wearer.height_m,
+        mounting: match body.mounting {
+            MountingChoice::Nominal => "nominal",
+            MountingChoice::Random => "random (up to 30°)",
+        },
+        stages,
+        root,
+    })
+}
+
+impl BodyReport {
+    /// The table `tier2 simulate --body` prints.
+    pub fn table(&self) -> String {
+        use std::fmt::Write as _;
+        let mut t = String::new();
+        writeln!(
+            t,
+            "body: wearer {:.2} m, mounting {}; joint-angle rms error (°) against truth, ISB",
+            self.wearer_height_m, self.mounting
+        )
+        .ok();
+        writeln!(
+            t,
+            "{:<16} {:>10} {:>8} {:>6} {:>6} {:>6} {:>9} {:>7}",
+            "alignment", "mount rms", "max", "knee", "hip", "elbow", "shoulder", "torso"
+        )
+        .ok();
+        for s in &self.stages {
+            writeln!(
+                t,
+                "{:<16} {:>10.2} {:>8.2} {:>6.2} {:>6.2} {:>6.2} {:>9.2} {:>7.2}",
+                s.stage,
+                s.mount_error_deg,
+                s.mount_error_max_deg,
+                s.knee_flexion_deg,
+                s.hip_flexion_deg,
+                s.elbow_flexion_deg,
+                s.shoulder_elevation_deg,
+                s.torso_inclination_deg
+            )
+            .ok();
+        }
+        writeln!(
+            t,
+            "(knee, hip, elbow: flexion; shoulder: elevation; torso: inclination; mount: board-to-segment rotation error)"
+        )
+        .ok();
+        if let Some(r) = &self.root {
+            writeln!(
+                t,
+                "root: {:.1} m walked, pelvis off by {:.3} m at the end ({:.2} % of the distance), {:.3} m at most; \
+                 stance ankles {:.3} m rms off the floor ({:.3} max); pelvis height {:.3} m rms; {} steps",
+                r.distance_m,
+                r.final_error_m,
+                r.drift_percent,
+                r.max_error_m,
+                r.stance_floor_rms_m,
+                r.stance_floor_max_m,
+                r.pelvis_height_rms_m,
+                r.steps
+            )
+            .ok();
+        }
+        t
+    }
+}
