@@ -47,7 +47,10 @@ fn an_unknown_filter_is_refused_at_its_line_with_the_names_it_could_be() {
     let text = e.to_string();
     assert!(matches!(e, ConfigError::Parse { .. }), "{text}");
     assert!(text.contains("line 2, column 8"), "{text}");
-    assert!(text.contains("`magic`") && text.contains("`thesis` or `quaternion`"), "{text}");
+    assert!(
+        text.contains("`magic`") && text.contains("`thesis` or `quaternion`"),
+        "{text}"
+    );
 }
 
 #[test]

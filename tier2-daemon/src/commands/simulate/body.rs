@@ -209,9 +209,9 @@ fn still(track: &Track, w: (f64, f64), seg: usize) -> Result<(Vector3<f32>, Unit
     let mid = inside
         .get(inside.len() / 2)
         .with_context(|| format!("sensor {seg} reported nothing in the still window {w:?} s"))?;
-    let up = inside
-        .iter()
-        .fold(Vector3::zeros(), |acc, s| acc + s.1.inverse() * Vector3::z());
+    let up = inside.iter().fold(Vector3::zeros(), |acc, s| {
+        acc + s.1.inverse() * Vector3::z()
+    });
     Ok((up, mid.1))
 }
 
@@ -270,6 +270,33 @@ pub fn align(tracks: &[Track; 9]) -> Result<Alignments> {
         tpose,
         functional,
     })
+}
+
+/// The garment of `seed` calibrated on its wearer: each stage's alignment and the true
+/// board-to-segment rotations of the simulated mounts, by segment.
+pub fn calibrate_on_wearer(
+    seed: u64,
+    body: &BodyOptions,
+    garment: &GarmentOptions,
+    config: &SuitConfig,
+) -> Result<(Alignments, [UnitQuaternion<f32>; 9])> {
+    let cal_motion = body
+        .motion(MotionChoice::BodyCalibration, seed)
+        .context("the calibration motion")?;
+    let tracks = track(
+        &*cal_motion,
+        seed,
+        cal_motion.duration(),
+        garment,
+        config,
+        |_, _| {},
+    )?;
+    let a = align(&tracks).context("calibrating the garment on its wearer")?;
+    let probe = Garment::new(&*cal_motion, GarmentConfig::<9>::new(seed));
+    let mounts = core::array::from_fn(|i| {
+        to_quaternion(&probe.board(i).map(|b| b.mount.rotation).unwrap_or_default())
+    });
+    Ok((a, mounts))
 }
 
 /// RMS errors of one stage's joint angles, degrees.
@@ -364,26 +391,13 @@ pub fn body_report(
     config: &SuitConfig,
 ) -> Result<BodyReport> {
     let wearer = body.wearer(seed).unwrap_or_else(|| Wearer::mean(1.75));
-    let cal_motion = body
-        .motion(MotionChoice::BodyCalibration, seed)
-        .context("the calibration motion")?;
-    let tracks = track(
-        &*cal_motion,
-        seed,
-        cal_motion.duration(),
-        garment,
-        config,
-        |_, _| {},
-    )?;
-    let a = align(&tracks).context("calibrating the garment on its wearer")?;
-    let motion = body.motion(choice, seed).context("`list` is not a motion")?;
+    let (a, true_mounts) = calibrate_on_wearer(seed, body, garment, config)?;
+    let motion = body
+        .motion(choice, seed)
+        .context("`list` is not a motion")?;
     if motion.body_count() < 9 {
         anyhow::bail!("--body needs a whole-body motion (nine segments)");
     }
-    let probe = Garment::new(&*motion, GarmentConfig::<9>::new(seed));
-    let true_mounts: Vec<UnitQuaternion<f32>> = (0..9)
-        .map(|i| to_quaternion(&probe.board(i).map(|b| b.mount.rotation).unwrap_or_default()))
-        .collect();
     let stages: [(&'static str, [UnitQuaternion<f32>; 9]); 4] = [
         ("uncalibrated", [UnitQuaternion::identity(); 9]),
         ("N-pose", a.npose),
@@ -427,7 +441,10 @@ pub fn body_report(
             prev_shin[k] = Some(now);
             r
         };
-        let rates = [shin_rate(0, Segment::LeftShin), shin_rate(1, Segment::RightShin)];
+        let rates = [
+            shin_rate(0, Segment::LeftShin),
+            shin_rate(1, Segment::RightShin),
+        ];
         let e = root.update(&segments, rates);
         let p = m.body(0, t_torso).position;
         let truth_p = Vector3::new(p.x, p.y, p.z);
