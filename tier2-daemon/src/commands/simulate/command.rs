@@ -16,6 +16,8 @@ pub struct Simulated {
     pub summary: SimSummary,
     /// With `--calibrated`: where the calibration runs went.
     pub calibration_note: Option<String>,
+    /// With `--body`: the garment calibrated on its wearer, joint angles and pelvis scored.
+    pub body: Option<super::body::BodyReport>,
 }
 
 /// `tier2 simulate` from the command line: run, then print the table (or the JSON).
@@ -36,11 +38,18 @@ pub fn simulate_command(args: &SimulateArgs) -> Result<()> {
     let Simulated {
         summary: s,
         calibration_note,
+        body,
     } = run(args)?;
     if args.json {
         crate::outln!("{}", serde_json::to_string(&s)?)?;
+        if let Some(b) = &body {
+            crate::outln!("{}", serde_json::to_string(b)?)?;
+        }
     } else {
         crate::out!("{}", s.table(calibration_note.as_deref()))?;
+        if let Some(b) = &body {
+            crate::out!("{}", b.table())?;
+        }
     }
     Ok(())
 }
@@ -84,7 +93,14 @@ pub fn run(args: &SimulateArgs) -> Result<Simulated> {
             compass_eeproms,
             ..GarmentOptions::default()
         },
+        body: super::body::BodyOptions {
+            mounting: args.mounting,
+            wearer_height_m: args.wearer_height,
+        },
     };
+    let body_options = options.body;
+    let garment_options = options.garment;
+    let body_config = options.config.clone().unwrap_or_default();
     let summary = simulate(
         args.motion,
         args.seed,
@@ -92,8 +108,21 @@ pub fn run(args: &SimulateArgs) -> Result<Simulated> {
         options,
         Some(recorder),
     )?;
+    let body = if args.body {
+        Some(super::body::body_report(
+            args.motion,
+            args.seed,
+            args.duration,
+            &body_options,
+            &garment_options,
+            &body_config,
+        )?)
+    } else {
+        None
+    };
     Ok(Simulated {
         summary,
         calibration_note,
+        body,
     })
 }
