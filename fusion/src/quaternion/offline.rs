@@ -74,15 +74,10 @@ pub fn smooth(
     }
     // 3. Forward again from t[0]; sample 0's step lies before t[0] and was used backwards.
     filter.reverse_time();
-    let mode = std::env::var("SMOOTH_MODE").unwrap_or_default();
     out[0] = mean(out[0], filter.q_out);
     for i in 1..n {
         let _ = filter.update(&samples[i]);
-        out[i] = match mode.as_str() {
-            "b" => out[i],
-            "f" => super::vecmath::to_unit(filter.q_out),
-            _ => mean(out[i], filter.q_out),
-        };
+        out[i] = mean(out[i], filter.q_out);
     }
 }
 
