@@ -606,8 +606,9 @@ impl SuitConfig {
             calibration = parse_calibration(&text, &cal_path)?;
         }
         // Inline entries: the same checks, named by their place in this file.
-        let mut inline = CalibrationSet::default();
-        inline.sensor = raw.calibration.sensor.clone();
+        let inline = CalibrationSet {
+            sensor: raw.calibration.sensor.clone(),
+        };
         if let Err((i, e)) = inline.validate() {
             return Err(bad(format!("calibration.sensor[{i}]"), e.to_string()));
         }

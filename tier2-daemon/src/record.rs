@@ -658,3 +658,51 @@ impl Recorder {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rotation_continues_after_the_highest_number_not_in_a_gap() {
+        let dir = std::env::temp_dir().join(format!("tier2-rotation-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        // suit-0001 and suit-0002 were deleted; suit-0003 is the newest recording left.
+        std::fs::write(dir.join("suit-0003.mcap"), b"old").unwrap();
+        std::fs::write(dir.join("suit-notes.mcap"), b"not numbered").unwrap();
+        let rotation = Rotation {
+            max_bytes: Some(1 << 20),
+            max_duration_ns: None,
+        };
+        let r = Recorder::with_rotation(&dir.join("suit.mcap"), rotation).unwrap();
+        assert_eq!(r.path(), dir.join("suit-0004.mcap"));
+        r.finish().unwrap();
+        assert_eq!(std::fs::read(dir.join("suit-0003.mcap")).unwrap(), b"old");
+    }
+
+    #[test]
+    fn times_are_unix_times_and_log_times_never_step_back() {
+        let dir = std::env::temp_dir().join(format!("tier2-clock-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("clock.mcap");
+        let zero = 1_800_000_000_000_000_000;
+        let mut r = Recorder::with_clock_zero(&path, Rotation::default(), zero).unwrap();
+        let c = r
+            .channel(topics::DIAGNOSTICS, schemas::DIAGNOSTICS)
+            .unwrap();
+        // An estimate stamped before the packet that produced it was written.
+        r.write_to(c, 50, &serde_json::json!({})).unwrap();
+        r.write_to(c, 10, &serde_json::json!({})).unwrap();
+        assert_eq!(r.time(10), Time::from_ns(zero + 10));
+        r.finish().unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        let times: Vec<(u64, u64)> = mcap::MessageStream::new(&bytes)
+            .unwrap()
+            .map(|m| m.unwrap())
+            .map(|m| (m.log_time, m.publish_time))
+            .collect();
+        assert_eq!(times, [(zero + 50, zero + 50), (zero + 50, zero + 10)]);
+        assert!(utc_string(zero).starts_with("2027-01-15T08:00:00"));
+    }
+}

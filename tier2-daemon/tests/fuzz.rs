@@ -138,11 +138,9 @@ fn fuzz_frame_decoder() {
         // Fed in two pieces, so frames split across reads are exercised too.
         let (a, b) = bytes.split_at(bytes.len() / 3);
         for part in [a, b] {
-            for item in decoder.feed(part) {
-                if let Ok(p) = item {
-                    accepted += 1;
-                    assert!(p.header().sensor.get() < 16);
-                }
+            for p in decoder.feed(part).flatten() {
+                accepted += 1;
+                assert!(p.header().sensor.get() < 16);
             }
         }
         let s = decoder.stats();

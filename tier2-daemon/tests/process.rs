@@ -176,7 +176,12 @@ fn bad_arguments_and_config_exit_nonzero_with_the_reason() {
         .output()
         .unwrap();
     assert!(!o.status.success());
-    assert!(String::from_utf8_lossy(&o.stderr).contains("unknown motion \"moonwalk\""));
+    // clap's ValueEnum names the value and the motions there are.
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("'moonwalk'") && err.contains("natural"),
+        "{err}"
+    );
 }
 
 #[test]
