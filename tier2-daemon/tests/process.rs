@@ -178,8 +178,14 @@ fn bad_arguments_and_config_exit_nonzero_with_the_reason() {
     assert!(!o.status.success());
     // clap refuses it naming the value and the motions there are.
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("invalid value 'moonwalk' for '--motion"), "{err}");
-    assert!(err.contains("natural") && err.contains("over-the-top"), "{err}");
+    assert!(
+        err.contains("invalid value 'moonwalk' for '--motion"),
+        "{err}"
+    );
+    assert!(
+        err.contains("natural") && err.contains("over-the-top"),
+        "{err}"
+    );
 }
 
 #[test]
