@@ -16,6 +16,9 @@
 //! - [`garment`]: [`Garment`] of N boards, [`NodeHandles`], the scheduler and [`SimNode`].
 //! - [`truth`], [`skeleton`], [`motions`]: exact kinematics, the nine-segment skeleton and the
 //!   scripted motions (thesis rigs of ch. 5 with [`motions::RigStep`]s, full-body sequences).
+//! - [`wearer`], [`mounting`], [`walk`], [`body_poses`]: wearers of Winter's proportions with
+//!   seeded spread, boards mounted crooked, a walk with feet standing on the floor, and the body
+//!   calibration script (N-pose, T-pose, functional movements); figures in `docs/body.md`.
 //! - [`math`], [`rng`], [`clock`]: f64 rotations, seeded PRNGs, simulated time.
 //!
 //! # Building a garment and running nodes
