@@ -83,34 +83,21 @@ struct RawConfig {
     recording: RawRecording,
 }
 
-/// `[body]`: any subset of [`BodyDimensions`]' fields, the rest default.
-#[derive(Debug, Clone, Deserialize)]
+/// `[body]`: the wearer's stature (`height`, m: segment lengths from Winter's fractions,
+/// `BodyDimensions::from_height`) and/or any subset of [`BodyDimensions`]' fields, which win
+/// (measured lengths); the rest default.
+#[derive(Debug, Clone, Default, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 struct RawBody {
-    torso_length: f32,
-    torso_depth: f32,
-    shoulder_width: f32,
-    hip_width: f32,
-    upper_arm: f32,
-    forearm: f32,
-    thigh: f32,
-    shin: f32,
-}
-
-impl Default for RawBody {
-    fn default() -> Self {
-        let d = BodyDimensions::default();
-        RawBody {
-            torso_length: d.torso_length,
-            torso_depth: d.torso_depth,
-            shoulder_width: d.shoulder_width,
-            hip_width: d.hip_width,
-            upper_arm: d.upper_arm,
-            forearm: d.forearm,
-            thigh: d.thigh,
-            shin: d.shin,
-        }
-    }
+    height: Option<f32>,
+    torso_length: Option<f32>,
+    torso_depth: Option<f32>,
+    shoulder_width: Option<f32>,
+    hip_width: Option<f32>,
+    upper_arm: Option<f32>,
+    forearm: Option<f32>,
+    thigh: Option<f32>,
+    shin: Option<f32>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -491,15 +478,27 @@ impl SuitConfig {
         }
 
         let b = &raw.body;
+        if let Some(h) = b.height {
+            if !(h.is_finite() && (0.5..=2.5).contains(&h)) {
+                return Err(bad(
+                    "body.height".into(),
+                    format!("{h} m is not a stature in [0.5, 2.5] m"),
+                ));
+            }
+        }
+        let d = b
+            .height
+            .map(BodyDimensions::from_height)
+            .unwrap_or_default();
         let body = BodyDimensions {
-            torso_length: b.torso_length,
-            torso_depth: b.torso_depth,
-            shoulder_width: b.shoulder_width,
-            hip_width: b.hip_width,
-            upper_arm: b.upper_arm,
-            forearm: b.forearm,
-            thigh: b.thigh,
-            shin: b.shin,
+            torso_length: b.torso_length.unwrap_or(d.torso_length),
+            torso_depth: b.torso_depth.unwrap_or(d.torso_depth),
+            shoulder_width: b.shoulder_width.unwrap_or(d.shoulder_width),
+            hip_width: b.hip_width.unwrap_or(d.hip_width),
+            upper_arm: b.upper_arm.unwrap_or(d.upper_arm),
+            forearm: b.forearm.unwrap_or(d.forearm),
+            thigh: b.thigh.unwrap_or(d.thigh),
+            shin: b.shin.unwrap_or(d.shin),
         };
         for (key, v) in [
             ("torso_length", body.torso_length),

@@ -49,3 +49,23 @@ fn mounting_rotations_are_recovered_over_seeds() {
     // The functional step is what gets below the N-pose's heading-limited figure.
     assert!(npose_rms > 2.0 * worst_rms);
 }
+
+#[test]
+fn body_height_sets_the_proportions_and_measured_lengths_win() {
+    let p = std::path::Path::new("suit.toml");
+    let c = SuitConfig::parse("[body]\nheight = 1.60\nthigh = 0.41\n", p).unwrap();
+    let from_height = fusion::body::BodyDimensions::from_height(1.60);
+    assert_eq!(c.body.shin, from_height.shin);
+    assert!((c.body.shin - 0.246 * 1.60).abs() < 1e-6);
+    assert_eq!(c.body.thigh, 0.41);
+    // Without a height, the 1.75 m defaults.
+    let d = SuitConfig::parse("[body]\nshin = 0.40\n", p).unwrap();
+    assert_eq!(
+        d.body.upper_arm,
+        fusion::body::BodyDimensions::default().upper_arm
+    );
+    for bad in ["height = 0.0", "height = 9.0", "height = nan"] {
+        let e = SuitConfig::parse(&format!("[body]\n{bad}\n"), p).unwrap_err();
+        assert!(e.to_string().contains("body.height"), "{e}");
+    }
+}
