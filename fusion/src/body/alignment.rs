@@ -172,6 +172,11 @@ pub const MOVING_RAD_S: f32 = 0.2;
 /// Fewest moving samples an axis fit accepts.
 pub const MIN_AXIS_SAMPLES: usize = 50;
 
+/// A rate pair moving enough and finite.
+fn usable([a, b]: &[Vector3<f32>; 2]) -> bool {
+    a.norm().max(b.norm()) > MOVING_RAD_S && a.iter().chain(b.iter()).all(|v| v.is_finite())
+}
+
 fn spherical(p: f32, t: f32) -> Vector3<f32> {
     Vector3::new(
         libm::cosf(p) * libm::cosf(t),
@@ -192,12 +197,7 @@ pub fn hinge_axes(
     j1: Vector3<f32>,
     j2: Vector3<f32>,
 ) -> Result<(Vector3<f32>, Vector3<f32>, f32), AlignmentError> {
-    let moving = rates
-        .iter()
-        .filter(|[a, b]| {
-            a.norm().max(b.norm()) > MOVING_RAD_S && a.iter().chain(b.iter()).all(|v| v.is_finite())
-        })
-        .count();
+    let moving = rates.iter().filter(|p| usable(p)).count();
     if moving < MIN_AXIS_SAMPLES {
         return Err(AlignmentError::TooFewSamples(moving, MIN_AXIS_SAMPLES));
     }
@@ -225,9 +225,7 @@ pub fn hinge_axes(
         let (d1p, d1t) = dj(x[0], x[1]);
         let (d2p, d2t) = dj(x[2], x[3]);
         for [w1, w2] in rates {
-            if !(w1.norm().max(w2.norm()) > MOVING_RAD_S)
-                || !w1.iter().chain(w2.iter()).all(|v| v.is_finite())
-            {
+            if !usable(&[*w1, *w2]) {
                 continue;
             }
             let (w1, w2) = (w1.cast::<f64>(), w2.cast::<f64>());

@@ -302,16 +302,14 @@ mod tests {
         // as the skeleton does), bend the right knee 50° (shin back), the left elbow 70°.
         let mut s = standing();
         let f = 30f32.to_radians();
-        s[Segment::RightThigh.index()] = s[Segment::RightThigh.index()]
-            * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -f);
+        s[Segment::RightThigh.index()] *= UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -f);
         let k = 50f32.to_radians();
         s[Segment::RightShin.index()] =
             s[Segment::RightThigh.index()] * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), k);
         // Left arm out sideways 40° (about the limb's z, outwards on the left: +), the left
         // elbow bent 70° (forearm forward: about y by −70°, as the skeleton does).
         let ab = 40f32.to_radians();
-        s[Segment::LeftUpperArm.index()] = s[Segment::LeftUpperArm.index()]
-            * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), ab);
+        s[Segment::LeftUpperArm.index()] *= UnitQuaternion::from_axis_angle(&Vector3::z_axis(), ab);
         let e = 70f32.to_radians();
         s[Segment::LeftForearm.index()] = s[Segment::LeftUpperArm.index()]
             * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -e);
@@ -333,14 +331,10 @@ mod tests {
         );
         // The same on the other side reads the same (mirrored signs).
         let mut m = standing();
-        m[Segment::LeftThigh.index()] =
-            m[Segment::LeftThigh.index()] * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -f);
-        m[Segment::LeftThigh.index()] = m[Segment::LeftThigh.index()]
-            * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 0.2);
-        m[Segment::RightThigh.index()] = m[Segment::RightThigh.index()]
-            * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -f);
-        m[Segment::RightThigh.index()] = m[Segment::RightThigh.index()]
-            * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), -0.2);
+        m[Segment::LeftThigh.index()] *= UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -f);
+        m[Segment::LeftThigh.index()] *= UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 0.2);
+        m[Segment::RightThigh.index()] *= UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -f);
+        m[Segment::RightThigh.index()] *= UnitQuaternion::from_axis_angle(&Vector3::x_axis(), -0.2);
         let b = JointAngles::from_segments(&m);
         assert!((b.hips[0].flexion - b.hips[1].flexion).abs() < 1e-5);
         assert!(
@@ -350,7 +344,7 @@ mod tests {
         );
         // A forward bend of the torso inclines it.
         let mut t = standing();
-        t[0] = t[0] * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -0.3);
+        t[0] *= UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -0.3);
         assert!((JointAngles::from_segments(&t).torso_inclination - 0.3).abs() < 1e-5);
     }
 }
