@@ -218,8 +218,16 @@ pub fn hinge_axes(
         // ∂j/∂p and ∂j/∂t.
         let dj = |p: f64, t: f64| {
             (
-                Vector3::new(-p.sin() * t.cos(), -p.sin() * t.sin(), p.cos()),
-                Vector3::new(-p.cos() * t.sin(), p.cos() * t.cos(), 0.0),
+                Vector3::new(
+                    -libm::sin(p) * libm::cos(t),
+                    -libm::sin(p) * libm::sin(t),
+                    libm::cos(p),
+                ),
+                Vector3::new(
+                    -libm::cos(p) * libm::sin(t),
+                    libm::cos(p) * libm::cos(t),
+                    0.0,
+                ),
             )
         };
         let (d1p, d1t) = dj(x[0], x[1]);
@@ -243,7 +251,7 @@ pub fn hinge_axes(
             sq += e * e;
             n += 1;
         }
-        rms = (sq / n.max(1) as f64).sqrt();
+        rms = libm::sqrt(sq / n.max(1) as f64);
         // Levenberg damping keeps the step sane where the cost is flat.
         let damped = jtj + Matrix4::identity() * (1e-6 * jtj.trace().max(1e-12));
         let Some(step) = damped.cholesky().map(|c| c.solve(&jte)) else {
