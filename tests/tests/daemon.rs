@@ -257,6 +257,7 @@ fn run_daemon(
         rotate_minutes: None,
         live: None,
         live_allow_remote: false,
+        vmc: None,
     };
     std::thread::spawn(move || {
         tier2_daemon::commands::run::run(&args, Arc::new(AtomicBool::new(false))).unwrap()
@@ -412,6 +413,7 @@ fn two_bridges_at_once() {
         rotate_minutes: None,
         live: None,
         live_allow_remote: false,
+        vmc: None,
     };
     let daemon = std::thread::spawn(move || {
         tier2_daemon::commands::run::run(&args, Arc::new(AtomicBool::new(false))).unwrap()

@@ -275,6 +275,10 @@ pub struct SimulateArgs {
     /// Allow `--live` to bind an address other than loopback.
     #[arg(long)]
     pub live_allow_remote: bool,
+    /// Send the body as VMC protocol bundles (OSC/UDP) to HOST:PORT, e.g. VSeeFace on
+    /// 127.0.0.1:39539; paces the simulation in real time (overrides the config's network.vmc).
+    #[arg(long, value_name = "HOST:PORT")]
+    pub vmc: Option<String>,
 }
 
 /// `tier2 run`.
@@ -308,6 +312,10 @@ pub struct RunArgs {
     /// wearer's motion; there is no authentication).
     #[arg(long)]
     pub live_allow_remote: bool,
+    /// Send the body as VMC protocol bundles (OSC/UDP) to HOST:PORT, e.g. VSeeFace on
+    /// 127.0.0.1:39539 (overrides the config's network.vmc).
+    #[arg(long, value_name = "HOST:PORT")]
+    pub vmc: Option<String>,
 }
 
 /// `tier2 replay`.

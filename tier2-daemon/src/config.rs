@@ -81,6 +81,14 @@ struct RawConfig {
     filter: RawFilter,
     calibration: RawCalibration,
     recording: RawRecording,
+    network: RawNetwork,
+}
+
+/// `[network]`.
+#[derive(Debug, Clone, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+struct RawNetwork {
+    vmc: Option<String>,
 }
 
 /// `[body]`: the wearer's stature (`height`, m: segment lengths from Winter's fractions,
@@ -317,6 +325,15 @@ pub struct SuitConfig {
     pub calibration: CalibrationSet,
     /// Recording.
     pub recording: RecordingOptions,
+    /// What goes out on the network.
+    pub network: NetworkOptions,
+}
+
+/// `[network]`: what the suit sends to other programs (off unless named).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct NetworkOptions {
+    /// VMC protocol target, `host:port` (see `crate::network::vmc`).
+    pub vmc: Option<String>,
 }
 
 impl Default for SuitConfig {
@@ -343,6 +360,7 @@ impl Default for SuitConfig {
                 packets: true,
                 rotation: crate::record::Rotation::default(),
             },
+            network: NetworkOptions::default(),
         }
     }
 }
@@ -635,6 +653,17 @@ impl SuitConfig {
             rotation.max_duration_ns = Some((min * 60e9) as u64);
         }
 
+        if let Some(vmc) = &raw.network.vmc {
+            // Resolution waits for the run (DNS may not be up yet); the shape is checked here.
+            let port = vmc.rsplit_once(':').map(|(h, p)| (h, p.parse::<u16>()));
+            if !matches!(port, Some((h, Ok(p))) if !h.is_empty() && p != 0) {
+                return Err(bad(
+                    "network.vmc".into(),
+                    format!("`{vmc}` is not host:port (e.g. 127.0.0.1:39539)"),
+                ));
+            }
+        }
+
         Ok(SuitConfig {
             sample_rate_hz: rate,
             sensors,
@@ -646,6 +675,9 @@ impl SuitConfig {
                 raw: raw.recording.raw,
                 packets: raw.recording.packets,
                 rotation,
+            },
+            network: NetworkOptions {
+                vmc: raw.network.vmc,
             },
         })
     }

@@ -9,6 +9,7 @@ pub mod commands;
 pub mod config;
 pub mod live;
 pub mod messages;
+pub mod network;
 pub mod output;
 pub mod pipeline;
 pub mod record;

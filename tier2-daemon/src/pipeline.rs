@@ -9,6 +9,7 @@ use serde::Serialize;
 
 use crate::config::{segment_name, SuitConfig};
 use crate::messages::{frame_name, OrientationMsg, Quat, Time, Vec3};
+use crate::network::vmc::{VmcSink, VmcStats};
 use crate::record::{topics, BodyFrame, Channel, Recorder, SegmentPose};
 use crate::schemas;
 use crate::source::Chunk;
@@ -52,6 +53,8 @@ pub struct Pipeline {
     last_diagnostics_ns: u64,
     /// Dropped-by-source bytes, refreshed by the caller (live sources only).
     pub source_bytes_dropped: u64,
+    /// VMC out, if asked for.
+    vmc: Option<VmcSink>,
 }
 
 /// Recorded time between diagnostics messages.
@@ -83,7 +86,18 @@ impl Pipeline {
             last_t_ns: 0,
             last_diagnostics_ns: 0,
             source_bytes_dropped: 0,
+            vmc: None,
         }
+    }
+
+    /// Send every body frame to this VMC sink too.
+    pub fn set_vmc(&mut self, sink: VmcSink) {
+        self.vmc = Some(sink);
+    }
+
+    /// What the VMC sink did, if there is one.
+    pub fn vmc_stats(&self) -> Option<VmcStats> {
+        self.vmc.as_ref().map(VmcSink::stats)
     }
 
     /// The configuration it runs.
@@ -207,6 +221,9 @@ impl Pipeline {
         if driver == Some(id) {
             let frame = self.body_frame(&self.segments);
             self.counters.body_frames += 1;
+            if let Some(v) = self.vmc.as_mut() {
+                v.send(est.t_ns as f64 * 1e-9, &self.segments, &self.body.dims);
+            }
             if let Some(r) = self.recorder.as_mut() {
                 r.body(
                     est.t_ns,

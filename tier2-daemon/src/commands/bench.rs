@@ -1,6 +1,6 @@
 //! `tier2 bench`: measured throughput on this machine of the decoder, each filter and the whole
 //! pipeline (bytes → MCAP), the latency from a frame's last byte to its pose leaving the tracker,
-//! and resident memory over ten simulated minutes. Medians of repeated runs; `--json` prints one
+//! VMC bundles on loopback, and resident memory over ten simulated minutes. Medians of repeated runs; `--json` prints one
 //! object whose keys name each measurement.
 
 use std::collections::BTreeMap;
@@ -123,6 +123,24 @@ pub fn bench(repeats: usize, progress: &mut dyn FnMut(&str)) -> Result<Figures> 
     let (p50, p99) = latency(&bytes, &dir.join("latency.mcap"))?;
     f.insert("latency_p50_us".into(), p50);
     f.insert("latency_p99_us".into(), p99);
+
+    progress("VMC out on loopback");
+    let mut vmc = Vec::new();
+    for _ in 0..repeats {
+        vmc.push(crate::network::vmc::loopback_figures(5000)?);
+    }
+    f.insert(
+        "vmc_bundles_per_s".into(),
+        median(vmc.iter().map(|v| v.0).collect()),
+    );
+    f.insert(
+        "vmc_latency_p50_us".into(),
+        median(vmc.iter().map(|v| v.1).collect()),
+    );
+    f.insert(
+        "vmc_latency_p99_us".into(),
+        median(vmc.iter().map(|v| v.2).collect()),
+    );
 
     progress("memory over ten simulated minutes");
     let (start, end, max) = memory_over(600.0, &dir.join("memory.mcap"))?;

@@ -61,7 +61,12 @@ pub fn run(args: &RunArgs, shutdown: Arc<AtomicBool>) -> Result<RunSummary> {
         &mut recorder,
     )?;
     info!(out = %recorder.path().display(), ports = args.ports.len(), "recording");
+    let vmc = crate::network::vmc::open(args.vmc.as_deref(), &config.network)?;
     let mut pipeline = Pipeline::new(config, args.ports.len(), Some(recorder));
+    if let Some(sink) = vmc {
+        info!(target = %sink.target(), "sending VMC");
+        pipeline.set_vmc(sink);
+    }
 
     let epoch = Instant::now();
     let (tx, rx) = source::queue();
@@ -127,6 +132,9 @@ pub fn run(args: &RunArgs, shutdown: Arc<AtomicBool>) -> Result<RunSummary> {
     }
     status.finish();
     let counters = *pipeline.counters();
+    if let Some(v) = pipeline.vmc_stats() {
+        info!(?v, "VMC out");
+    }
     let recording = pipeline.finish()?;
     drop(live);
     info!(

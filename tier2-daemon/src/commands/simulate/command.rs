@@ -84,10 +84,16 @@ pub fn run(args: &SimulateArgs) -> Result<Simulated> {
         args.live_allow_remote,
         &mut recorder,
     )?;
+    // A VMC peer animates an avatar: it wants the body in real time, as --live does.
+    let vmc = args
+        .vmc
+        .clone()
+        .or_else(|| config.as_ref().and_then(|c| c.network.vmc.clone()));
     let options = SimOptions {
         config,
         filter,
-        real_time: live.is_some(),
+        real_time: live.is_some() || vmc.is_some(),
+        vmc,
         garment: GarmentOptions {
             ideal_sensors: args.ideal_sensors,
             compass_eeproms,

@@ -45,6 +45,8 @@ pub struct SimOptions {
     pub filter: Option<FilterChoice>,
     /// Pace the simulation in real time (for the live view).
     pub real_time: bool,
+    /// Send the body as VMC to this `host:port` (else the configuration's `network.vmc`).
+    pub vmc: Option<String>,
     /// How the garment is built: line noise, `--ideal-sensors`, the compasses' EEPROM at
     /// power-up (e.g. after [`calibrate_garment`]'s hard-iron calibration).
     pub garment: GarmentOptions,
@@ -85,7 +87,11 @@ pub fn simulate(
         .unwrap_or_default();
     let body = Body::new(config.body);
     let placed = config.sensors.clone();
+    let vmc = crate::network::vmc::open(options.vmc.as_deref(), &config.network)?;
     let mut pipeline = Pipeline::new(config, 1, recorder);
+    if let Some(sink) = vmc {
+        pipeline.set_vmc(sink);
+    }
 
     let mut scores: Vec<Score> = vec![Score::default(); bodies];
     let mut truth_segments: [Option<UnitQuaternion<f32>>; 9] = [None; 9];
@@ -145,6 +151,9 @@ pub fn simulate(
         .decoder_stats(0)
         .context("pipeline has one source")?;
     let counters = *pipeline.counters();
+    if let Some(v) = pipeline.vmc_stats() {
+        tracing::info!(?v, "VMC out");
+    }
     pipeline.finish()?;
     let segments = placed
         .iter()
