@@ -289,7 +289,8 @@ mod tests {
 
     #[test]
     fn loopback_figures_are_measured() {
-        let (rate, p50, p99) = loopback_figures(200).unwrap();
+        let (rate, p50, p99) = loopback_figures(2000).unwrap();
+        eprintln!("VMC loopback: {rate:.0} bundles/s, latency p50 {p50:.1} µs, p99 {p99:.1} µs");
         assert!(rate > 0.0 && p50 > 0.0 && p99 >= p50, "{rate} {p50} {p99}");
     }
 

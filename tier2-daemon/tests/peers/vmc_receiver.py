@@ -29,6 +29,7 @@ def main() -> None:
 
     start = time.monotonic()
     arrivals = []
+    sizes = []
     not_bundles = 0
     bad = []
     bones = {}
@@ -54,6 +55,7 @@ def main() -> None:
             bad.append(str(e))
             continue
         arrivals.append(now)
+        sizes.append(len(data))
         n_bones = 0
         for m in bundle:
             if not isinstance(m, OscMessage):
@@ -96,6 +98,7 @@ def main() -> None:
         "time_step_max": max((b - a for a, b in zip(times, times[1:])), default=0.0),
         "times": len(times),
         "worst_norm_error": worst_norm_error,
+        "bytes_max": max(sizes, default=0),
         "rate_hz": (len(arrivals) - 1) / span if span > 0 else 0.0,
     }), flush=True)
 
