@@ -39,6 +39,17 @@ fn garment<M: Motion>(motion: M, config: GarmentConfig<9>) -> Garment<M, 9> {
     Garment::new(motion, after_boot(config))
 }
 
+/// Every byte the bridge received went out of the UART, was dropped, or is still queued.
+fn assert_books_balance<M: Motion>(g: &Garment<M, 9>) {
+    let s = g.link().stats();
+    let queued = g.link().fifo_len() as u64 + g.link().staged_len() as u64;
+    assert_eq!(
+        s.uart_bytes + s.fifo_overflow_bytes + s.staging_overflow_bytes + queued,
+        s.bytes_received,
+        "{s:?}"
+    );
+}
+
 /// Packets the decoder accepts from the stream.
 fn decoded(bytes: &[u8]) -> u64 {
     let mut d = Decoder::new();
@@ -87,15 +98,7 @@ fn nine_boards_at_60_hz_collide_sometimes_and_every_byte_is_accounted_for() {
     let announces: u64 = stats.iter().map(|n| u64::from(n.announces)).sum();
     assert_eq!(announces, 9 * 3, "at boot, 10 s and 20 s");
     assert_eq!(s.frames, delivered + announces);
-    // Bytes: what the bridge received = UART + dropped + still queued.
-    assert_eq!(
-        s.uart_bytes
-            + s.fifo_overflow_bytes
-            + g.link().fifo_len() as u64
-            + g.link().staged_len() as u64
-            + s.staging_overflow_bytes,
-        s.bytes_received
-    );
+    assert_books_balance(&g);
     assert_eq!(
         s.staging_overflow_bytes + s.fifo_overflow_bytes,
         0,
@@ -125,14 +128,7 @@ fn too_low_a_baud_rate_overflows_the_bridge_fifo() {
     // 960 bytes/s out against ~10 kB/s in.
     assert!(s.fifo_overflow_bytes > s.bytes_received / 2, "{s:?}");
     assert_eq!(s.fifo_high_water, 128);
-    assert_eq!(
-        s.uart_bytes
-            + s.fifo_overflow_bytes
-            + g.link().fifo_len() as u64
-            + g.link().staged_len() as u64
-            + s.staging_overflow_bytes,
-        s.bytes_received
-    );
+    assert_books_balance(&g);
     // The UART ran flat out: about 960 bytes per second after the first frame arrived.
     let secs = (out.times_ns.last().unwrap() - out.times_ns[0]) as f64 * 1e-9;
     let rate = out.bytes.len() as f64 / secs;
