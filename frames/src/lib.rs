@@ -1,6 +1,7 @@
 //! The conventions the simulated world (`sim-bus`) and the estimator (`fusion`) must agree on,
 //! written once so neither depends on the other: which segment is which, and how the HMC6343
-//! turns an accelerometer and a magnetometer reading into heading, pitch and roll words. The
+//! turns an accelerometer and a magnetometer reading into heading, pitch and roll words; and the
+//! board wiring the world and the firmware share (the gyro's analog lines). The
 //! frames and rotation orders are in `docs/frames.md`.
 //!
 //! ```
@@ -20,5 +21,6 @@
 #![no_std]
 #![warn(missing_docs)]
 
+pub mod board;
 pub mod compass;
 pub mod segment;

@@ -20,52 +20,8 @@ use crate::math::{Mat3, Vec3};
 use crate::rng::{self, Rng};
 use crate::truth::BoardInputs;
 
-/// The ten analog gyroscope outputs of a board (thesis sec. 3.1.4, fig. 3.1): chip A gives the
-/// board's x and z rates, chip B (turned +90° about z) the board's y and z; each axis at 4× and
-/// 1× gain, and each chip's Vref. The firmware names the same lines in its own ADC trait; the
-/// composing crate (`sim-garment`) maps one to the other.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum GyroChannel {
-    /// Chip A, x axis, 4× amplified output (±300 °/s).
-    AX4,
-    /// Chip A, z axis, 4× amplified output.
-    AZ4,
-    /// Chip A, x axis, 1× output (±1200 °/s).
-    AX1,
-    /// Chip A, z axis, 1× output.
-    AZ1,
-    /// Chip A reference voltage (zero-rate level).
-    AVref,
-    /// Chip B, y axis, 4× amplified output.
-    BY4,
-    /// Chip B, z axis, 4× amplified output.
-    BZ4,
-    /// Chip B, y axis, 1× output.
-    BY1,
-    /// Chip B, z axis, 1× output.
-    BZ1,
-    /// Chip B reference voltage.
-    BVref,
-}
-
-impl GyroChannel {
-    /// All ten outputs, in a fixed order.
-    pub const ALL: [GyroChannel; 10] = [
-        GyroChannel::AX4,
-        GyroChannel::AZ4,
-        GyroChannel::AX1,
-        GyroChannel::AZ1,
-        GyroChannel::AVref,
-        GyroChannel::BY4,
-        GyroChannel::BZ4,
-        GyroChannel::BY1,
-        GyroChannel::BZ1,
-        GyroChannel::BVref,
-    ];
-}
-
-/// Full-scale count of the board's 10-bit converter (the thesis' PIC18, sec. 3.1.4).
-pub const ADC_MAX_COUNT: u16 = 1023;
+/// The board's ten gyro lines and the converter range, shared with the firmware.
+pub use frames::board::{GyroChannel, ADC_MAX_COUNT};
 
 /// Sensitivity of the 4× outputs, V per °/s (datasheet: 3.33 mV/dps).
 pub const SENSITIVITY_4X_V_PER_DPS: f64 = 3.33e-3;
