@@ -1,53 +1,92 @@
 //! Calibration of the garment on its wearer: with boards mounted crooked by up to 30°, the
 //! N-pose, T-pose and functional step recover each board's rotation to its segment.
 //! `cargo test -p tier2-daemon --release --test body -- --nocapture` prints the figures.
-//! Measured (datasheet calibration, seeds 1–6): rms over the nine boards 0.80–1.60°, worst
-//! board 2.82°; the N-pose alone 2.8–10.4° (its headings). With perfect chips the rms is 0.26°
-//! (seed 1): what remains is the uncalibrated accelerometers' tilt in the N-pose's gravity.
+//!
+//! Measured, seeds 1–6 (wearers 1.63–2.03 m), error between estimated and true
+//! board-to-segment rotation, rms over the nine boards:
+//! - garment calibrated first as the thesis prescribes (`calibrate_garment`: accelerometer
+//!   offsets and gains, gyro zero rates and sensitivities): 0.64–0.89°, worst board 1.67°;
+//! - datasheet chips: 0.80–1.60°, worst board 2.82°. Split into the segment axes, the error
+//!   about each segment's y (its long axis' tilt in the flexion plane, which only the N-pose's
+//!   gravity fixes) is up to 2.7° there and 0.04° with perfect chips: the accelerometers'
+//!   offsets (ADXL345 ±40 mg, up to 2.3° of tilt). The parts about x and z (the hinge axis'
+//!   direction) are up to 2.3° there, 0.8° with perfect chips: the gyros' sensitivity errors
+//!   and misalignment bend the rates the hinge fit uses.
+//! - the N-pose alone 3.1–11.5°: about each segment's long axis, the torso board's own mount
+//!   (its heading is taken from the board's z) shared by every limb.
 
 use tier2_daemon::commands::simulate::body::{calibrate_on_wearer, BodyOptions, MountingChoice};
-use tier2_daemon::commands::simulate::GarmentOptions;
+use tier2_daemon::commands::simulate::{calibrate_garment, GarmentOptions};
 use tier2_daemon::config::SuitConfig;
 
-#[test]
-fn mounting_rotations_are_recovered_over_seeds() {
-    let mut worst_rms: f64 = 0.0;
-    let mut worst: f64 = 0.0;
-    let mut npose_rms: f64 = 0.0;
-    for seed in 1..=6u64 {
-        let body = BodyOptions {
-            mounting: MountingChoice::Random,
-            wearer_height_m: Some(1.55 + 0.08 * seed as f64),
-        };
-        let (a, truth) = calibrate_on_wearer(
+/// (rms over the boards, worst board, N-pose rms) for `seed`, degrees.
+fn recovered(seed: u64, calibrated: bool) -> (f64, f64, f64) {
+    let body = BodyOptions {
+        mounting: MountingChoice::Random,
+        wearer_height_m: Some(1.55 + 0.08 * seed as f64),
+    };
+    let mut config = SuitConfig::default();
+    let mut garment = GarmentOptions::default();
+    if calibrated {
+        let dir = std::env::temp_dir().join(format!("tier2-body-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let c = calibrate_garment(
             seed,
-            &body,
-            &GarmentOptions::default(),
-            &SuitConfig::default(),
+            &config,
+            &dir.join(format!("poses-{seed}.mcap")),
+            &dir.join(format!("calib-{seed}.toml")),
+            false,
         )
         .unwrap();
-        let err = |b2s: &[nalgebra::UnitQuaternion<f32>; 9]| -> Vec<f64> {
-            (0..9)
-                .map(|i| f64::from(b2s[i].angle_to(&truth[i]).to_degrees()))
-                .collect()
-        };
-        let rms = |e: &[f64]| (e.iter().map(|v| v * v).sum::<f64>() / e.len() as f64).sqrt();
-        let (f, n) = (err(&a.functional), err(&a.npose));
-        println!(
-            "seed {seed}: functional rms {:.2}° max {:.2}° ({f:.2?}); N-pose rms {:.2}°",
-            rms(&f),
-            f.iter().cloned().fold(0.0, f64::max),
-            rms(&n)
-        );
-        worst_rms = worst_rms.max(rms(&f));
-        worst = f.iter().cloned().fold(worst, f64::max);
-        npose_rms = npose_rms.max(rms(&n));
+        config.calibration = c.set;
+        garment.compass_eeproms = Some(c.compass_eeproms);
+        std::fs::remove_dir_all(&dir).ok();
     }
-    println!("worst functional rms {worst_rms:.2}°, worst board {worst:.2}°, worst N-pose rms {npose_rms:.2}°");
+    let (a, truth) = calibrate_on_wearer(seed, &body, &garment, &config).unwrap();
+    let err = |b2s: &[nalgebra::UnitQuaternion<f32>; 9]| -> Vec<f64> {
+        (0..9)
+            .map(|i| f64::from(b2s[i].angle_to(&truth[i]).to_degrees()))
+            .collect()
+    };
+    let rms = |e: &[f64]| (e.iter().map(|v| v * v).sum::<f64>() / e.len() as f64).sqrt();
+    let (f, n) = (err(&a.functional), err(&a.npose));
+    let worst = f.iter().cloned().fold(0.0, f64::max);
+    println!(
+        "seed {seed} (calibrated garment: {calibrated}): functional rms {:.2}° max {worst:.2}° ({f:.2?}); N-pose rms {:.2}°",
+        rms(&f),
+        rms(&n)
+    );
+    (rms(&f), worst, rms(&n))
+}
+
+#[test]
+fn mounting_rotations_are_recovered_to_a_degree_over_seeds_on_a_calibrated_garment() {
+    let (mut worst_rms, mut worst, mut npose_rms) = (0.0f64, 0.0f64, f64::MAX);
+    for seed in 1..=6u64 {
+        let (r, w, n) = recovered(seed, true);
+        worst_rms = worst_rms.max(r);
+        worst = worst.max(w);
+        npose_rms = npose_rms.min(n);
+    }
+    println!("calibrated garment: worst rms {worst_rms:.2}°, worst board {worst:.2}°, best N-pose rms {npose_rms:.2}°");
+    // The target; measured 0.64–0.89°.
+    assert!(worst_rms < 1.0, "{worst_rms}");
+    assert!(worst < 2.5, "{worst}");
+    // The functional step is what gets below the N-pose's heading-limited figure.
+    assert!(npose_rms > 2.0 * worst_rms, "{npose_rms}");
+}
+
+#[test]
+fn mounting_rotations_with_datasheet_chips_are_limited_by_the_chips() {
+    let (mut worst_rms, mut worst) = (0.0f64, 0.0f64);
+    for seed in 1..=6u64 {
+        let (r, w, _) = recovered(seed, false);
+        worst_rms = worst_rms.max(r);
+        worst = worst.max(w);
+    }
+    println!("datasheet chips: worst rms {worst_rms:.2}°, worst board {worst:.2}°");
     assert!(worst_rms < 2.4, "{worst_rms}");
     assert!(worst < 4.2, "{worst}");
-    // The functional step is what gets below the N-pose's heading-limited figure.
-    assert!(npose_rms > 2.0 * worst_rms);
 }
 
 #[test]
