@@ -349,7 +349,9 @@ pub struct BodyReport {
     pub wearer_height_m: f64,
     /// Mounting.
     pub mounting: &'static str,
-    /// Per stage.
+    /// Per stage: uncalibrated, N-pose, N-pose + T-pose, + functional; then the functional
+    /// figure split into "filters only" (estimated boards, true mounts) and "calibration only"
+    /// (true boards, the functional alignment).
     pub stages: Vec<StageScore>,
     /// The pelvis from the legs with the functional alignment and proportions from stature.
     pub root: Option<RootScore>,
@@ -408,6 +410,10 @@ pub fn body_report(
     let dims = BodyDimensions::from_height(wearer.height_m as f32);
     let mut root = RootTracker::new(dims, BodyDimensions::ankle_height(wearer.height_m as f32));
     let mut sums = [Sums::default(); 4];
+    // The split of the calibrated figure: the filters' boards with the true mounts (what the
+    // orientation filters leave), and the true boards with the functional alignment (what the
+    // calibration and the joint-angle code leave).
+    let mut split = [Sums::default(); 2];
     let mut prev_shin: [Option<(f64, UnitQuaternion<f32>)>; 2] = [None; 2];
     let mut root_err = (0.0f64, 0.0f64, 0.0f64, 0u64);
     let mut floor = (0.0f64, 0.0f64, 0u64);
@@ -429,6 +435,13 @@ pub fn body_report(
             for (k, (_, b2s)) in stages.iter().enumerate() {
                 sums[k].add(&JointAngles::from_segments(&seg(b2s)), &true_angles);
             }
+            split[0].add(
+                &JointAngles::from_segments(&seg(&true_mounts)),
+                &true_angles,
+            );
+            let true_boards: [UnitQuaternion<f32>; 9] =
+                core::array::from_fn(|i| truth[i] * true_mounts[i] * a.functional[i].inverse());
+            split[1].add(&JointAngles::from_segments(&true_boards), &true_angles);
         }
         let Some(w) = &walk else { return };
         let segments = seg(&a.functional);
@@ -476,11 +489,17 @@ pub fn body_report(
             e.iter().cloned().fold(0.0, f64::max),
         )
     };
+    let split_rows = [
+        ("filters only", true_mounts, split[0]),
+        ("calibration only", a.functional, split[1]),
+    ];
     let stages = stages
         .iter()
-        .zip(&sums)
-        .map(|((name, b2s), s)| {
-            let (rms, max) = mount_error(b2s);
+        .zip(sums)
+        .map(|((name, b2s), s)| (*name, *b2s, s))
+        .chain(split_rows)
+        .map(|(name, b2s, s)| {
+            let (rms, max) = mount_error(&b2s);
             StageScore {
                 stage: name,
                 mount_error_deg: rms,
