@@ -108,3 +108,36 @@ fn body_height_sets_the_proportions_and_measured_lengths_win() {
         assert!(e.to_string().contains("body.height"), "{e}");
     }
 }
+
+/// The joint angles' code against the simulated world's own: on the walk, the ISB knee flexion
+/// of the true segments is the skeleton's knee angle, and the hip's Z-X-Y flexion its hip
+/// flexion, so a knee or hip error in `simulate --body` is not a disagreement of conventions.
+#[test]
+fn isb_angles_of_the_true_walk_are_the_skeletons_own() {
+    use fusion::body::JointAngles;
+    use sim_bus::truth::Motion;
+    let walk = sim_bus::walk::Walk::default();
+    let q = |m: &sim_bus::math::Mat3| tier2_daemon::commands::simulate::to_quaternion(m);
+    let (mut knee, mut hip, mut hip_rms, mut n) = (0.0f64, 0.0f64, 0.0f64, 0u32);
+    for k in 0..3000 {
+        let t = 0.5 + k as f64 * 0.0217;
+        let s: [nalgebra::UnitQuaternion<f32>; 9] =
+            core::array::from_fn(|i| q(&walk.body(i, t).rotation));
+        let a = JointAngles::from_segments(&s);
+        let pose = walk.pose(t);
+        for (i, leg) in [pose.left_leg, pose.right_leg].iter().enumerate() {
+            let dk = (f64::from(a.knees[i].flexion) - leg.distal_flexion.v).to_degrees();
+            let dh = (f64::from(a.hips[i].flexion) - leg.flexion.v).to_degrees();
+            knee = knee.max(dk.abs());
+            hip = hip.max(dh.abs());
+            hip_rms += dh * dh;
+            n += 1;
+        }
+    }
+    println!(
+        "walk truth: ISB knee flexion − skeleton knee ≤ {knee:.4}°, hip flexion ≤ {hip:.3}° (rms {:.3}°)",
+        (hip_rms / f64::from(n)).sqrt()
+    );
+    assert!(knee < 0.01, "{knee}");
+    assert!(hip < 0.1, "{hip}");
+}
