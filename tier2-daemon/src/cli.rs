@@ -65,9 +65,22 @@ pub struct CalibrateArgs {
     /// A tier2 MCAP recording or a raw capture of bridge bytes, of still poses.
     #[arg(long)]
     pub input: PathBuf,
-    /// Sensor id (0..=15).
+    /// Sensor id (0..=15); not for `body`, which calibrates every board.
     #[arg(long)]
-    pub sensor: u8,
+    pub sensor: Option<u8>,
+    /// `body`: suit configuration (which board is on which segment, the mountings as sewn).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// `body`: poses only, no functional step (bow, elbow and knee movements).
+    #[arg(long)]
+    pub no_functional: bool,
+    /// `body`: shortest still stretch taken for a pose, s.
+    #[arg(long, default_value_t = crate::commands::calibrate::body::DEFAULT_STILL_S)]
+    pub still: f64,
+    /// `body`: use the N-pose holding this time (s from the recording's first estimate)
+    /// instead of the last one before the T-pose.
+    #[arg(long, value_name = "SECONDS")]
+    pub npose_at: Option<f64>,
     /// Calibration file to merge the result into (other sensors and parts are kept).
     #[arg(long, default_value = "calib.toml")]
     pub out: PathBuf,

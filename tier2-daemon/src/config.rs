@@ -382,6 +382,13 @@ pub fn parse_calibration(text: &str, file: &Path) -> Result<CalibrationSet, Conf
             key,
         });
     }
+    if let Err((i, e)) = set.validate_segments() {
+        return Err(ConfigError::BadValue {
+            file: file.to_path_buf(),
+            key: format!("segment[{i}]"),
+            reason: e.to_string(),
+        });
+    }
     if let Err((i, e)) = set.validate() {
         return Err(ConfigError::BadValue {
             file: file.to_path_buf(),
@@ -392,7 +399,43 @@ pub fn parse_calibration(text: &str, file: &Path) -> Result<CalibrationSet, Conf
     Ok(set)
 }
 
+/// Put the calibration's board-to-segment rotations (`tier2 calibrate body`) into the
+/// placements they belong to, replacing the configured mountings. An entry for a board the
+/// placements lack, or taken with the board on another segment, is refused: the calibration
+/// belongs to another garment or wearing, and must be taken again.
+pub fn apply_alignment(
+    sensors: &mut [SensorPlacement],
+    calibration: &CalibrationSet,
+) -> Result<(), String> {
+    for a in &calibration.segment {
+        let id = a.id.get();
+        let Some(p) = sensors.iter_mut().find(|p| p.id == a.id) else {
+            return Err(format!(
+                "sensor {id} is calibrated on {} but the configuration does not place it",
+                a.name
+            ));
+        };
+        if segment_name(p.segment) != a.name {
+            return Err(format!(
+                "sensor {id} was calibrated on {} but is placed on {}: take the body \
+                 calibration again (`tier2 calibrate body`)",
+                a.name,
+                segment_name(p.segment)
+            ));
+        }
+        p.board_to_segment = a
+            .rotation()
+            .ok_or_else(|| format!("sensor {id}: board_to_segment is not a unit quaternion"))?;
+    }
+    Ok(())
+}
+
 impl SuitConfig {
+    /// True when the placements' rotations come from a calibration on the wearer.
+    pub fn body_aligned(&self) -> bool {
+        !self.calibration.segment.is_empty()
+    }
+
     /// Read and validate `path`.
     pub fn load(path: &Path) -> Result<SuitConfig, ConfigError> {
         let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
@@ -625,6 +668,7 @@ impl SuitConfig {
         // Inline entries: the same checks, named by their place in this file.
         let inline = CalibrationSet {
             sensor: raw.calibration.sensor.clone(),
+            segment: Vec::new(),
         };
         if let Err((i, e)) = inline.validate() {
             return Err(bad(format!("calibration.sensor[{i}]"), e.to_string()));
@@ -664,6 +708,12 @@ impl SuitConfig {
             }
         }
 
+        apply_alignment(&mut sensors, &calibration).map_err(|reason| {
+            bad(
+                "calibration.file".into(),
+                format!("its [[segment]] alignment: {reason}"),
+            )
+        })?;
         Ok(SuitConfig {
             sample_rate_hz: rate,
             sensors,

@@ -7,6 +7,7 @@
 pub mod cli;
 pub mod commands;
 pub mod config;
+pub mod figure;
 pub mod live;
 pub mod messages;
 pub mod network;
@@ -187,11 +188,28 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Simulate(args) => commands::simulate::simulate_command(&args),
+        Command::Calibrate(args) if args.kind == commands::calibrate::CalibrateKind::Body => {
+            let (_, text) = commands::calibrate::body::calibrate_body(
+                &commands::calibrate::body::BodyCalibrateOptions {
+                    input: args.input,
+                    config: args.config,
+                    out: args.out,
+                    functional: !args.no_functional,
+                    still_s: args.still,
+                    npose_at: args.npose_at,
+                },
+            )?;
+            crate::out!("{text}")?;
+            Ok(())
+        }
         Command::Calibrate(args) => {
+            let sensor = args
+                .sensor
+                .with_context(|| format!("calibrate {:?} needs --sensor ID", args.kind))?;
             let report = commands::calibrate::calibrate(&commands::calibrate::CalibrateOptions {
                 kind: args.kind,
                 input: args.input,
-                sensor: args.sensor,
+                sensor,
                 out: args.out,
                 params: args.params,
                 window_s: args.window,

@@ -89,6 +89,137 @@ pub fn frame_name(frame: CompassFrame) -> &'static str {
     }
 }
 
+/// A hip, knee or elbow: ISB Z-X-Y Cardan angles, degrees (fusion::body::isb).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, JsonSchema)]
+pub struct HingeAnglesMsg {
+    /// The rotation sequence, `Z-X-Y` (ISB, Wu et al. 2002 and 2005; the knee as Grood &
+    /// Suntay).
+    pub sequence: &'static str,
+    /// About the proximal segment's medio-lateral axis: flexion positive.
+    pub flexion_deg: f32,
+    /// About the floating axis: adduction positive (the elbow's carrying angle).
+    pub adduction_deg: f32,
+    /// About the distal segment's long axis: internal rotation positive.
+    pub rotation_deg: f32,
+}
+
+/// A shoulder: ISB Y-X-Y angles of the humerus in the thorax, degrees.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, JsonSchema)]
+pub struct ShoulderAnglesMsg {
+    /// The rotation sequence, `Y-X-Y` (ISB, Wu et al. 2005).
+    pub sequence: &'static str,
+    /// Plane of elevation (0: abduction in the frontal plane, 90: forward flexion).
+    pub plane_of_elevation_deg: f32,
+    /// Elevation from hanging, 0..180.
+    pub elevation_deg: f32,
+    /// Axial rotation, internal positive.
+    pub axial_rotation_deg: f32,
+}
+
+impl From<fusion::body::ZxyAngles> for HingeAnglesMsg {
+    fn from(a: fusion::body::ZxyAngles) -> HingeAnglesMsg {
+        HingeAnglesMsg {
+            sequence: "Z-X-Y",
+            flexion_deg: a.flexion.to_degrees(),
+            adduction_deg: a.adduction.to_degrees(),
+            rotation_deg: a.rotation.to_degrees(),
+        }
+    }
+}
+
+impl From<fusion::body::ShoulderAngles> for ShoulderAnglesMsg {
+    fn from(a: fusion::body::ShoulderAngles) -> ShoulderAnglesMsg {
+        ShoulderAnglesMsg {
+            sequence: "Y-X-Y",
+            plane_of_elevation_deg: a.plane_of_elevation.to_degrees(),
+            elevation_deg: a.elevation.to_degrees(),
+            axial_rotation_deg: a.axial_rotation.to_degrees(),
+        }
+    }
+}
+
+/// `etextile.JointAngles`: the figure's joint angles in ISB conventions (left joints with
+/// mirrored signs, so a positive angle is the same movement on both sides) and where it is.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, JsonSchema)]
+pub struct JointAnglesMsg {
+    /// When (the torso's estimate).
+    pub timestamp: Time,
+    /// Left shoulder.
+    pub left_shoulder: ShoulderAnglesMsg,
+    /// Right shoulder.
+    pub right_shoulder: ShoulderAnglesMsg,
+    /// Left elbow.
+    pub left_elbow: HingeAnglesMsg,
+    /// Right elbow.
+    pub right_elbow: HingeAnglesMsg,
+    /// Left hip (thigh in torso).
+    pub left_hip: HingeAnglesMsg,
+    /// Right hip.
+    pub right_hip: HingeAnglesMsg,
+    /// Left knee (shin in thigh).
+    pub left_knee: HingeAnglesMsg,
+    /// Right knee.
+    pub right_knee: HingeAnglesMsg,
+    /// The torso's long axis from the vertical, degrees.
+    pub torso_inclination_deg: f32,
+    /// The pelvis, ENU m, floor at z = 0 (placed from the stance foot).
+    pub pelvis: Vec3,
+    /// The stance foot, `left` or `right`.
+    pub stance: &'static str,
+}
+
+impl JointAnglesMsg {
+    /// The message of `a`, with the pelvis placed at `pelvis` on `stance`.
+    pub fn new(
+        timestamp: Time,
+        a: &fusion::body::JointAngles,
+        pelvis: [f32; 3],
+        stance: &'static str,
+    ) -> JointAnglesMsg {
+        JointAnglesMsg {
+            timestamp,
+            left_shoulder: a.shoulders[0].into(),
+            right_shoulder: a.shoulders[1].into(),
+            left_elbow: a.elbows[0].into(),
+            right_elbow: a.elbows[1].into(),
+            left_hip: a.hips[0].into(),
+            right_hip: a.hips[1].into(),
+            left_knee: a.knees[0].into(),
+            right_knee: a.knees[1].into(),
+            torso_inclination_deg: a.torso_inclination.to_degrees(),
+            pelvis: Vec3::from(pelvis),
+            stance,
+        }
+    }
+}
+
+/// One board's alignment in [`BodyCalibrationMsg`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, JsonSchema)]
+pub struct SegmentAlignmentMsg {
+    /// Sensor id.
+    pub sensor: u8,
+    /// Segment.
+    pub segment: &'static str,
+    /// Board axes → segment axes.
+    pub board_to_segment: Quat,
+    /// How far it turned from the alignment before, degrees.
+    pub change_deg: f32,
+}
+
+/// `etextile.BodyCalibration`: the boards' alignment to their segments from here on — at the
+/// start (as configured or from `tier2 calibrate body`) and whenever the N-pose is re-taken.
+#[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
+pub struct BodyCalibrationMsg {
+    /// When it took effect.
+    pub timestamp: Time,
+    /// Why: `configuration`, or what asked for the N-pose (`stdin`, `SIGUSR1`).
+    pub source: String,
+    /// The stages it came from (`mountings as configured`, `N-pose`, …).
+    pub stage: String,
+    /// Per board.
+    pub sensors: Vec<SegmentAlignmentMsg>,
+}
+
 /// `etextile.RawChunk`.
 #[derive(Debug, Clone, Serialize, JsonSchema)]
 pub struct RawChunkMsg {

@@ -2,13 +2,19 @@
 //! body → recording. It takes its input as values and its recording as an argument, so the
 //! same code serves `run`, `replay`, `simulate` and the tests.
 
+use std::collections::VecDeque;
+
 use fusion::body::{Body, Segment};
-use nalgebra::UnitQuaternion;
+use nalgebra::{UnitQuaternion, Vector3};
 use protocol::{Decoder, DecoderStats, Packet, MAX_SENSORS};
 use serde::Serialize;
 
 use crate::config::{segment_name, SuitConfig};
-use crate::messages::{frame_name, OrientationMsg, Quat, Time, Vec3};
+use crate::figure::{foot_name, Figure};
+use crate::messages::{
+    frame_name, BodyCalibrationMsg, JointAnglesMsg, OrientationMsg, Quat, SegmentAlignmentMsg,
+    Time, Vec3,
+};
 use crate::network::vmc::{VmcSink, VmcStats};
 use crate::record::{topics, BodyFrame, Channel, Recorder, SegmentPose};
 use crate::schemas;
@@ -55,7 +61,19 @@ pub struct Pipeline {
     pub source_bytes_dropped: u64,
     /// VMC out, if asked for.
     vmc: Option<VmcSink>,
+    /// Joint angles and the pelvis over the floor.
+    figure: Figure,
+    /// Each segment's recent board orientations (for re-taking the N-pose).
+    history: [VecDeque<(u64, UnitQuaternion<f32>)>; 9],
+    /// Where the current alignment came from, and whether it is recorded yet.
+    alignment: (String, String, bool),
 }
+
+/// Board orientations kept per segment for an N-pose re-take, ns.
+pub const NPOSE_HISTORY_NS: u64 = 2_000_000_000;
+/// A re-taken N-pose needs every board within this angle of its middle orientation over
+/// [`NPOSE_HISTORY_NS`], degrees.
+pub const NPOSE_STILL_DEG: f32 = 3.0;
 
 /// Recorded time between diagnostics messages.
 const DIAGNOSTICS_INTERVAL_NS: u64 = 1_000_000_000;
@@ -73,8 +91,20 @@ impl Pipeline {
                 config.sample_rate_hz,
             ));
         }
+        let stage = if config.body_aligned() {
+            config
+                .calibration
+                .segment
+                .first()
+                .map_or_else(String::new, |a| a.stage.clone())
+        } else {
+            "mountings as configured".to_string()
+        };
         Pipeline {
             body: Body::new(config.body),
+            figure: Figure::new(config.body),
+            history: Default::default(),
+            alignment: ("configuration".into(), stage, false),
             config,
             decoders: (0..sources.max(1)).map(|_| Decoder::new()).collect(),
             trackers,
@@ -209,6 +239,14 @@ impl Pipeline {
             r.orientation(channel, &msg)?;
         }
         self.segments[est.segment.index()] = Some(est.segment_orientation);
+        let h = &mut self.history[est.segment.index()];
+        h.push_back((est.t_ns, est.board));
+        while h
+            .front()
+            .is_some_and(|f| est.t_ns.saturating_sub(f.0) > NPOSE_HISTORY_NS)
+        {
+            h.pop_front();
+        }
         // One figure per garment tick: when the torso (or, without one, the first placed
         // sensor) reports.
         let driver = self
@@ -219,8 +257,16 @@ impl Pipeline {
             .or(self.config.sensors.first())
             .map(|s| s.id);
         if driver == Some(id) {
-            let frame = self.body_frame(&self.segments);
+            let placed = self.figure.update(est.t_ns, &self.segments);
+            let frame = body_frame_at(&self.body, &self.segments, placed.torso_center);
             self.counters.body_frames += 1;
+            if !self.alignment.2 {
+                self.alignment.2 = true;
+                let msg = self.calibration_msg(est.t_ns, &[None; 9]);
+                if let Some(r) = self.recorder.as_mut() {
+                    r.body_calibration(est.t_ns, msg)?;
+                }
+            }
             if let Some(v) = self.vmc.as_mut() {
                 v.send(est.t_ns as f64 * 1e-9, &self.segments, &self.body.dims);
             }
@@ -233,9 +279,108 @@ impl Pipeline {
                     "",
                     [0.1, 0.6, 1.0, 1.0],
                 )?;
+                if let (Some(a), Some(root)) = (placed.angles, placed.root) {
+                    let p = root.pelvis;
+                    let msg = JointAnglesMsg::new(
+                        Time::from_ns(est.t_ns),
+                        &a,
+                        [p.x, p.y, p.z],
+                        foot_name(root.stance),
+                    );
+                    r.joint_angles(topics::JOINT_ANGLES, est.t_ns, msg)?;
+                }
             }
         }
         Ok(())
+    }
+
+    /// The alignment in use as a message; `before` (by segment) gives each board's change.
+    fn calibration_msg(
+        &self,
+        t_ns: u64,
+        before: &[Option<UnitQuaternion<f32>>; 9],
+    ) -> BodyCalibrationMsg {
+        BodyCalibrationMsg {
+            timestamp: Time::from_ns(t_ns),
+            source: self.alignment.0.clone(),
+            stage: self.alignment.1.clone(),
+            sensors: self
+                .trackers()
+                .map(|t| {
+                    let p = t.placement();
+                    let q = p.board_to_segment;
+                    SegmentAlignmentMsg {
+                        sensor: p.id.get(),
+                        segment: segment_name(p.segment),
+                        board_to_segment: Quat::from(q),
+                        change_deg: before[p.segment.index()]
+                            .map_or(0.0, |b| b.angle_to(&q).to_degrees()),
+                    }
+                })
+                .collect(),
+        }
+    }
+
+    /// Re-take the N-pose now from the last [`NPOSE_HISTORY_NS`] of estimates (the wearer
+    /// standing straight, arms hanging, still): every board's alignment to its segment is
+    /// found again (`fusion::body::alignment::npose`, headings from the torso's facing) and
+    /// used from the next estimate on; the recording gets a `/body/calibration` message.
+    /// `source` names who asked (`stdin`, `SIGUSR1`). Refused, with the reason, when a
+    /// segment has no sensor or has been moving.
+    pub fn retake_npose(&mut self, source: &str) -> std::result::Result<String, String> {
+        let mut up = [Vector3::zeros(); 9];
+        let mut boards = [UnitQuaternion::identity(); 9];
+        for s in Segment::ALL {
+            let h = &self.history[s.index()];
+            let name = segment_name(s);
+            let (Some(first), Some(last)) = (h.front(), h.back()) else {
+                return Err(format!("no estimates of the {name} yet"));
+            };
+            if last.0 - first.0 < NPOSE_HISTORY_NS * 3 / 4 {
+                return Err(format!(
+                    "only {:.1} s of estimates of the {name}; stand still in the N-pose for {} s",
+                    (last.0 - first.0) as f64 * 1e-9,
+                    NPOSE_HISTORY_NS / 1_000_000_000
+                ));
+            }
+            let mid = h[h.len() / 2].1;
+            let moved = h
+                .iter()
+                .map(|(_, q)| q.angle_to(&mid).to_degrees())
+                .fold(0.0f32, f32::max);
+            if moved > NPOSE_STILL_DEG {
+                return Err(format!(
+                    "the {name} moved by {moved:.1}° in the last {} s: stand still in the N-pose",
+                    NPOSE_HISTORY_NS / 1_000_000_000
+                ));
+            }
+            up[s.index()] = h.iter().fold(Vector3::zeros(), |acc, (_, q)| {
+                acc + q.inverse() * Vector3::z()
+            });
+            boards[s.index()] = mid;
+        }
+        let b2s = fusion::body::alignment::npose(&up, &boards).map_err(|e| e.to_string())?;
+        let mut before = [None; 9];
+        for t in self.trackers.iter_mut().flatten() {
+            let i = t.placement().segment.index();
+            before[i] = Some(t.placement().board_to_segment);
+            t.set_board_to_segment(b2s[i]);
+        }
+        for p in &mut self.config.sensors {
+            p.board_to_segment = b2s[p.segment.index()];
+        }
+        self.alignment = (source.to_string(), "N-pose (re-taken)".into(), true);
+        let t = self.last_t_ns;
+        let msg = self.calibration_msg(t, &before);
+        let changes: Vec<String> = msg
+            .sensors
+            .iter()
+            .map(|s| format!("{} {:.1}°", s.segment, s.change_deg))
+            .collect();
+        if let Some(r) = self.recorder.as_mut() {
+            r.body_calibration(t, msg).map_err(|e| e.to_string())?;
+        }
+        Ok(format!("N-pose re-taken; changes: {}", changes.join(", ")))
     }
 
     /// The stick figure for these segment orientations (a segment never seen hangs straight
@@ -312,8 +457,18 @@ impl Pipeline {
     }
 }
 
-/// The stick figure for these segment orientations (see [`Pipeline::body_frame`]).
+/// The stick figure for these segment orientations (see [`Pipeline::body_frame`]), its torso
+/// box centre at the origin.
 pub fn body_frame(body: &Body, segments: &[Option<UnitQuaternion<f32>>; 9]) -> BodyFrame {
+    body_frame_at(body, segments, Vector3::zeros())
+}
+
+/// The stick figure with its torso box centre at `center` (ENU, m; [`Figure`] places it).
+pub fn body_frame_at(
+    body: &Body,
+    segments: &[Option<UnitQuaternion<f32>>; 9],
+    center: Vector3<f32>,
+) -> BodyFrame {
     // Standing, facing north: torso x up, y east (the wearer's right), z north.
     let standing = UnitQuaternion::from_rotation_matrix(
         &nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(&[
@@ -332,8 +487,12 @@ pub fn body_frame(body: &Body, segments: &[Option<UnitQuaternion<f32>>; 9]) -> B
     }
     let pose = body.pose_from_vectors(&torso, &limbs);
     let d = body.dims;
+    let at = |j: fusion::body::Joint| {
+        let p = pose.joint(j);
+        [p[0] + center.x, p[1] + center.y, p[2] + center.z]
+    };
     BodyFrame {
-        torso_center: [0.0, 0.0, 0.0],
+        torso_center: [center.x, center.y, center.z],
         torso_orientation: torso,
         torso_size: [d.torso_length, d.shoulder_width, d.torso_depth],
         limbs: Segment::ALL
@@ -342,8 +501,8 @@ pub fn body_frame(body: &Body, segments: &[Option<UnitQuaternion<f32>>; 9]) -> B
                 let (a, b) = seg.joints()?;
                 Some(SegmentPose {
                     name: segment_name(seg),
-                    start: pose.joint(a),
-                    end: pose.joint(b),
+                    start: at(a),
+                    end: at(b),
                     orientation: segments[seg.index()].unwrap_or_else(UnitQuaternion::identity),
                 })
             })

@@ -77,6 +77,12 @@ pub mod topics {
     pub const BODY_TF: &str = "/body/tf";
     /// Counters.
     pub const DIAGNOSTICS: &str = "/diagnostics";
+    /// ISB joint angles and the pelvis (etextile.JointAngles).
+    pub const JOINT_ANGLES: &str = "/body/joint_angles";
+    /// The boards' alignment to their segments, at the start and at each re-take.
+    pub const BODY_CALIBRATION: &str = "/body/calibration";
+    /// Ground-truth joint angles (simulation).
+    pub const TRUTH_JOINT_ANGLES: &str = "/truth/body/joint_angles";
     /// Ground-truth stick figure (simulation).
     pub const TRUTH_SCENE: &str = "/truth/body/scene";
     /// Ground-truth frames (simulation).
@@ -595,6 +601,32 @@ impl Recorder {
     pub fn diagnostics(&mut self, t_ns: u64, mut msg: Diagnostics) -> Result<()> {
         msg.timestamp = self.time(t_ns);
         self.write(topics::DIAGNOSTICS, schemas::DIAGNOSTICS, t_ns, &msg)
+    }
+
+    /// Joint angles taken at pipeline time `t_ns`, onto `topic`.
+    pub fn joint_angles(
+        &mut self,
+        topic: &str,
+        t_ns: u64,
+        mut msg: crate::messages::JointAnglesMsg,
+    ) -> Result<()> {
+        msg.timestamp = self.time(t_ns);
+        self.write(topic, schemas::JOINT_ANGLES, t_ns, &msg)
+    }
+
+    /// The boards' alignment from pipeline time `t_ns` on.
+    pub fn body_calibration(
+        &mut self,
+        t_ns: u64,
+        mut msg: crate::messages::BodyCalibrationMsg,
+    ) -> Result<()> {
+        msg.timestamp = self.time(t_ns);
+        self.write(
+            topics::BODY_CALIBRATION,
+            schemas::BODY_CALIBRATION,
+            t_ns,
+            &msg,
+        )
     }
 
     /// The stick figure as a scene and as a transform tree.

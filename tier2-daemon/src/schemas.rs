@@ -23,7 +23,7 @@ use schemars::generate::SchemaSettings;
 use schemars::JsonSchema;
 use serde_json::{Map, Value};
 
-use crate::messages::{OrientationMsg, PacketMsg, RawChunkMsg};
+use crate::messages::{BodyCalibrationMsg, JointAnglesMsg, OrientationMsg, PacketMsg, RawChunkMsg};
 use crate::pipeline::Diagnostics;
 
 /// Foxglove's 3D scene schema name: spelled exactly, so the 3D panel draws it unasked.
@@ -39,14 +39,21 @@ pub const ORIENTATION: &str = "etextile.Orientation";
 /// Pipeline counters.
 pub const DIAGNOSTICS: &str = "etextile.Diagnostics";
 
+/// ISB joint angles and the pelvis.
+pub const JOINT_ANGLES: &str = "etextile.JointAngles";
+/// The boards' alignment to their segments.
+pub const BODY_CALIBRATION: &str = "etextile.BodyCalibration";
+
 /// Every schema name a recording may carry.
-pub const ALL: [&str; 6] = [
+pub const ALL: [&str; 8] = [
     SCENE_UPDATE,
     FRAME_TRANSFORMS,
     RAW_CHUNK,
     PACKET,
     ORIENTATION,
     DIAGNOSTICS,
+    JOINT_ANGLES,
+    BODY_CALIBRATION,
 ];
 
 const FOXGLOVE_SCENE_UPDATE: &str = include_str!("../schemas/foxglove/SceneUpdate.json");
@@ -82,6 +89,14 @@ pub fn schema(name: &str) -> Option<String> {
         DIAGNOSTICS => derived(
             derive::<Diagnostics>(),
             "Decoder, source and per-sensor counters",
+        ),
+        JOINT_ANGLES => derived(
+            derive::<JointAnglesMsg>(),
+            "Joint angles in ISB conventions (sequence named per joint), degrees; pelvis ENU m",
+        ),
+        BODY_CALIBRATION => derived(
+            derive::<BodyCalibrationMsg>(),
+            "Each board's rotation to its segment from this time on",
         ),
         _ => return None,
     })

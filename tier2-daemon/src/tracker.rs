@@ -107,6 +107,11 @@ impl Tracker {
         &self.placement
     }
 
+    /// Use a new board-to-segment rotation from the next estimate on (a re-taken N-pose).
+    pub fn set_board_to_segment(&mut self, q: nalgebra::UnitQuaternion<f32>) {
+        self.placement.board_to_segment = q;
+    }
+
     /// Name of the running filter.
     pub fn filter_name(&self) -> &'static str {
         self.estimator.name()

@@ -25,7 +25,7 @@ pub use gyro::{
 };
 pub use sensor::{InvalidCalibration, PacketError, SensorCalibration};
 #[cfg(feature = "std")]
-pub use set::CalibrationSet;
+pub use set::{CalibrationSet, SegmentAlignment};
 
 /// Why a calibration fit was refused.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -43,6 +43,8 @@ pub enum InvalidCalibration {
     Gyro,
     /// A compass offset is not finite.
     Compass,
+    /// A board's alignment to its segment is not a unit quaternion (board id).
+    Alignment(u8),
 }
 
 impl core::fmt::Display for InvalidCalibration {
@@ -56,6 +58,10 @@ impl core::fmt::Display for InvalidCalibration {
                 f.write_str("gyro: values must be finite, sensitivities non-zero")
             }
             InvalidCalibration::Compass => f.write_str("compass: offsets must be finite"),
+            InvalidCalibration::Alignment(id) => write!(
+                f,
+                "sensor {id}: board_to_segment must be a unit quaternion [w, x, y, z] of finite numbers"
+            ),
         }
     }
 }

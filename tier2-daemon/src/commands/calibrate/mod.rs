@@ -13,6 +13,7 @@
 //! [`calibrate_set`] runs the whole procedure in memory (packets in, a set out), as
 //! `tier2 simulate --calibrated` does.
 
+pub mod body;
 mod report;
 
 use std::collections::BTreeMap;
@@ -38,6 +39,9 @@ pub enum CalibrateKind {
     Gyro,
     /// HMC6343 pitch/roll misalignment against the board.
     Compass,
+    /// Every board's rotation to its segment, from the wearer's N-pose (and T-pose, and
+    /// functional movements) in the recording (`--sensor` not needed).
+    Body,
 }
 
 impl CalibrateKind {
@@ -47,6 +51,8 @@ impl CalibrateKind {
             CalibrateKind::Accel => CalibrationKind::Accel,
             CalibrateKind::Gyro => CalibrationKind::Gyro,
             CalibrateKind::Compass => CalibrationKind::Compass,
+            // `body` is no sensor procedure; `calibrate` refuses it before asking.
+            CalibrateKind::Body => CalibrationKind::Accel,
         }
     }
 
@@ -55,6 +61,7 @@ impl CalibrateKind {
             CalibrateKind::Accel => "accel",
             CalibrateKind::Gyro => "gyro",
             CalibrateKind::Compass => "compass",
+            CalibrateKind::Body => "body",
         }
     }
 }
@@ -190,7 +197,7 @@ fn explain(e: ProcedureError, opts: &CalibrateOptions, series: Option<&SensorSer
             match opts.kind {
                 CalibrateKind::Accel => "accelerometer",
                 CalibrateKind::Gyro => "gyro",
-                CalibrateKind::Compass => "compass",
+                CalibrateKind::Compass | CalibrateKind::Body => "compass",
             }
         ),
         ProcedureError::Invalid(_) | ProcedureError::BadRate { .. } => {
@@ -225,6 +232,9 @@ fn series_of(
 
 /// Run a calibration: fit, print, merge into `opts.out`.
 pub fn calibrate(opts: &CalibrateOptions) -> Result<CalibrationReport> {
+    if opts.kind == CalibrateKind::Body {
+        bail!("`calibrate body` calibrates every board at once: see commands::calibrate::body");
+    }
     let id = SensorId::new(opts.sensor)
         .with_context(|| format!("--sensor {} is not a sensor id 0..=15", opts.sensor))?;
     let settings = opts.settings()?;

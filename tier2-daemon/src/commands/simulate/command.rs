@@ -67,7 +67,10 @@ pub fn run(args: &SimulateArgs) -> Result<Simulated> {
         let file = args.out.with_extension("calib.toml");
         let mut c = config.unwrap_or_default();
         let calibration = calibrate_garment(args.seed, &c, &poses, &file, args.ideal_sensors)?;
+        // The sensors' fits replace the calibration; a body alignment stays.
+        let segment = std::mem::take(&mut c.calibration.segment);
         c.calibration = calibration.set;
+        c.calibration.segment = segment;
         compass_eeproms = Some(calibration.compass_eeproms);
         calibration_note = Some(format!(
             "calibrated on {} (seed {}), calibration in {}",

@@ -31,8 +31,8 @@ pub use sim_garment::stream::{CompassEeproms, GarmentOptions, GarmentRun, LineNo
 pub use summary::{SegmentAccuracy, SimPackets, SimSummary, SCORE_FROM_NS};
 
 use crate::config::{segment_name, FilterChoice, SensorPlacement, SuitConfig};
-use crate::messages::{frame_name, OrientationMsg, Quat, Time, Vec3};
-use crate::pipeline::{body_frame, Pipeline};
+use crate::messages::{frame_name, JointAnglesMsg, OrientationMsg, Quat, Time, Vec3};
+use crate::pipeline::{body_frame_at, Pipeline};
 use crate::record::{topics, Recorder};
 use summary::{rms, Score, NEAR_VERTICAL_Z};
 
@@ -67,10 +67,15 @@ pub fn simulate(
         .motion(choice, seed)
         .context("`list` is not a motion to simulate")?;
     let bodies = motion.body_count().clamp(1, 9);
-    // Placements follow the simulated mounts exactly, so segment truth and estimate compare.
+    // Placements follow the simulated mounts exactly, so segment truth and estimate compare —
+    // unless the configuration's calibration carries a body alignment (`tier2 calibrate
+    // body`), which then replaces the simulated mounts as it replaces the configured ones.
     let probe = Garment::new(&*motion, GarmentConfig::<9>::new(seed));
     let mut config = options.config.unwrap_or_default();
-    config.sensors = placements(&probe, bodies);
+    let truth_placed = placements(&probe, bodies);
+    config.sensors = truth_placed.clone();
+    crate::config::apply_alignment(&mut config.sensors, &config.calibration)
+        .map_err(|e| anyhow::anyhow!("the calibration's body alignment: {e}"))?;
     if let Some(f) = options.filter {
         config.filter = f;
     }
@@ -86,7 +91,7 @@ pub fn simulate(
         .map(|r| r.path().display().to_string())
         .unwrap_or_default();
     let body = Body::new(config.body);
-    let placed = config.sensors.clone();
+    let placed = truth_placed;
     let vmc = crate::network::vmc::open(options.vmc.as_deref(), &config.network)?;
     let mut pipeline = Pipeline::new(config, 1, recorder);
     if let Some(sink) = vmc {
@@ -133,11 +138,13 @@ pub fn simulate(
                         );
                     }
                 }
+                let p = g.motion().body(0, e.t_ns as f64 * 1e-9).position;
+                let pelvis = Vector3::new(p.x as f32, p.y as f32, p.z as f32);
                 record_truth(
                     &mut pipeline,
                     &placed[i],
-                    e.t_ns,
-                    q,
+                    (e.t_ns, q),
+                    pelvis,
                     &mut truth_segments,
                     &body,
                 )?;
@@ -193,11 +200,13 @@ pub fn simulate(
     })
 }
 
+/// The truth of one estimate's instant: its segment's true orientation (at `t_ns`), and the
+/// true pelvis (ENU m, floor z = 0) that places the true figure.
 fn record_truth(
     pipeline: &mut Pipeline,
     placement: &SensorPlacement,
-    t_ns: u64,
-    segment_q: UnitQuaternion<f32>,
+    (t_ns, segment_q): (u64, UnitQuaternion<f32>),
+    pelvis: Vector3<f32>,
     truth_segments: &mut [Option<UnitQuaternion<f32>>; 9],
     body: &Body,
 ) -> Result<()> {
@@ -226,7 +235,22 @@ fn record_truth(
     )?;
     truth_segments[placement.segment.index()] = Some(segment_q);
     if placement.segment == Segment::Torso || placement.id.get() == 0 {
-        let frame = body_frame(body, truth_segments);
+        let all: Option<Vec<UnitQuaternion<f32>>> = truth_segments.iter().copied().collect();
+        let all = all.and_then(|v| <[UnitQuaternion<f32>; 9]>::try_from(v).ok());
+        let center = match &all {
+            Some(s) => pelvis - Vector3::from(body.pose(s).joint(fusion::body::Joint::Pelvis)),
+            None => pelvis + Vector3::new(0.0, 0.0, body.dims.torso_length / 2.0),
+        };
+        if let Some(s) = &all {
+            let msg = JointAnglesMsg::new(
+                Time::from_ns(t_ns),
+                &fusion::body::JointAngles::from_segments(s),
+                [pelvis.x, pelvis.y, pelvis.z],
+                "",
+            );
+            r.joint_angles(topics::TRUTH_JOINT_ANGLES, t_ns, msg)?;
+        }
+        let frame = body_frame_at(body, truth_segments, center);
         r.body(
             t_ns,
             &frame,
