@@ -237,9 +237,8 @@ impl JointEstimator {
             return;
         }
         let axis = self.hinge.axis();
-        let (mut h, y, var) = hinge_measurement(&axis, &w, &u, self.rate_var(&w));
-        let p = Matrix3::identity() - axis * axis.transpose();
-        self.add_bias_columns(&mut h, &p);
+        let (mut h, y, var, et) = hinge_measurement(&axis, &w, &u, self.rate_var(&w));
+        self.add_bias_columns(&mut h, &et);
         self.filter.update(&h, &y, &var);
     }
 

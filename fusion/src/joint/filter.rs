@@ -49,6 +49,8 @@ pub struct RelativeFilter {
     pub bias_b: Vector3<f64>,
     /// Error covariance.
     pub p: Cov,
+    /// The lever arms are given: their states have no variance and stay as they are.
+    pub levers_known: bool,
 }
 
 impl RelativeFilter {
@@ -77,6 +79,17 @@ impl RelativeFilter {
             bias_a: Vector3::zeros(),
             bias_b: Vector3::zeros(),
             p,
+            levers_known: sigma_lever == 0.0,
+        }
+    }
+
+    /// The 3-state blocks that carry variance: known lever arms (zero variance, never
+    /// changed) drop out, which makes the filter a 9-state one when they are given.
+    fn blocks(&self) -> &'static [usize] {
+        if self.levers_known {
+            &[THETA, BIAS_A, BIAS_B]
+        } else {
+            &[THETA, LEVER_A, LEVER_B, BIAS_A, BIAS_B]
         }
     }
 
@@ -94,19 +107,27 @@ impl RelativeFilter {
         let step_b = UnitQuaternion::from_scaled_axis((rate_b - self.bias_b) * dt);
         let rot: Matrix3<f64> = self.q.to_rotation_matrix().into_inner();
         self.q = step_a.inverse() * self.q * step_b;
-        let at: Matrix3<f64> = step_a.inverse().to_rotation_matrix().into_inner();
+        let at: Matrix3<f64> = step_a.to_rotation_matrix().into_inner().transpose();
         // P ← F P Fᵀ where F is the identity but for the δθ rows `[Aᵀ, 0, 0, dt I, −dt q]`:
-        // only the δθ rows and columns change (≈ 500 multiplications instead of 2·15³).
-        let rows = |p: &Cov, i: usize| p.fixed_view::<3, N>(i, 0).into_owned();
-        let t: SMatrix<f64, 3, N> = at * rows(&self.p, THETA) + rows(&self.p, BIAS_A) * dt
-            - rot * rows(&self.p, BIAS_B) * dt;
+        // only the δθ rows and columns change, and only in the blocks that carry variance.
+        // P is column-major, so each column's three δθ (or bias) rows are contiguous.
+        let blocks = self.blocks();
+        let mut t = SMatrix::<f64, 3, N>::zeros();
+        for &b in blocks {
+            for c in b..b + 3 {
+                let col = |r: usize| self.p.fixed_view::<3, 1>(r, c).into_owned();
+                let v = at * col(THETA) + (col(BIAS_A) - rot * col(BIAS_B)) * dt;
+                t.set_column(c, &v);
+            }
+        }
         let cols = |i: usize| t.fixed_view::<3, 3>(0, i).into_owned();
         let corner =
-            cols(THETA) * at.transpose() + cols(BIAS_A) * dt - cols(BIAS_B) * rot.transpose() * dt;
-        self.p.fixed_view_mut::<3, N>(THETA, 0).copy_from(&t);
-        self.p
-            .fixed_view_mut::<N, 3>(0, THETA)
-            .copy_from(&t.transpose());
+            cols(THETA) * at.transpose() + (cols(BIAS_A) - cols(BIAS_B) * rot.transpose()) * dt;
+        for &b in blocks {
+            let tb = t.fixed_view::<3, 3>(0, b).into_owned();
+            self.p.fixed_view_mut::<3, 3>(THETA, b).copy_from(&tb);
+            self.p.fixed_view_mut::<3, 3>(b, THETA).copy_from(&tb.transpose());
+        }
         self.p
             .fixed_view_mut::<3, 3>(THETA, THETA)
             .copy_from(&corner);
@@ -115,12 +136,9 @@ impl RelativeFilter {
             self.p[(BIAS_A + i, BIAS_A + i)] += noise.bias;
             self.p[(BIAS_B + i, BIAS_B + i)] += noise.bias;
         }
-        if noise.lever > 0.0 {
+        if noise.lever > 0.0 && !self.levers_known {
             for i in LEVER_A..BIAS_A {
-                // Known lever arms have zero variance and keep it.
-                if self.p[(i, i)] > 0.0 {
-                    self.p[(i, i)] += noise.lever;
-                }
+                self.p[(i, i)] += noise.lever;
             }
         }
     }
@@ -135,16 +153,24 @@ impl RelativeFilter {
         innovation: &SVector<f64, M>,
         var: &SVector<f64, M>,
     ) -> bool {
-        // P Hᵀ over H's non-zero 3-column blocks only (known lever arms and the biases of
-        // the joint-centre measurement contribute nothing).
+        let blocks = self.blocks();
+        // P Hᵀ and H P Hᵀ over the blocks with variance and H's non-zero blocks only.
         let mut ph = SMatrix::<f64, N, M>::zeros();
-        for b in (0..N).step_by(3) {
-            let hb = h.fixed_view::<M, 3>(0, b);
-            if hb.iter().any(|v| *v != 0.0) {
-                ph += self.p.fixed_view::<N, 3>(0, b) * hb.transpose();
+        for &hb in blocks {
+            let hbt = h.fixed_view::<M, 3>(0, hb).transpose();
+            if hbt.iter().all(|v| *v == 0.0) {
+                continue;
+            }
+            for &rb in blocks {
+                let add = self.p.fixed_view::<3, 3>(rb, hb) * hbt;
+                let mut dst = ph.fixed_view_mut::<3, M>(rb, 0);
+                dst += add;
             }
         }
-        let mut s = h * ph;
+        let mut s = SMatrix::<f64, M, M>::zeros();
+        for &b in blocks {
+            s += h.fixed_view::<M, 3>(0, b) * ph.fixed_view::<3, M>(b, 0);
+        }
         for i in 0..M {
             s[(i, i)] += var[i];
         }
@@ -156,21 +182,28 @@ impl RelativeFilter {
         if !dx.iter().all(|v| v.is_finite()) {
             return false;
         }
-        // Upper triangle of K (P Hᵀ)ᵀ, mirrored: symmetric by construction, half the work.
-        for j in 0..N {
-            let phj = ph.row(j);
-            for i in 0..=j {
-                let d = k.row(i).dot(&phj);
-                self.p[(i, j)] -= d;
-                if i != j {
-                    self.p[(j, i)] = self.p[(i, j)];
+        // Upper triangle of K (P Hᵀ)ᵀ over the blocks with variance, mirrored: symmetric by
+        // construction, half the work.
+        for (bj, &cb) in blocks.iter().enumerate() {
+            for j in cb..cb + 3 {
+                let phj = ph.row(j);
+                for &rb in &blocks[..=bj] {
+                    for i in rb..(rb + 3).min(j + 1) {
+                        let d = k.row(i).dot(&phj);
+                        self.p[(i, j)] -= d;
+                        if i != j {
+                            self.p[(j, i)] = self.p[(i, j)];
+                        }
+                    }
                 }
             }
         }
         let block = |i: usize| Vector3::new(dx[i], dx[i + 1], dx[i + 2]);
         self.q = UnitQuaternion::from_scaled_axis(block(THETA)) * self.q;
-        self.r_a += block(LEVER_A);
-        self.r_b += block(LEVER_B);
+        if !self.levers_known {
+            self.r_a += block(LEVER_A);
+            self.r_b += block(LEVER_B);
+        }
         self.bias_a += block(BIAS_A);
         self.bias_b += block(BIAS_B);
         true

@@ -68,19 +68,38 @@ impl AxisEstimate {
     }
 }
 
-/// The hinge measurement at one sample: `P⊥ (q̂ ω_b − ω_a) = 0`, `P⊥ = I − j jᵀ`. With
-/// `q = Exp(δθ) q̂`, the relative rate is `ŵ − [u]× δθ` (`u = q̂ ω_b`), so `H = [−P⊥ [u]×, 0]`.
+/// The hinge measurement at one sample: `P⊥ (q̂ ω_b − ω_a) = 0`, `P⊥ = I − j jᵀ`, taken as its
+/// two components along a basis `E = [e₁ e₂]` of the plane perpendicular to `j` (the third,
+/// along `j`, is `0 = 0` and carries nothing). With `q = Exp(δθ) q̂` the relative rate is
+/// `ŵ − [u]× δθ` (`u = q̂ ω_b`), so `H = [−Eᵀ [u]×, 0]`. Returns H, the innovation, the
+/// variances and `Eᵀ` (for the bias columns).
 pub fn hinge_measurement(
     axis: &Vector3<f64>,
     w: &Vector3<f64>,
     u: &Vector3<f64>,
     var: f64,
-) -> (SMatrix<f64, 3, N>, SVector<f64, 3>, SVector<f64, 3>) {
-    let p = Matrix3::identity() - axis * axis.transpose();
-    let mut h = SMatrix::<f64, 3, N>::zeros();
-    h.fixed_view_mut::<3, 3>(0, 0)
-        .copy_from(&(-p * u.cross_matrix()));
-    (h, -(p * w), SVector::<f64, 3>::repeat(var))
+) -> (
+    SMatrix<f64, 2, N>,
+    SVector<f64, 2>,
+    SVector<f64, 2>,
+    SMatrix<f64, 2, 3>,
+) {
+    // Any vector not along the axis gives the basis; pick the axis' smallest component.
+    let a = axis.abs();
+    let seed = if a.x <= a.y && a.x <= a.z {
+        Vector3::x()
+    } else if a.y <= a.z {
+        Vector3::y()
+    } else {
+        Vector3::z()
+    };
+    let e1 = axis.cross(&seed).normalize();
+    let e2 = axis.cross(&e1);
+    let et = SMatrix::<f64, 2, 3>::from_rows(&[e1.transpose(), e2.transpose()]);
+    let mut h = SMatrix::<f64, 2, N>::zeros();
+    h.fixed_view_mut::<2, 3>(0, 0)
+        .copy_from(&(-et * u.cross_matrix()));
+    (h, -(et * w), SVector::<f64, 2>::repeat(var), et)
 }
 
 #[cfg(test)]
