@@ -182,19 +182,17 @@ impl RelativeFilter {
         if !dx.iter().all(|v| v.is_finite()) {
             return false;
         }
-        // Upper triangle of K (P Hᵀ)ᵀ over the blocks with variance, mirrored: symmetric by
-        // construction, half the work.
+        // P ← P − K (P Hᵀ)ᵀ block by block over the blocks with variance: the upper blocks
+        // computed, the lower mirrored (symmetric by construction, half the work).
         for (bj, &cb) in blocks.iter().enumerate() {
-            for j in cb..cb + 3 {
-                let phj = ph.row(j);
-                for &rb in &blocks[..=bj] {
-                    for i in rb..(rb + 3).min(j + 1) {
-                        let d = k.row(i).dot(&phj);
-                        self.p[(i, j)] -= d;
-                        if i != j {
-                            self.p[(j, i)] = self.p[(i, j)];
-                        }
-                    }
+            let phc = ph.fixed_view::<3, M>(cb, 0).transpose();
+            for &rb in &blocks[..=bj] {
+                let d = k.fixed_view::<3, M>(rb, 0) * phc;
+                let mut upper = self.p.fixed_view_mut::<3, 3>(rb, cb);
+                upper -= d;
+                if rb != cb {
+                    let u = self.p.fixed_view::<3, 3>(rb, cb).transpose();
+                    self.p.fixed_view_mut::<3, 3>(cb, rb).copy_from(&u);
                 }
             }
         }
