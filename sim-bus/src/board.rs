@@ -5,6 +5,7 @@ use crate::adxl345::{self, Adxl345, Adxl345ErrorSpec, Adxl345Errors};
 use crate::clock::{SimClock, NS_PER_S};
 use crate::fault::FaultKnobs;
 use crate::hmc6343::{Hmc6343, Hmc6343ErrorSpec, Hmc6343Errors, FACTORY_EEPROM};
+use crate::indoor_field::IndoorField;
 use crate::lpr530al::{
     AdcConfig, GyroChannel, Lpr530, Lpr530ErrorSpec, Lpr530Errors, Lpr530Pair, SimAdcError,
 };
@@ -28,11 +29,21 @@ pub struct Scene<M> {
     pub motion: M,
     /// The field.
     pub env: MagneticEnvironment,
+    /// Indoor disturbances on top of it (issue 17), if any.
+    pub indoor: Option<IndoorField>,
 }
 
 impl<M: Motion> TruthSource for Scene<M> {
     fn board_inputs(&self, body: usize, mount: &Mount, t_ns: u64) -> BoardInputs {
-        BoardInputs::from_state(&self.board_state(body, mount, t_ns), &self.env)
+        let state = self.board_state(body, mount, t_ns);
+        let mut inputs = BoardInputs::from_state(&state, &self.env);
+        if let Some(f) = &self.indoor {
+            let t = t_ns as f64 * 1e-9;
+            let n = self.motion.body_count();
+            let b = f.disturbance_at(state.position, |i| (i < n).then(|| self.motion.body(i, t)));
+            inputs.field += state.rotation.tmul_vec(b);
+        }
+        inputs
     }
     fn board_state(&self, body: usize, mount: &Mount, t_ns: u64) -> BodyState {
         mount.board_state(&self.motion.body(body, t_ns as f64 * 1e-9))

@@ -15,6 +15,7 @@ use crate::board::{Board, BoardConfig, GyroPairAdc, Scene, TruthSource};
 use crate::clock::{SimClock, SimDelay};
 use crate::i2c::SensorBus;
 use crate::link::{LinkBus, LinkConfig, Tier2Link, UartSink};
+use crate::indoor_field::IndoorField;
 use crate::truth::{BodyState, MagneticEnvironment, Motion};
 use core::cell::Cell;
 
@@ -45,6 +46,8 @@ pub struct GarmentConfig<const N: usize> {
     pub link: LinkConfig,
     /// The magnetic field.
     pub env: MagneticEnvironment,
+    /// Indoor disturbances on top of it (`crate::indoor_field`); `None`: the clean field.
+    pub indoor: Option<IndoorField>,
     /// Per board; board `i` defaults to body `i`.
     pub boards: [BoardConfig; N],
 }
@@ -61,6 +64,7 @@ impl<const N: usize> GarmentConfig<N> {
             tick_hz: 60.0,
             link: LinkConfig::default(),
             env: MagneticEnvironment::default(),
+            indoor: None,
             boards,
         }
     }
@@ -132,6 +136,7 @@ impl<M: Motion, const N: usize> Garment<M, N> {
             scene: Scene {
                 motion,
                 env: config.env,
+                indoor: config.indoor,
             },
             boards,
             link: Tier2Link::with_seed(config.link, config.seed),

@@ -84,6 +84,7 @@ pub mod garment;
 pub mod hard_iron_turns;
 pub mod hmc6343;
 pub mod i2c;
+pub mod indoor_field;
 pub mod link;
 pub mod lpr530al;
 pub mod math;

@@ -50,6 +50,8 @@ pub struct GarmentOptions {
     pub compass_eeproms: Option<CompassEeproms>,
     /// The firmware's hard-iron user calibration at boot, ms (`NodeConfig`; 0: none).
     pub hard_iron_calibration_ms: u32,
+    /// Indoor magnetic disturbances (sim-bus `indoor_field`); `None`: the clean field.
+    pub indoor: Option<sim_bus::indoor_field::IndoorField>,
 }
 
 /// What a garment run produced besides its bytes.
@@ -123,6 +125,7 @@ pub fn run<E>(
     if options.ideal_sensors {
         gc = gc.ideal();
     }
+    gc.indoor = options.indoor;
     for (i, b) in gc.boards.iter_mut().enumerate() {
         b.body = i.min(bodies - 1);
         b.compass_eeprom = options.compass_eeproms.map(|e| e[i]);

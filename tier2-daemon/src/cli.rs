@@ -269,6 +269,15 @@ pub struct SimulateArgs {
     /// the body: joint angles per calibration stage and, on `walk`, the pelvis from the legs.
     #[arg(long)]
     pub body: bool,
+    /// The magnetic environment: the earth's field alone, or indoors (steel in the floor and
+    /// furniture along the walk, a phone in the right front pocket; drawn from the seed).
+    #[arg(long, value_enum, default_value_t = crate::commands::simulate::heading::MagneticChoice::Clean)]
+    pub magnetic: crate::commands::simulate::heading::MagneticChoice,
+    /// With `--body`: also score the figure's headings kept these ways (comma-separated):
+    /// `compass` (each board's own), `joints` (the torso's compass, limbs through their
+    /// joints), `no-compass` (the torso's gyro and the joints; the absolute heading drifts).
+    #[arg(long, value_enum, value_delimiter = ',', value_name = "MODE,...")]
+    pub heading: Vec<crate::commands::simulate::heading::HeadingChoice>,
     /// Serve the Foxglove WebSocket protocol on ADDR:PORT and pace the simulation in real time.
     #[arg(long, value_name = "ADDR:PORT")]
     pub live: Option<String>,

@@ -26,6 +26,9 @@ pub struct Estimate {
     pub angles: FramedAngles,
     /// The segment's limb vector (segment x in ENU).
     pub limb: [f32; 3],
+    /// The calibrated sample the filter took (`None` when the gyro chip was faulty): gyro and
+    /// accelerometer for the joint estimators of `fusion::body::heading`.
+    pub sample: Option<fusion::ImuSample>,
 }
 
 /// What a tracker knows about its sensor's link and devices.
@@ -153,6 +156,7 @@ impl Tracker {
         self.ticks += u64::from(step);
         let t_ns = self.sample_time(arrival_ns);
 
+        let mut taken = None;
         match self.calibration.imu_sample(packet, dt as f32) {
             Ok(mut sample) => {
                 // A faulty accelerometer reads NaN: hold its last good value for the filters
@@ -164,6 +168,8 @@ impl Tracker {
                 }
                 if self.estimator.update(&sample).is_err() {
                     self.health.refused += 1;
+                } else {
+                    taken = Some(sample);
                 }
             }
             // A faulty gyro chip: no rates this tick, the state holds.
@@ -180,6 +186,7 @@ impl Tracker {
             segment_orientation,
             angles: self.estimator.heading_pitch_roll(),
             limb: [limb.x, limb.y, limb.z],
+            sample: taken,
         })
     }
 

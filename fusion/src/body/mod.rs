@@ -26,6 +26,7 @@
 use nalgebra::{UnitQuaternion, Vector3};
 
 pub mod alignment;
+pub mod heading;
 pub mod isb;
 pub mod root;
 pub use isb::{JointAngles, ShoulderAngles, ZxyAngles};

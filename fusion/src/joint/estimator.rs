@@ -120,6 +120,15 @@ impl JointEstimator {
         };
     }
 
+    /// Start from `q` (b's frame in a's) instead of identity, as when the two boards' own
+    /// filters give their relative orientation at the start (the body, `body::heading`). Only
+    /// before the first sample pair; the initial sigma is the configuration's.
+    pub fn start_from(&mut self, q: UnitQuaternion<f32>) {
+        if !self.started {
+            self.filter.q = UnitQuaternion::new_normalize(q.into_inner().cast::<f64>());
+        }
+    }
+
     /// The joint type this estimator constrains.
     pub fn dof(&self) -> JointDof {
         self.dof

@@ -18,6 +18,8 @@ pub struct Simulated {
     pub calibration_note: Option<String>,
     /// With `--body`: the garment calibrated on its wearer, joint angles and pelvis scored.
     pub body: Option<super::body::BodyReport>,
+    /// With `--body --heading`: the figure's headings per mode.
+    pub heading: Option<super::heading::HeadingReport>,
 }
 
 /// `tier2 simulate` from the command line: run, then print the table (or the JSON).
@@ -39,16 +41,23 @@ pub fn simulate_command(args: &SimulateArgs) -> Result<()> {
         summary: s,
         calibration_note,
         body,
+        heading,
     } = run(args)?;
     if args.json {
         crate::outln!("{}", serde_json::to_string(&s)?)?;
         if let Some(b) = &body {
             crate::outln!("{}", serde_json::to_string(b)?)?;
         }
+        if let Some(h) = &heading {
+            crate::outln!("{}", serde_json::to_string(h)?)?;
+        }
     } else {
         crate::out!("{}", s.table(calibration_note.as_deref()))?;
         if let Some(b) = &body {
             crate::out!("{}", b.table())?;
+        }
+        if let Some(h) = &heading {
+            crate::out!("{}", h.table())?;
         }
     }
     Ok(())
@@ -97,6 +106,7 @@ pub fn run(args: &SimulateArgs) -> Result<Simulated> {
         garment: GarmentOptions {
             ideal_sensors: args.ideal_sensors,
             compass_eeproms,
+            indoor: args.magnetic.indoor(args.seed),
             ..GarmentOptions::default()
         },
         body: super::body::BodyOptions {
@@ -126,9 +136,23 @@ pub fn run(args: &SimulateArgs) -> Result<Simulated> {
     } else {
         None
     };
+    let heading = if args.body && !args.heading.is_empty() {
+        Some(super::heading::heading_report(
+            args.motion,
+            args.seed,
+            args.duration,
+            &body_options,
+            &garment_options,
+            &body_config,
+            &args.heading,
+        )?)
+    } else {
+        None
+    };
     Ok(Simulated {
         summary,
         calibration_note,
         body,
+        heading,
     })
 }

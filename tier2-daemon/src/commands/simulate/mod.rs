@@ -8,6 +8,7 @@
 //! - [`garment`]: the simulated garment as the daemon's byte source;
 //! - [`summary`]: what a run reports, and its table;
 //! - [`body`]: `--body`, `--mounting`, `--wearer-height`: the calibrated body scored;
+//! - [`heading`]: `--magnetic indoor`, `--heading`: limb headings through the joints;
 //! - [`calibrated`]: `--calibrated`, the thesis' calibrations on simulated jigs first;
 //! - [`command`]: the command line.
 
@@ -15,6 +16,7 @@ pub mod body;
 pub mod calibrated;
 pub mod command;
 pub mod garment;
+pub mod heading;
 pub mod motion;
 pub mod summary;
 

@@ -1,0 +1,196 @@
+//! Limb headings kept through the joints (issue 17). Each board's own filter gives its
+//! orientation with a heading from its own compass; indoors, steel near the floor and a phone in
+//! a pocket turn those headings apart and the figure's limbs with them. Here each limb's
+//! heading is instead carried from its parent's through the joint between them: a
+//! [`JointEstimator`] on the two boards (gyros and accelerometers only; hinge for elbows and
+//! knees, ball for shoulders and hips) gives the child board's orientation in the parent's, so
+//! `q_child = q_parent ⊗ q_rel`. Only the heading is taken from that chain: the child keeps its
+//! own filter's inclination (its accelerometer's), turned about the vertical onto the chain's
+//! heading.
+//!
+//! Where the figure's heading comes from ([`HeadingMode`]):
+//! - [`HeadingMode::Compass`]: every board's own filter (compass), as before;
+//! - [`HeadingMode::Joints`]: the torso's filter only — the board highest above the floor and
+//!   farthest from pockets — and every limb through its joints;
+//! - [`HeadingMode::NoCompass`]: no compass at all: the torso's heading is its gyro integrated
+//!   from the start (its inclination still from its filter), so the whole figure's heading
+//!   drifts freely with the torso gyro's bias while the limbs stay together.
+//!
+//! The HMC6343 reports heading, pitch and roll only, not the field vector, so a test of the
+//! field's magnitude and dip against a reference cannot be made with the thesis' boards; the
+//! torso's filter rejects disturbances by its own innovation test.
+
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+
+use super::Segment;
+use crate::joint::{
+    InvalidJointConfig, JointConfig, JointDof, JointEstimator, JointSampleError, SensorSample,
+};
+
+/// Where the figure's headings come from (module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "std", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "std", serde(rename_all = "kebab-case"))]
+pub enum HeadingMode {
+    /// Each board's own compass.
+    #[default]
+    Compass,
+    /// The torso's compass; limbs through their joints.
+    Joints,
+    /// No compass: the torso's gyro, limbs through their joints (absolute heading drifts).
+    NoCompass,
+}
+
+/// One board at one tick: its filter's orientation and the sample it took.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BoardReading {
+    /// Board → ENU, from the board's own filter.
+    pub orientation: UnitQuaternion<f32>,
+    /// Angular rate, rad/s, board axes.
+    pub gyro: [f32; 3],
+    /// Specific force, m/s², board axes.
+    pub accel: [f32; 3],
+}
+
+/// The eight joints, parent before child: (parent, child, constraint).
+pub const LINKS: [(Segment, Segment, JointDof); 8] = [
+    (Segment::Torso, Segment::LeftUpperArm, JointDof::Ball),
+    (Segment::LeftUpperArm, Segment::LeftForearm, JointDof::Hinge),
+    (Segment::Torso, Segment::RightUpperArm, JointDof::Ball),
+    (Segment::RightUpperArm, Segment::RightForearm, JointDof::Hinge),
+    (Segment::Torso, Segment::LeftThigh, JointDof::Ball),
+    (Segment::LeftThigh, Segment::LeftShin, JointDof::Hinge),
+    (Segment::Torso, Segment::RightThigh, JointDof::Ball),
+    (Segment::RightThigh, Segment::RightShin, JointDof::Hinge),
+];
+
+/// The rotation about the world vertical closest to `q` (the twist of its swing-twist
+/// decomposition about z); identity if `q` is a half-turn about a horizontal axis.
+pub fn twist_about_vertical(q: &UnitQuaternion<f32>) -> UnitQuaternion<f32> {
+    let (w, z) = (q.w, q.k);
+    let n = libm::sqrtf(w * w + z * z);
+    if n < 1e-6 {
+        return UnitQuaternion::identity();
+    }
+    UnitQuaternion::new_unchecked(Quaternion::new(w / n, 0.0, 0.0, z / n))
+}
+
+/// `own` turned about the vertical onto `target`'s heading (inclination kept).
+pub fn with_heading_of(
+    own: &UnitQuaternion<f32>,
+    target: &UnitQuaternion<f32>,
+) -> UnitQuaternion<f32> {
+    twist_about_vertical(&(target * own.inverse())) * own
+}
+
+/// Keeps the figure's headings (module docs). Fixed size; lever arms are estimated online.
+#[derive(Debug, Clone)]
+pub struct HeadingKeeper {
+    mode: HeadingMode,
+    joints: [JointEstimator; 8],
+    /// The torso's gyro-carried orientation (no-compass mode).
+    torso: Option<UnitQuaternion<f32>>,
+    started: bool,
+}
+
+fn sample(b: &BoardReading) -> SensorSample {
+    SensorSample {
+        gyro: b.gyro,
+        accel: b.accel,
+    }
+}
+
+impl HeadingKeeper {
+    /// A keeper in `mode` with the joint estimators' `config`.
+    pub fn new(mode: HeadingMode, config: JointConfig) -> Result<HeadingKeeper, InvalidJointConfig> {
+        let mut joints = [JointEstimator::new(config, JointDof::Ball, None)?; 8];
+        for (j, (_, _, dof)) in joints.iter_mut().zip(LINKS) {
+            *j = JointEstimator::new(config, dof, None)?;
+        }
+        Ok(HeadingKeeper {
+            mode,
+            joints,
+            torso: None,
+            started: false,
+        })
+    }
+
+    /// The mode.
+    pub fn mode(&self) -> HeadingMode {
+        self.mode
+    }
+
+    /// Take one tick of all nine boards (indexed by [`Segment::index`]), `dt` s after the
+    /// previous, and return the nine board orientations (board → ENU) with the mode's headings.
+    /// The first tick starts each joint from the boards' filters' relative orientation.
+    pub fn update(
+        &mut self,
+        dt: f32,
+        boards: &[BoardReading; 9],
+    ) -> Result<[UnitQuaternion<f32>; 9], JointSampleError> {
+        if self.mode == HeadingMode::Compass {
+            return Ok(core::array::from_fn(|i| boards[i].orientation));
+        }
+        if !self.started {
+            for (j, (p, c, _)) in self.joints.iter_mut().zip(LINKS) {
+                let q0 = boards[p.index()].orientation.inverse() * boards[c.index()].orientation;
+                j.start_from(q0);
+            }
+        }
+        let mut rel = [UnitQuaternion::identity(); 8];
+        for (k, (j, (p, c, _))) in self.joints.iter_mut().zip(LINKS).enumerate() {
+            rel[k] = j.update(dt, &sample(&boards[p.index()]), &sample(&boards[c.index()]))?;
+        }
+        let torso = &boards[Segment::Torso.index()];
+        let mut out = [UnitQuaternion::identity(); 9];
+        out[0] = match self.mode {
+            HeadingMode::NoCompass => {
+                let carried = match self.torso {
+                    Some(q) if self.started => {
+                        let w = Vector3::from(torso.gyro) * dt;
+                        q * UnitQuaternion::from_scaled_axis(w)
+                    }
+                    _ => torso.orientation,
+                };
+                let q = with_heading_of(&torso.orientation, &carried);
+                self.torso = Some(q);
+                q
+            }
+            _ => torso.orientation,
+        };
+        self.started = true;
+        for (k, (p, c, _)) in LINKS.iter().enumerate() {
+            let chain = out[p.index()] * rel[k];
+            out[c.index()] = with_heading_of(&boards[c.index()].orientation, &chain);
+        }
+        Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn heading_swap_keeps_inclination() {
+        let own = UnitQuaternion::from_euler_angles(0.3, -0.2, 1.0);
+        let target = UnitQuaternion::from_euler_angles(0.3, -0.2, -0.4);
+        let q = with_heading_of(&own, &target);
+        // Same inclination: the board's z axis makes the same angle with the vertical.
+        let up = |q: &UnitQuaternion<f32>| (q.inverse() * Vector3::z()).z;
+        assert!((up(&q) - up(&own)).abs() < 1e-5);
+        assert!(q.angle_to(&target) < 1e-4, "{}", q.angle_to(&target));
+    }
+
+    #[test]
+    fn compass_mode_passes_the_filters_through() {
+        let mut k = HeadingKeeper::new(HeadingMode::Compass, JointConfig::DEFAULT).unwrap();
+        let b = BoardReading {
+            orientation: UnitQuaternion::from_euler_angles(0.1, 0.2, 0.3),
+            gyro: [0.0; 3],
+            accel: [0.0, 0.0, 9.81],
+        };
+        let out = k.update(0.02, &[b; 9]).unwrap();
+        assert!(out.iter().all(|q| q.angle_to(&b.orientation) < 1e-6));
+    }
+}
