@@ -14,8 +14,8 @@
 use crate::board::{Board, BoardConfig, GyroPairAdc, Scene, TruthSource};
 use crate::clock::{SimClock, SimDelay};
 use crate::i2c::SensorBus;
-use crate::link::{LinkBus, LinkConfig, Tier2Link, UartSink};
 use crate::indoor_field::IndoorField;
+use crate::link::{LinkBus, LinkConfig, Tier2Link, UartSink};
 use crate::truth::{BodyState, MagneticEnvironment, Motion};
 use core::cell::Cell;
 

@@ -187,6 +187,10 @@ mod tests {
         };
         let (fa, fb) = (at(&a), at(&b));
         assert!((fa - fb).norm() < 1e-9);
-        assert!(fa.norm() > 3.0 && fa.norm() < 60.0, "phone at the thigh board {}", fa.norm());
+        assert!(
+            fa.norm() > 3.0 && fa.norm() < 60.0,
+            "phone at the thigh board {}",
+            fa.norm()
+        );
     }
 }

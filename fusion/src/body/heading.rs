@@ -22,9 +22,10 @@
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
-use super::Segment;
+use super::{BodyDimensions, Segment};
 use crate::joint::{
-    InvalidJointConfig, JointConfig, JointDof, JointEstimator, JointSampleError, SensorSample,
+    InvalidJointConfig, JointConfig, JointDof, JointEstimator, JointSampleError, LeverArms,
+    SensorSample,
 };
 
 /// Where the figure's headings come from (module docs).
@@ -57,12 +58,78 @@ pub const LINKS: [(Segment, Segment, JointDof); 8] = [
     (Segment::Torso, Segment::LeftUpperArm, JointDof::Ball),
     (Segment::LeftUpperArm, Segment::LeftForearm, JointDof::Hinge),
     (Segment::Torso, Segment::RightUpperArm, JointDof::Ball),
-    (Segment::RightUpperArm, Segment::RightForearm, JointDof::Hinge),
+    (
+        Segment::RightUpperArm,
+        Segment::RightForearm,
+        JointDof::Hinge,
+    ),
     (Segment::Torso, Segment::LeftThigh, JointDof::Ball),
     (Segment::LeftThigh, Segment::LeftShin, JointDof::Hinge),
     (Segment::Torso, Segment::RightThigh, JointDof::Ball),
     (Segment::RightThigh, Segment::RightShin, JointDof::Hinge),
 ];
+
+/// Where the boards are sewn: along each segment from the joint it hangs from (the torso: from
+/// the hip line) as a fraction of its length, and out from the segment's axis on its front, m.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BoardSites {
+    /// Torso board along the torso (hip line → shoulder line), fraction.
+    pub torso_along: f32,
+    /// Limb boards along their segments, fraction.
+    pub limb_along: f32,
+    /// Out from the axis on the front: torso, arms, legs, m.
+    pub surface: [f32; 3],
+}
+
+impl BoardSites {
+    /// The joint centre → board lever arms of the eight joints ([`LINKS`] order), each in its
+    /// board's frame, for a figure of `dims` whose boards sit at `board_to_segment` (by
+    /// [`Segment::index`]). Segment frames as [`super`]: x along the segment away from the
+    /// joint it hangs from (torso: up), y = z × x, z out of the front.
+    pub fn lever_arms(
+        &self,
+        dims: &BodyDimensions,
+        board_to_segment: &[UnitQuaternion<f32>; 9],
+    ) -> [LeverArms; 8] {
+        let board = |s: Segment| -> Vector3<f32> {
+            let (along, surface) = match s {
+                Segment::Torso => (self.torso_along, self.surface[0]),
+                Segment::LeftUpperArm
+                | Segment::RightUpperArm
+                | Segment::LeftForearm
+                | Segment::RightForearm => (self.limb_along, self.surface[1]),
+                _ => (self.limb_along, self.surface[2]),
+            };
+            Vector3::new(along * dims.length(s), 0.0, surface)
+        };
+        // Each joint in its parent's segment frame (the torso's origin on the hip line).
+        let (t, w, h) = (
+            dims.torso_length,
+            dims.shoulder_width / 2.0,
+            dims.hip_width / 2.0,
+        );
+        let joint_in_parent = |c: Segment, p: Segment| -> Vector3<f32> {
+            match c {
+                Segment::LeftUpperArm => Vector3::new(t, -w, 0.0),
+                Segment::RightUpperArm => Vector3::new(t, w, 0.0),
+                Segment::LeftThigh => Vector3::new(0.0, -h, 0.0),
+                Segment::RightThigh => Vector3::new(0.0, h, 0.0),
+                _ => Vector3::new(dims.length(p), 0.0, 0.0),
+            }
+        };
+        core::array::from_fn(|k| {
+            let (p, c, _) = LINKS[k];
+            let in_board = |s: Segment, v: Vector3<f32>| {
+                let r = board_to_segment[s.index()].inverse() * v;
+                [r.x, r.y, r.z]
+            };
+            LeverArms {
+                a: in_board(p, board(p) - joint_in_parent(c, p)),
+                b: in_board(c, board(c)),
+            }
+        })
+    }
+}
 
 /// The rotation about the world vertical closest to `q` (the twist of its swing-twist
 /// decomposition about z); identity if `q` is a half-turn about a horizontal axis.
@@ -84,6 +151,11 @@ pub fn with_heading_of(
 }
 
 /// Keeps the figure's headings (module docs). Fixed size; lever arms are estimated online.
+///
+/// The wearer stands still for the first `settle_s` seconds (as for the thesis' still tests,
+/// sec. 3.4.4): the boards' mean rates then are their gyro offsets, removed from every later
+/// sample (the LPR530AL's unit-to-unit zero-rate spread is several °/s, more than the joint
+/// estimators' bias states are sized for). Until then the boards' own filters are passed on.
 #[derive(Debug, Clone)]
 pub struct HeadingKeeper {
     mode: HeadingMode,
@@ -91,27 +163,48 @@ pub struct HeadingKeeper {
     /// The torso's gyro-carried orientation (no-compass mode).
     torso: Option<UnitQuaternion<f32>>,
     started: bool,
+    settle_s: f32,
+    settled_s: f32,
+    /// Sums of each board's rates over the still start, then their means.
+    offsets: [Vector3<f32>; 9],
+    still_ticks: u32,
 }
 
-fn sample(b: &BoardReading) -> SensorSample {
+fn sample(b: &BoardReading, offset: &Vector3<f32>) -> SensorSample {
+    let g = Vector3::from(b.gyro) - offset;
     SensorSample {
-        gyro: b.gyro,
+        gyro: [g.x, g.y, g.z],
         accel: b.accel,
     }
 }
 
 impl HeadingKeeper {
-    /// A keeper in `mode` with the joint estimators' `config`.
-    pub fn new(mode: HeadingMode, config: JointConfig) -> Result<HeadingKeeper, InvalidJointConfig> {
+    /// A keeper in `mode` with the joint estimators' `config`; the wearer stands still for the
+    /// first `settle_s` seconds. `lever_arms` ([`LINKS`] order, e.g. from
+    /// [`BoardSites::lever_arms`]): `None` to estimate them online.
+    pub fn new(
+        mode: HeadingMode,
+        config: JointConfig,
+        settle_s: f32,
+        lever_arms: Option<[LeverArms; 8]>,
+    ) -> Result<HeadingKeeper, InvalidJointConfig> {
         let mut joints = [JointEstimator::new(config, JointDof::Ball, None)?; 8];
-        for (j, (_, _, dof)) in joints.iter_mut().zip(LINKS) {
-            *j = JointEstimator::new(config, dof, None)?;
+        for (k, (j, (_, _, dof))) in joints.iter_mut().zip(LINKS).enumerate() {
+            *j = JointEstimator::new(config, dof, lever_arms.map(|l| l[k]))?;
         }
         Ok(HeadingKeeper {
             mode,
             joints,
             torso: None,
             started: false,
+            settle_s: if settle_s.is_finite() {
+                settle_s.max(0.0)
+            } else {
+                0.0
+            },
+            settled_s: 0.0,
+            offsets: [Vector3::zeros(); 9],
+            still_ticks: 0,
         })
     }
 
@@ -128,10 +221,23 @@ impl HeadingKeeper {
         dt: f32,
         boards: &[BoardReading; 9],
     ) -> Result<[UnitQuaternion<f32>; 9], JointSampleError> {
+        let own = core::array::from_fn(|i| boards[i].orientation);
         if self.mode == HeadingMode::Compass {
-            return Ok(core::array::from_fn(|i| boards[i].orientation));
+            return Ok(own);
+        }
+        if self.settled_s < self.settle_s {
+            self.settled_s += dt;
+            for (o, b) in self.offsets.iter_mut().zip(boards) {
+                *o += Vector3::from(b.gyro);
+            }
+            self.still_ticks += 1;
+            return Ok(own);
         }
         if !self.started {
+            let n = self.still_ticks.max(1) as f32;
+            for o in &mut self.offsets {
+                *o /= n;
+            }
             for (j, (p, c, _)) in self.joints.iter_mut().zip(LINKS) {
                 let q0 = boards[p.index()].orientation.inverse() * boards[c.index()].orientation;
                 j.start_from(q0);
@@ -139,7 +245,12 @@ impl HeadingKeeper {
         }
         let mut rel = [UnitQuaternion::identity(); 8];
         for (k, (j, (p, c, _))) in self.joints.iter_mut().zip(LINKS).enumerate() {
-            rel[k] = j.update(dt, &sample(&boards[p.index()]), &sample(&boards[c.index()]))?;
+            let (a, b) = (p.index(), c.index());
+            rel[k] = j.update(
+                dt,
+                &sample(&boards[a], &self.offsets[a]),
+                &sample(&boards[b], &self.offsets[b]),
+            )?;
         }
         let torso = &boards[Segment::Torso.index()];
         let mut out = [UnitQuaternion::identity(); 9];
@@ -147,7 +258,7 @@ impl HeadingKeeper {
             HeadingMode::NoCompass => {
                 let carried = match self.torso {
                     Some(q) if self.started => {
-                        let w = Vector3::from(torso.gyro) * dt;
+                        let w = (Vector3::from(torso.gyro) - self.offsets[0]) * dt;
                         q * UnitQuaternion::from_scaled_axis(w)
                     }
                     _ => torso.orientation,
@@ -184,7 +295,8 @@ mod tests {
 
     #[test]
     fn compass_mode_passes_the_filters_through() {
-        let mut k = HeadingKeeper::new(HeadingMode::Compass, JointConfig::DEFAULT).unwrap();
+        let mut k =
+            HeadingKeeper::new(HeadingMode::Compass, JointConfig::DEFAULT, 1.0, None).unwrap();
         let b = BoardReading {
             orientation: UnitQuaternion::from_euler_angles(0.1, 0.2, 0.3),
             gyro: [0.0; 3],

@@ -126,7 +126,9 @@ impl RelativeFilter {
         for &b in blocks {
             let tb = t.fixed_view::<3, 3>(0, b).into_owned();
             self.p.fixed_view_mut::<3, 3>(THETA, b).copy_from(&tb);
-            self.p.fixed_view_mut::<3, 3>(b, THETA).copy_from(&tb.transpose());
+            self.p
+                .fixed_view_mut::<3, 3>(b, THETA)
+                .copy_from(&tb.transpose());
         }
         self.p
             .fixed_view_mut::<3, 3>(THETA, THETA)

@@ -7,12 +7,15 @@
 //! its wearer (`body::calibrate_on_wearer`, its functional stage).
 
 use anyhow::{Context, Result};
-use fusion::body::heading::{twist_about_vertical, BoardReading, HeadingKeeper, HeadingMode};
-use fusion::body::{JointAngles, Segment};
+use fusion::body::heading::{
+    twist_about_vertical, BoardReading, BoardSites, HeadingKeeper, HeadingMode,
+};
+use fusion::body::{BodyDimensions, JointAngles, Segment};
 use fusion::joint::JointConfig;
 use nalgebra::UnitQuaternion;
 use serde::Serialize;
 use sim_bus::indoor_field::IndoorField;
+use sim_bus::wearer::Wearer;
 
 use super::body::{calibrate_on_wearer, BodyOptions, BODY_SCORE_FROM_S};
 use super::{run_garment, to_quaternion, GarmentOptions, MotionChoice};
@@ -131,7 +134,8 @@ fn wrapped_deg(a: f32, b: f32) -> f64 {
 /// Signed heading of `q` (its twist about the vertical), degrees.
 fn heading_deg(q: &UnitQuaternion<f32>) -> f64 {
     let t = twist_about_vertical(q);
-    f64::from(2.0 * t.k.atan2(t.w)).to_degrees()
+    let d = f64::from(2.0 * t.k.atan2(t.w)).to_degrees();
+    (d + 180.0).rem_euclid(360.0) - 180.0
 }
 
 impl Sums {
@@ -195,9 +199,10 @@ impl Sums {
     }
 }
 
-/// The joint estimators start once every board has reported for this long (the boards' own
-/// filters settle first, and give the joints their starting relative orientations).
-const START_S: f64 = 1.0;
+/// The boards' filters settle this long before the keepers take samples.
+const START_S: f64 = 0.5;
+/// Then the wearer stands still this long (the motions start standing): the gyro offsets.
+const STILL_START_S: f64 = 1.5;
 
 /// Calibrate the garment of `seed` on its wearer, run `choice` on it in `garment`'s field, and
 /// score the figure's headings in each of `modes`.
@@ -218,9 +223,21 @@ pub fn heading_report(
     if motion.body_count() < 9 {
         anyhow::bail!("--heading needs a whole-body motion (nine segments)");
     }
+    // Lever arms from the figure of the wearer's stature and where the garment's boards are
+    // sewn (sim-bus `Skeleton::default_mount`: the torso board at 3/4 of the torso, limb boards
+    // mid-segment, on the surface), through the calibration's alignment.
+    let wearer = body.wearer(seed).unwrap_or_else(|| Wearer::mean(1.75));
+    let surface = wearer.skeleton().surface_offset.map(|v| v as f32);
+    let sites = BoardSites {
+        torso_along: 0.75,
+        limb_along: 0.5,
+        surface,
+    };
+    let dims = BodyDimensions::from_height(wearer.height_m as f32);
+    let levers = Some(sites.lever_arms(&dims, &b2s));
     let mut keepers = modes
         .iter()
-        .map(|m| HeadingKeeper::new(m.mode(), JointConfig::DEFAULT))
+        .map(|m| HeadingKeeper::new(m.mode(), JointConfig::DEFAULT, STILL_START_S as f32, levers))
         .collect::<Result<Vec<_>, _>>()
         .context("the joint estimators' configuration")?;
     let mut sums = vec![Sums::new(); modes.len()];
@@ -319,7 +336,11 @@ impl HeadingReport {
         )
         .ok();
         write!(t, "{:<11}", "heading").ok();
-        for (name, _) in self.modes.first().map_or(&[][..], |m| &m.segment_heading_deg[..]) {
+        for (name, _) in self
+            .modes
+            .first()
+            .map_or(&[][..], |m| &m.segment_heading_deg[..])
+        {
             write!(t, " {:>7}", short(name)).ok();
         }
         writeln!(
@@ -363,7 +384,11 @@ fn short(name: &str) -> String {
         .filter(|w| !w.is_empty())
         .map(|w| {
             let mut c = w.chars();
-            c.next().map(|f| f.to_ascii_uppercase()).into_iter().chain(c.take(2)).collect::<String>()
+            c.next()
+                .map(|f| f.to_ascii_uppercase())
+                .into_iter()
+                .chain(c.take(2))
+                .collect::<String>()
         })
         .collect();
     s.truncate(7);
