@@ -120,6 +120,15 @@ impl JointEstimator {
         };
     }
 
+    /// Start from `q` (b's frame in a's) instead of identity, as when the two boards' own
+    /// filters give their relative orientation at the start (the body, `body::heading`). Only
+    /// before the first sample pair; the initial sigma is the configuration's.
+    pub fn start_from(&mut self, q: UnitQuaternion<f32>) {
+        if !self.started {
+            self.filter.q = UnitQuaternion::new_normalize(q.into_inner().cast::<f64>());
+        }
+    }
+
     /// The joint type this estimator constrains.
     pub fn dof(&self) -> JointDof {
         self.dof
@@ -237,9 +246,8 @@ impl JointEstimator {
             return;
         }
         let axis = self.hinge.axis();
-        let (mut h, y, var) = hinge_measurement(&axis, &w, &u, self.rate_var(&w));
-        let p = Matrix3::identity() - axis * axis.transpose();
-        self.add_bias_columns(&mut h, &p);
+        let (mut h, y, var, et) = hinge_measurement(&axis, &w, &u, self.rate_var(&w));
+        self.add_bias_columns(&mut h, &et);
         self.filter.update(&h, &y, &var);
     }
 
