@@ -217,16 +217,14 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Recover(args) => {
             let s = commands::recover::recover(&args.input, &args.output)?;
             eprintln!(
-                "recovered {} messages in {} chunks into {} ({} chunks and {} messages skipped{})",
+                "recovered {} messages into {}{}",
                 s.total(),
-                s.chunks,
                 args.output.display(),
-                s.chunks_skipped,
-                s.messages_skipped,
-                s.stopped
-                    .as_deref()
-                    .map(|e| format!("; read stopped at a damaged record: {e}"))
-                    .unwrap_or_default()
+                if s.damage.is_none() {
+                    String::new()
+                } else {
+                    format!(" ({})", s.damage)
+                }
             );
             Ok(())
         }

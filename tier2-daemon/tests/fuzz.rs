@@ -1,17 +1,19 @@
 //! Mutation fuzzing of everything that reads outside input (issue 15): the frame decoder, the
 //! IMU CSV reader, the suit-config and calibration loaders, the live server's request handling
-//! and the recording reader. libFuzzer (cargo-fuzz) needs a nightly compiler this project does
-//! not use, so each target is a seeded mutation loop over the committed corpus
-//! (`tier2-daemon/fuzz/corpus/TARGET/`): bit flips, byte writes, inserted and deleted runs,
-//! splices of two seeds, truncation. A target fails on a panic (the input is saved to
+//! and the recording reader (with `recover`). libFuzzer (cargo-fuzz, `fuzz/fuzz_targets/`)
+//! needs a nightly compiler this project does not build with, so on stable each target is a
+//! seeded mutation loop over the committed corpus (`tier2-daemon/fuzz/corpus/TARGET/`): bit
+//! flips, byte writes, inserted and deleted runs, splices of two seeds, truncation. Both run
+//! the same checks (`fuzz/checks.rs`). A target fails on a panic (the input is saved to
 //! `target/fuzz-failures/`) or on a broken invariant.
 //!
 //! `cargo test` runs a few hundred inputs per target; `FUZZ_SECONDS=60` runs each for a minute
 //! (CI), `FUZZ_SECONDS=3600 FUZZ_SEED=7 cargo test --release -p tier2-daemon --test fuzz`
 //! for a long run (docs/hardening.md).
 
-use std::collections::BTreeSet;
-use std::io::Cursor;
+#[path = "../fuzz/checks.rs"]
+mod checks;
+
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -132,85 +134,26 @@ fn fuzz(target: &str, default_cases: u64, check: impl Fn(&[u8])) -> u64 {
 
 #[test]
 fn fuzz_frame_decoder() {
-    fuzz("frames", 3000, |bytes| {
-        let mut decoder = protocol::Decoder::new();
-        let mut accepted = 0u64;
-        // Fed in two pieces, so frames split across reads are exercised too.
-        let (a, b) = bytes.split_at(bytes.len() / 3);
-        for part in [a, b] {
-            for p in decoder.feed(part).flatten() {
-                accepted += 1;
-                assert!(p.header().sensor.get() < 16);
-            }
-        }
-        let s = decoder.stats();
-        assert_eq!(s.frames_accepted, accepted);
-    });
+    fuzz("frames", 3000, checks::frames);
 }
 
 #[test]
 fn fuzz_imu_csv_reader() {
-    use tier2_daemon::commands::fuse::imu_log::read_imu_log;
-    fuzz("csv", 3000, |bytes| {
-        if let Ok(rows) = read_imu_log(&mut Cursor::new(bytes)) {
-            for r in &rows {
-                // Accepted rows are finite numbers (1e300 → f32 ∞ is refused, issue 15).
-                assert!(r.gyro.iter().chain(&r.accel).all(|v| v.is_finite()));
-            }
-        }
-    });
+    fuzz("csv", 3000, checks::csv);
 }
 
 #[test]
 fn fuzz_config_and_calibration_loaders() {
-    use tier2_daemon::config::{parse_calibration, SuitConfig};
-    fuzz("config", 2000, |bytes| {
-        if let Ok(text) = std::str::from_utf8(bytes) {
-            let _ = SuitConfig::parse(text, Path::new("fuzz-suit.toml"));
-        }
-    });
-    fuzz("calibration", 2000, |bytes| {
-        if let Ok(text) = std::str::from_utf8(bytes) {
-            if let Ok(set) = parse_calibration(text, Path::new("fuzz-calib.toml")) {
-                assert!(set.validate().is_ok(), "an accepted calibration validates");
-            }
-        }
-    });
+    fuzz("config", 2000, checks::config);
+    fuzz("calibration", 2000, checks::calibration);
 }
 
 #[test]
 fn fuzz_live_requests() {
-    use tier2_daemon::live::{handle_request_text, Subscriptions, STATUS_ERROR};
-    let channels: BTreeSet<u32> = (1..=40).collect();
-    fuzz("live", 5000, |bytes| {
-        let text = String::from_utf8_lossy(bytes);
-        let mut subs = Subscriptions::default();
-        for _ in 0..2 {
-            let out = handle_request_text(&text, &mut subs, &channels);
-            for s in &out.status {
-                let v: serde_json::Value = serde_json::from_str(s).unwrap();
-                assert_eq!(v["op"], "status");
-                assert_eq!(v["level"], STATUS_ERROR);
-            }
-            assert!(out.status.len() <= 9);
-        }
-        for (channel, ids) in subs.by_channel() {
-            assert!(channels.contains(&channel) && !ids.is_empty());
-        }
-    });
+    fuzz("live", 5000, checks::live);
 }
 
 #[test]
 fn fuzz_recording_reader() {
-    use tier2_daemon::recording::{read_bytes, Want};
-    let want = Want {
-        orientation: true,
-        truth: true,
-        packets: true,
-        raw: true,
-        scene: true,
-    };
-    fuzz("recording", 300, |bytes| {
-        let _ = read_bytes(Path::new("fuzz.mcap"), bytes, want);
-    });
+    fuzz("recording", 300, checks::recording);
 }

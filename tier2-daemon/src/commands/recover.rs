@@ -5,42 +5,34 @@
 //! messages through the summary at the end of the file, which only a finished writer can write;
 //! a killed writer also leaves its open chunk with a placeholder length (`u64::MAX`), which makes
 //! indexed readers give up on the whole file. Streaming readers already read a killed file's
-//! closed chunks; `recover` rewrites those (and any complete records after them) with a summary,
-//! as `mcap recover` does, and stops at the first record that the bytes present do not hold.
+//! closed chunks; `recover` rewrites what can be read with a summary, as `mcap recover` does.
 //!
-//! Lengths are never trusted: a record is taken only when its length fits the bytes left, a
-//! chunk only when its declared decompressed size is plausible for its compressed size, and a
-//! chunk that fails to decompress or parse is skipped (and counted), not fatal.
+//! The file is read by the one MCAP walker of the house (`recording::container`), which trusts
+//! no length it has not checked against the bytes present, skips (and counts) damaged chunks and
+//! records, reads on past them, and reads the complete records of a chunk cut short. Messages,
+//! their channels and schemas, and metadata records are copied; attachments (tier2 writes none)
+//! are not.
 
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::Path;
 
 use anyhow::{bail, Context, Result};
-use mcap::records::Record;
 
 use crate::commands::run::MCAP_MAGIC;
 use crate::output::Output;
-
-/// Largest decompressed chunk accepted (the daemon's chunks are ≤ 1 MiB).
-pub const MAX_CHUNK_BYTES: u64 = 256 << 20;
-/// Largest decompressed/compressed ratio accepted for a chunk (zstd's practical ceiling on
-/// JSON is far below it).
-pub const MAX_CHUNK_RATIO: u64 = 1024;
+use crate::recording::container::{self, Channel, RawMessage, Visitor};
+use crate::recording::Damage;
 
 /// What a recovery found.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct RecoverySummary {
     /// Messages written, per topic.
     pub messages: BTreeMap<String, u64>,
-    /// Chunks read whole.
-    pub chunks: u64,
-    /// Chunks skipped (implausible size, failed decompression or parse).
-    pub chunks_skipped: u64,
-    /// Messages skipped (on a channel never defined).
-    pub messages_skipped: u64,
-    /// Why reading stopped before the end, if it did (a truncated tail).
-    pub stopped: Option<String>,
+    /// Metadata records written.
+    pub metadata: u64,
+    /// What the reader skipped (damaged chunks and records, a tail cut short).
+    pub damage: Damage,
 }
 
 impl RecoverySummary {
@@ -52,105 +44,85 @@ impl RecoverySummary {
 
 struct Rewriter<W: Write + std::io::Seek> {
     writer: mcap::Writer<W>,
-    /// Input schema id → output schema id.
-    schemas: BTreeMap<u16, u16>,
-    /// Input channel id → (output channel id, topic).
-    channels: BTreeMap<u16, (u16, String)>,
+    /// Input channel (as defined when its first message came) → output channel id.
+    channels: BTreeMap<u16, (Channel, u16)>,
     summary: RecoverySummary,
+    /// The first write that failed; nothing is written after it.
+    failed: Option<anyhow::Error>,
 }
 
 impl<W: Write + std::io::Seek> Rewriter<W> {
-    /// Copy one record; chunk records are opened and their records copied.
-    fn record(&mut self, record: Record<'_>) -> Result<()> {
-        match record {
-            Record::Schema { header, data } => {
-                if let std::collections::btree_map::Entry::Vacant(e) = self.schemas.entry(header.id)
-                {
-                    let id = self
-                        .writer
-                        .add_schema(&header.name, &header.encoding, &data)
-                        .context("cannot write a schema")?;
-                    e.insert(id);
-                }
+    /// The output channel for `channel`, defined (with its schema) on first use, and again if
+    /// the input redefines the id.
+    fn channel(&mut self, channel: &Channel) -> Result<u16> {
+        if let Some((known, id)) = self.channels.get(&channel.id) {
+            if known == channel {
+                return Ok(*id);
             }
-            Record::Channel(c) => {
-                if self.channels.contains_key(&c.id) {
-                    return Ok(());
-                }
-                let schema = match c.schema_id {
-                    0 => 0,
-                    id => match self.schemas.get(&id) {
-                        Some(&s) => s,
-                        None => return Ok(()),
-                    },
-                };
-                let id = self
-                    .writer
-                    .add_channel(schema, &c.topic, &c.message_encoding, &c.metadata)
-                    .context("cannot write a channel")?;
-                self.channels.insert(c.id, (id, c.topic));
-            }
-            Record::Message { header, data } => {
-                let Some((id, topic)) = self.channels.get(&header.channel_id) else {
-                    self.summary.messages_skipped += 1;
-                    return Ok(());
-                };
-                let out = mcap::records::MessageHeader {
-                    channel_id: *id,
-                    ..header
-                };
-                self.writer
-                    .write_to_known_channel(&out, &data)
-                    .context("cannot write a message")?;
-                *self.summary.messages.entry(topic.clone()).or_default() += 1;
-            }
-            Record::Chunk { header, data } => {
-                let plausible = header.uncompressed_size <= MAX_CHUNK_BYTES
-                    && header.uncompressed_size
-                        <= (data.len() as u64).saturating_mul(MAX_CHUNK_RATIO) + 4096;
-                if !plausible {
-                    self.summary.chunks_skipped += 1;
-                    return Ok(());
-                }
-                let records: Vec<_> = match mcap::read::ChunkReader::new(header, &data) {
-                    Ok(r) => r.collect(),
-                    Err(_) => {
-                        self.summary.chunks_skipped += 1;
-                        return Ok(());
-                    }
-                };
-                // All or nothing per chunk: a chunk that does not parse to its end is damaged.
-                if records.iter().any(|r| r.is_err()) {
-                    self.summary.chunks_skipped += 1;
-                    return Ok(());
-                }
-                for r in records.into_iter().flatten() {
-                    self.record(r)?;
-                }
-                self.summary.chunks += 1;
-            }
-            Record::Metadata(m) => self
-                .writer
-                .write_metadata(&m)
-                .context("cannot write metadata")?,
-            Record::Attachment { header, data, .. } => self
-                .writer
-                .attach(&mcap::Attachment {
-                    log_time: header.log_time,
-                    create_time: header.create_time,
-                    name: header.name,
-                    media_type: header.media_type,
-                    data,
-                })
-                .context("cannot write an attachment")?,
-            // The old summary, indexes and footer are rebuilt by the writer.
-            _ => {}
         }
+        let schema = match &channel.schema {
+            Some(s) => self
+                .writer
+                .add_schema(&s.name, &s.encoding, &s.data)
+                .context("cannot write a schema")?,
+            None => 0,
+        };
+        let id = self
+            .writer
+            .add_channel(
+                schema,
+                &channel.topic,
+                &channel.message_encoding,
+                &channel.metadata,
+            )
+            .context("cannot write a channel")?;
+        self.channels.insert(channel.id, (channel.clone(), id));
+        Ok(id)
+    }
+
+    fn copy(&mut self, m: RawMessage<'_>) -> Result<()> {
+        let header = mcap::records::MessageHeader {
+            channel_id: self.channel(m.channel)?,
+            sequence: m.sequence,
+            log_time: m.log_time,
+            publish_time: m.publish_time,
+        };
+        self.writer
+            .write_to_known_channel(&header, m.data)
+            .context("cannot write a message")?;
+        *self
+            .summary
+            .messages
+            .entry(m.topic.to_string())
+            .or_default() += 1;
         Ok(())
     }
 }
 
-/// Recover `bytes` (an MCAP file, possibly cut short) into `out`.
+impl<W: Write + std::io::Seek> Visitor for Rewriter<W> {
+    fn message(&mut self, m: RawMessage<'_>) {
+        if self.failed.is_none() {
+            self.failed = self.copy(m).err();
+        }
+    }
+
+    fn metadata(&mut self, name: &str, entries: &BTreeMap<String, String>) {
+        if self.failed.is_none() {
+            let m = mcap::records::Metadata {
+                name: name.to_string(),
+                metadata: entries.clone(),
+            };
+            match self.writer.write_metadata(&m) {
+                Ok(()) => self.summary.metadata += 1,
+                Err(e) => {
+                    self.failed = Some(anyhow::Error::new(e).context("cannot write metadata"))
+                }
+            }
+        }
+    }
+}
+
+/// Recover `bytes` (an MCAP file, possibly cut short or damaged) into `out`.
 pub fn recover_bytes<W: Write + std::io::Seek>(bytes: &[u8], out: W) -> Result<RecoverySummary> {
     if !bytes.starts_with(MCAP_MAGIC) {
         bail!("not an MCAP file (no MCAP magic at its start)");
@@ -166,24 +138,13 @@ pub fn recover_bytes<W: Write + std::io::Seek>(bytes: &[u8], out: W) -> Result<R
         .context("cannot start the recovered file")?;
     let mut rw = Rewriter {
         writer,
-        schemas: BTreeMap::new(),
         channels: BTreeMap::new(),
         summary: RecoverySummary::default(),
+        failed: None,
     };
-    // The linear reader limits every record to the bytes present.
-    let reader = mcap::read::LinearReader::new_with_options(
-        bytes,
-        mcap::read::Options::IgnoreEndMagic.into(),
-    )
-    .context("not a readable MCAP file")?;
-    for record in reader {
-        match record {
-            Ok(r) => rw.record(r)?,
-            Err(e) => {
-                rw.summary.stopped = Some(e.to_string());
-                break;
-            }
-        }
+    rw.summary.damage = container::walk(bytes, &mut rw);
+    if let Some(e) = rw.failed {
+        return Err(e);
     }
     rw.writer
         .finish()
@@ -223,6 +184,12 @@ mod tests {
             .compression(Some(mcap::Compression::Zstd))
             .create(std::io::Cursor::new(Vec::new()))
             .unwrap();
+        // Metadata first, as tier2 writes it (`record.rs`).
+        w.write_metadata(&mcap::records::Metadata {
+            name: "tier2.recording".into(),
+            metadata: BTreeMap::from([("clock".into(), "unix".into())]),
+        })
+        .unwrap();
         let s = w.add_schema("etextile.X", "jsonschema", b"{}").unwrap();
         let a = w.add_channel(s, "/a", "json", &BTreeMap::new()).unwrap();
         let mut seq = 0;
@@ -268,11 +235,49 @@ mod tests {
         let mut out = std::io::Cursor::new(Vec::new());
         let s = recover_bytes(&killed, &mut out).unwrap();
         assert_eq!(s.total(), 30, "{s:?}");
-        assert!(s.stopped.is_some(), "the open chunk stops the read");
+        assert!(s.damage.truncated, "the open chunk is cut short: {s:?}");
         let bytes = out.into_inner();
         let summary = mcap::read::Summary::read(&bytes).unwrap().unwrap();
         assert_eq!(summary.stats.unwrap().message_count, 30);
         assert_eq!(mcap::MessageStream::new(&bytes).unwrap().count(), 30);
+        // Channels keep their schema; the metadata record is copied.
+        let channel = &summary.channels.values().next().unwrap();
+        let schema = channel.schema.as_ref().unwrap();
+        assert_eq!(
+            (schema.name.as_str(), &schema.data[..]),
+            ("etextile.X", &b"{}"[..])
+        );
+        assert_eq!((s.metadata, summary.metadata_indexes.len()), (1, 1));
+    }
+
+    /// The mcap crate's linear reader, which `recover` used before, stopped at the first
+    /// damaged length: a flipped bit in the second chunk's length lost the chunks after it.
+    #[test]
+    fn damage_in_the_middle_loses_only_its_chunk() {
+        let killed = killed_recording(4);
+        let mut damaged = killed.clone();
+        let mut i = MCAP_MAGIC.len();
+        let mut chunks = Vec::new();
+        while i.saturating_add(9) <= damaged.len() {
+            if damaged[i] == 0x06 {
+                chunks.push(i);
+            }
+            let len = u64::from_le_bytes(damaged[i + 1..i + 9].try_into().unwrap());
+            i = i.saturating_add(9).saturating_add(len as usize);
+        }
+        // Its length's top byte: 2^42 bytes more than the file holds.
+        damaged[chunks[1] + 6] ^= 0x04;
+        let s = recover_bytes(&damaged, std::io::Cursor::new(Vec::new())).unwrap();
+        // Five chunks of 10, the last cut short: the damaged one is read from the bytes
+        // present (its CRC matches), and so are the two after it.
+        assert_eq!(s.total(), 40, "{s:?}");
+        assert_eq!(s.damage.records, 1, "{s:?}");
+        // With its compressed bytes damaged too, only its 10 messages are lost.
+        let len = u64::from_le_bytes(killed[chunks[1] + 1..chunks[1] + 9].try_into().unwrap());
+        // The compressed records are the chunk's last bytes.
+        damaged[chunks[1] + 9 + len as usize * 7 / 8] ^= 0x01;
+        let s = recover_bytes(&damaged, std::io::Cursor::new(Vec::new())).unwrap();
+        assert_eq!(s.total(), 30, "{s:?}");
     }
 
     #[test]
@@ -293,7 +298,7 @@ mod tests {
         // uncompressed_size: after opcode, length and the two u64 times.
         damaged[chunk + 25..chunk + 33].copy_from_slice(&(1u64 << 61).to_le_bytes());
         let s = recover_bytes(&damaged, std::io::Cursor::new(Vec::new())).unwrap();
-        assert_eq!(s.chunks_skipped, 1, "{s:?}");
+        assert_eq!(s.damage.chunks, 1, "{s:?}");
         assert_eq!(s.total(), 10, "{s:?}");
         assert!(recover_bytes(b"not mcap", std::io::Cursor::new(Vec::new())).is_err());
     }

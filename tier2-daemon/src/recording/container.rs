@@ -8,7 +8,7 @@
 //! short) makes the walker look for the next chunk whose header is self-consistent, so what
 //! follows the damage is read too.
 
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 
 use super::Damage;
 
@@ -24,6 +24,7 @@ mod op {
     pub const MESSAGE: u8 = 0x05;
     pub const CHUNK: u8 = 0x06;
     pub const MESSAGE_INDEX: u8 = 0x07;
+    pub const METADATA: u8 = 0x0C;
     pub const DATA_END: u8 = 0x0F;
     /// 0x80..=0xFF are private records (skipped); 0x10..=0x7F are reserved.
     pub const LAST_DEFINED: u8 = 0x0F;
@@ -48,17 +49,64 @@ pub const MAX_RATIO: u64 = 256;
 /// but cannot do harm).
 pub const RATIO_FLOOR_BYTES: u64 = 1 << 20;
 
-/// One message as stored: its channel's topic, the writer's sequence number, the log time.
+/// A schema record.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Schema {
+    /// Its id in the file.
+    pub id: u16,
+    /// Its name (tier2: `etextile.NAME`).
+    pub name: String,
+    /// Its encoding (tier2: `jsonschema`).
+    pub encoding: String,
+    /// The schema itself.
+    pub data: Vec<u8>,
+}
+
+/// A channel record, with its schema if that was read before it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Channel {
+    /// Its id in the file.
+    pub id: u16,
+    /// Its topic.
+    pub topic: String,
+    /// Its messages' encoding (tier2: `json`).
+    pub message_encoding: String,
+    /// Its metadata.
+    pub metadata: BTreeMap<String, String>,
+    /// Its schema; `None` for schema id 0, or a schema record that was lost.
+    pub schema: Option<Schema>,
+}
+
+/// One message as stored: its channel, the writer's sequence number, its times.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct RawMessage<'a> {
     /// The channel's topic.
     pub topic: &'a str,
+    /// The channel.
+    pub channel: &'a Channel,
     /// Sequence number.
     pub sequence: u32,
     /// Log time, ns.
     pub log_time: u64,
+    /// Publish time, ns.
+    pub publish_time: u64,
     /// Payload.
     pub data: &'a [u8],
+}
+
+/// What [`walk`] hands on: every readable message, and the metadata records (which `recover`
+/// copies). A closure taking a [`RawMessage`] is a visitor of the messages only.
+pub trait Visitor {
+    /// A message, in file order.
+    fn message(&mut self, message: RawMessage<'_>);
+    /// A metadata record of the data section.
+    fn metadata(&mut self, _name: &str, _entries: &BTreeMap<String, String>) {}
+}
+
+impl<F: FnMut(RawMessage<'_>)> Visitor for F {
+    fn message(&mut self, message: RawMessage<'_>) {
+        self(message)
+    }
 }
 
 /// Little-endian fields off a byte slice; every read checks the bytes are there.
@@ -95,6 +143,27 @@ impl<'a> Cursor<'a> {
     fn string(&mut self) -> Option<&'a str> {
         let n = usize::try_from(self.u32()?).ok()?;
         std::str::from_utf8(self.take(n)?).ok()
+    }
+
+    /// A u32-length-prefixed byte array.
+    fn bytes(&mut self) -> Option<&'a [u8]> {
+        let n = usize::try_from(self.u32()?).ok()?;
+        self.take(n)
+    }
+
+    /// A map of strings: its u32 byte length, then key, value pairs filling it exactly.
+    fn map(&mut self) -> Option<BTreeMap<String, String>> {
+        let mut inner = Cursor::new(self.bytes()?);
+        let mut out = BTreeMap::new();
+        while inner.pos < inner.bytes.len() {
+            let key = inner.string()?;
+            out.insert(key.to_string(), inner.string()?.to_string());
+        }
+        Some(out)
+    }
+
+    fn at_end(&self) -> bool {
+        self.pos == self.bytes.len()
     }
 
     fn rest(&mut self) -> &'a [u8] {
@@ -251,31 +320,62 @@ fn plausible_chunk(bytes: &[u8], pos: usize) -> bool {
     }
 }
 
-/// Channel id → topic, from channel records wherever they are.
+/// Schemas and channels by id, from their records wherever they are.
 #[derive(Debug, Default)]
-struct Channels(HashMap<u16, String>);
+struct Channels {
+    schemas: HashMap<u16, Schema>,
+    channels: HashMap<u16, Channel>,
+}
 
 impl Channels {
-    /// Adds a channel record; `false` if it does not parse. A data-section record replaces
-    /// what the summary said (`fallback`: a summary record, kept only for unknown ids).
+    /// Adds a schema record; `false` if it does not parse to its end. Like [`Channels::add`]
+    /// for `fallback`.
+    fn add_schema(&mut self, content: &[u8], fallback: bool) -> bool {
+        let mut c = Cursor::new(content);
+        let parsed = (|| {
+            let schema = Schema {
+                id: c.u16()?,
+                name: c.string()?.to_string(),
+                encoding: c.string()?.to_string(),
+                data: c.bytes()?.to_vec(),
+            };
+            c.at_end().then_some(schema)
+        })();
+        let Some(schema) = parsed else {
+            return false;
+        };
+        if !fallback || !self.schemas.contains_key(&schema.id) {
+            self.schemas.insert(schema.id, schema);
+        }
+        true
+    }
+
+    /// Adds a channel record; `false` if it does not parse to its end. A data-section record
+    /// replaces what the summary said (`fallback`: a summary record, kept only for unknown ids).
     fn add(&mut self, content: &[u8], fallback: bool) -> bool {
         let mut c = Cursor::new(content);
-        let parsed = (|| Some((c.u16()?, c.u16()?, c.string()?)))();
-        match parsed {
-            Some((id, _schema, topic)) => {
-                if fallback {
-                    self.0.entry(id).or_insert_with(|| topic.to_string());
-                } else {
-                    self.0.insert(id, topic.to_string());
-                }
-                true
-            }
-            None => false,
+        let parsed = (|| {
+            let (id, schema) = (c.u16()?, c.u16()?);
+            let channel = Channel {
+                id,
+                topic: c.string()?.to_string(),
+                message_encoding: c.string()?.to_string(),
+                metadata: c.map()?,
+                schema: self.schemas.get(&schema).cloned(),
+            };
+            c.at_end().then_some(channel)
+        })();
+        let Some(channel) = parsed else {
+            return false;
+        };
+        if !fallback || !self.channels.contains_key(&channel.id) {
+            self.channels.insert(channel.id, channel);
         }
+        true
     }
 }
 
-/// The summary section's channel records, through the footer, if the file has an intact one:
+/// The summary section's schema and channel records, through the footer, if the file has an intact one:
 /// messages whose chunk held their channel record are still placed after that chunk is lost.
 fn summary_channels(bytes: &[u8], channels: &mut Channels) {
     // Footer record (opcode, length 20, summary start, summary offset start, CRC) + magic.
@@ -308,17 +408,19 @@ fn summary_channels(bytes: &[u8], channels: &mut Channels) {
         let Some((opcode, content)) = record_at(&bytes[..footer_pos], pos) else {
             return;
         };
-        if opcode == op::CHANNEL {
-            channels.add(content, true);
+        match opcode {
+            op::SCHEMA => _ = channels.add_schema(content, true),
+            op::CHANNEL => _ = channels.add(content, true),
+            _ => {}
         }
         pos += RECORD_PREFIX + content.len();
     }
 }
 
-/// Calls `each` for every message of the MCAP file `bytes` that can be read, in file order;
-/// returns what was skipped. `bytes` must start with [`MAGIC`] (the caller checks, to name the
-/// file in its error).
-pub fn walk(bytes: &[u8], each: &mut dyn FnMut(RawMessage<'_>)) -> Damage {
+/// Hands `each` every message (and metadata record) of the MCAP file `bytes` that can be read,
+/// in file order; returns what was skipped. `bytes` must start with [`MAGIC`] (the caller
+/// checks, to name the file in its error).
+pub fn walk(bytes: &[u8], each: &mut dyn Visitor) -> Damage {
     let mut damage = Damage::default();
     let mut channels = Channels::default();
     summary_channels(bytes, &mut channels);
@@ -338,9 +440,23 @@ pub fn walk(bytes: &[u8], each: &mut dyn FnMut(RawMessage<'_>)) -> Damage {
         let good = match record {
             // A length past the end: the file was cut short here, or a length is damaged.
             None => false,
+            Some((op::SCHEMA, content)) => {
+                if !channels.add_schema(content, in_summary) {
+                    damage.records += 1;
+                }
+                true
+            }
             Some((op::CHANNEL, content)) => {
                 if !channels.add(content, in_summary) {
                     damage.records += 1;
+                }
+                true
+            }
+            Some((op::METADATA, content)) if !in_summary => {
+                let mut c = Cursor::new(content);
+                match (c.string(), c.map()) {
+                    (Some(name), Some(entries)) if c.at_end() => each.metadata(name, &entries),
+                    _ => damage.records += 1,
                 }
                 true
             }
@@ -393,6 +509,20 @@ pub fn walk(bytes: &[u8], each: &mut dyn FnMut(RawMessage<'_>)) -> Damage {
             // Header, schema, indexes, attachments, statistics, metadata, private records.
             Some(_) => true,
         };
+        // A record other than a chunk (whose CRC vouches for its length) claiming an extent
+        // in which a chunk starts: its length is damaged and would hide that chunk.
+        let hidden = match record {
+            Some((opcode, content)) if good && opcode != op::CHUNK => {
+                resync_before(bytes, pos + 1, pos + RECORD_PREFIX + content.len())
+            }
+            _ => None,
+        };
+        if let Some(next) = hidden {
+            damage.records += 1;
+            damage.bytes += (next - pos) as u64;
+            pos = next;
+            continue;
+        }
         match (good, record) {
             (true, Some((_, content))) => pos += RECORD_PREFIX + content.len(),
             // Continue at the next plausible chunk (a damaged length may have hidden it
@@ -436,7 +566,13 @@ fn message_index_consistent(content: &[u8]) -> bool {
 
 /// The next position at or after `from` where a plausible chunk starts.
 fn resync(bytes: &[u8], from: usize) -> Option<usize> {
-    (from..bytes.len().saturating_sub(RECORD_PREFIX + CHUNK_FIXED))
+    resync_before(bytes, from, bytes.len())
+}
+
+/// The first position in `from..to` where a plausible chunk starts.
+fn resync_before(bytes: &[u8], from: usize, to: usize) -> Option<usize> {
+    let last = bytes.len().saturating_sub(RECORD_PREFIX + CHUNK_FIXED);
+    (from..to.min(last))
         .filter(|&i| bytes[i] == op::CHUNK)
         .find(|&i| plausible_chunk(bytes, i))
 }
@@ -446,7 +582,7 @@ fn resync(bytes: &[u8], from: usize) -> Option<usize> {
 fn chunk_records(
     records: &[u8],
     channels: &mut Channels,
-    each: &mut dyn FnMut(RawMessage<'_>),
+    each: &mut dyn Visitor,
     damage: &mut Damage,
 ) {
     let mut pos = 0;
@@ -456,9 +592,10 @@ fn chunk_records(
             return;
         };
         let ok = match opcode {
+            op::SCHEMA => channels.add_schema(content, false),
             op::CHANNEL => channels.add(content, false),
             op::MESSAGE => message(content, channels, each),
-            op::SCHEMA | op::HEADER => true,
+            op::HEADER => true,
             o => o >= op::FIRST_PRIVATE,
         };
         if !ok {
@@ -469,23 +606,25 @@ fn chunk_records(
 }
 
 /// One message record; `false` if it does not parse or names no known channel.
-fn message(content: &[u8], channels: &Channels, each: &mut dyn FnMut(RawMessage<'_>)) -> bool {
+fn message(content: &[u8], channels: &Channels, each: &mut dyn Visitor) -> bool {
     if content.len() < MESSAGE_FIXED {
         return false;
     }
     let mut c = Cursor::new(content);
-    let (Some(channel), Some(sequence), Some(log_time), Some(_publish)) =
+    let (Some(channel), Some(sequence), Some(log_time), Some(publish_time)) =
         (c.u16(), c.u32(), c.u64(), c.u64())
     else {
         return false;
     };
-    let Some(topic) = channels.0.get(&channel) else {
+    let Some(channel) = channels.channels.get(&channel) else {
         return false;
     };
-    each(RawMessage {
-        topic,
+    each.message(RawMessage {
+        topic: &channel.topic,
+        channel,
         sequence,
         log_time,
+        publish_time,
         data: c.rest(),
     });
     true
@@ -525,7 +664,7 @@ mod tests {
 
     fn read_all(bytes: &[u8]) -> (Vec<Stored>, Damage) {
         let mut got = Vec::new();
-        let damage = walk(bytes, &mut |m| {
+        let damage = walk(bytes, &mut |m: RawMessage<'_>| {
             got.push((m.topic.to_string(), m.sequence, m.log_time, m.data.to_vec()))
         });
         (got, damage)
@@ -637,6 +776,66 @@ mod tests {
         assert_eq!(got, good);
         let (got, _) = read_all(&bytes[..middle]);
         assert!(got.len() > 500, "{}", got.len());
+    }
+
+    /// Every top-level record of a good file: (position, opcode, content length).
+    fn top_level_records(bytes: &[u8]) -> Vec<(usize, u8, usize)> {
+        let mut out = Vec::new();
+        let mut pos = MAGIC.len();
+        while let Some((opcode, content)) = record_at(bytes, pos) {
+            out.push((pos, opcode, content.len()));
+            pos += RECORD_PREFIX + content.len();
+        }
+        out
+    }
+
+    /// One flipped bit in any record's length field (the header, a chunk, a message index, the
+    /// data end, a summary record, the footer) loses at most that record's own messages: a
+    /// length grown to cover what follows must not hide the next chunk. Every bit of every
+    /// length field of a file of 40 chunks is tried.
+    #[test]
+    fn a_flipped_length_bit_loses_at_most_its_own_record() {
+        let bytes = written(2000, Some(mcap::Compression::Zstd));
+        let (good, _) = read_all(&bytes);
+        let records = top_level_records(&bytes);
+        // Messages per chunk, in file order.
+        let mut channels = Channels::default();
+        let mut most = 0;
+        for &(pos, _, len) in records.iter().filter(|r| r.1 == op::CHUNK) {
+            let content = &bytes[pos + RECORD_PREFIX..pos + RECORD_PREFIX + len];
+            let mut n = 0;
+            let records = decompress(&parse_chunk(content).unwrap()).unwrap();
+            chunk_records(
+                &records,
+                &mut channels,
+                &mut |_: RawMessage<'_>| n += 1,
+                &mut Damage::default(),
+            );
+            most = most.max(n);
+        }
+        assert!(most > 0 && most < 200, "{most} messages in a chunk");
+        let mut failures = Vec::new();
+        for &(pos, opcode, _) in &records {
+            for bit in 0..64 {
+                let mut bad = bytes.clone();
+                bad[pos + 1 + bit / 8] ^= 1 << (bit % 8);
+                // `written` numbers its messages 0.., so a message's sequence is its index.
+                let (got, _) = read_all(&bad);
+                let allowed = if opcode == op::CHUNK { most } else { 0 };
+                if got.len() + allowed < good.len()
+                    || got.iter().any(|m| good.get(m.1 as usize) != Some(m))
+                {
+                    failures.push((pos, opcode, bit, good.len() - got.len()));
+                }
+            }
+        }
+        assert!(
+            failures.is_empty(),
+            "{} of {} flips lost more (position, opcode, bit, lost): {:?}",
+            failures.len(),
+            records.len() * 64,
+            &failures[..failures.len().min(20)]
+        );
     }
 
     /// An uncompressed chunk holding one message record.

@@ -242,7 +242,7 @@ pub fn read_bytes(path: &Path, bytes: &[u8], want: Want) -> Result<Recording, Re
     let progress = Progress::spinner(&format!("reading {}, messages:", path.display()));
     let mut n = 0u64;
     let mut bad_messages = 0usize;
-    let damage = container::walk(bytes, &mut |msg| {
+    let damage = container::walk(bytes, &mut |msg: container::RawMessage<'_>| {
         if n % 4096 == 0 {
             progress.set_position(n);
         }

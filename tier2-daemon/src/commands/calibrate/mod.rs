@@ -280,26 +280,17 @@ pub fn calibrate_set(
     Ok(set)
 }
 
-/// The calibration file at `path` (empty if there is none), checked.
+/// The calibration file at `path` (empty if there is none), checked as the suit config checks
+/// it (`config::parse_calibration`: unknown keys, ids, duplicates, unusable sensitivities), so
+/// a file `run` would refuse is not merged into and overwritten.
 pub fn load_set(path: &Path) -> Result<CalibrationSet> {
     if !path.exists() {
         return Ok(CalibrationSet::default());
     }
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("cannot read the calibration file {}", path.display()))?;
-    let set: CalibrationSet = toml::from_str(&text).with_context(|| {
-        format!(
-            "{} is not a calibration file ([[sensor]] tables); not overwriting it",
-            path.display()
-        )
-    })?;
-    if let Err((i, e)) = set.validate() {
-        bail!(
-            "{}: sensor entry {i} is invalid ({e}); not overwriting it",
-            path.display()
-        );
-    }
-    Ok(set)
+    crate::config::parse_calibration(&text, path)
+        .map_err(|e| anyhow::anyhow!("{e}; not overwriting it"))
 }
 
 /// Write `set` to `path` (through a temporary file beside it).
@@ -311,4 +302,37 @@ pub fn save_set(path: &Path, set: &CalibrationSet) -> Result<()> {
     std::fs::write(&tmp, format!("{header}{text}"))
         .with_context(|| format!("cannot write {}", tmp.display()))?;
     std::fs::rename(&tmp, path).with_context(|| format!("cannot replace {}", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A typo key in the file `--out` names was accepted (and the file overwritten without
+    /// it) before `load_set` used the suit config's calibration check (issue 15).
+    #[test]
+    fn a_calibration_file_with_an_unknown_key_is_refused_not_overwritten() {
+        let dir = std::env::temp_dir().join(format!("tier2-load-set-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("calib.toml");
+        let mut set = CalibrationSet::default();
+        set.insert(SensorCalibration::datasheet(SensorId::new(3).unwrap()));
+        let good = toml::to_string(&set).unwrap();
+        std::fs::write(&file, &good).unwrap();
+        assert_eq!(load_set(&file).unwrap(), set);
+        let typo = good.replacen(
+            "[sensor.accel]",
+            "[sensor.accel]\noffest_mg = [0.0, 0.0, 0.0]",
+            1,
+        );
+        assert_ne!(typo, good);
+        std::fs::write(&file, &typo).unwrap();
+        let e = load_set(&file).unwrap_err().to_string();
+        assert!(e.contains("unknown key") && e.contains("offest_mg"), "{e}");
+        assert!(
+            e.contains("calib.toml") && e.contains("not overwriting"),
+            "{e}"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
