@@ -164,6 +164,7 @@ def mutate_part(tier2, n, tmp):
                          ("frames", frames_case)]:
         rng_seed = rng.getrandbits(32)
         tally = {}
+        errors = {}
         start = time.time()
 
         def one(i):
@@ -173,13 +174,24 @@ def mutate_part(tier2, n, tmp):
             r = run([tier2] + cmd, cwd=d)
             return i, cmd[0], outcome(r), (r.stderr[-300:] if r is not None else b"")
 
+        def reason(err):
+            """An error's last line, numbers and paths taken out, to tally them."""
+            lines = [l for l in err.decode(errors="replace").splitlines() if l.strip()]
+            last = lines[-1] if lines else ""
+            last = re.sub(r"/tmp/\S+", "FILE", last)
+            return re.sub(r"\d+(\.\d+)?", "N", last)[:120]
+
         with concurrent.futures.ThreadPoolExecutor(2) as pool:
             for i, cmd, kind, err in pool.map(one, range(n)):
                 key = f"{cmd} {kind}"
                 tally[key] = tally.get(key, 0) + 1
+                if kind == "error":
+                    errors[(cmd, reason(err))] = errors.get((cmd, reason(err)), 0) + 1
                 if kind in ("panic", "signal", "timeout"):
                     failures.setdefault(reader, []).append((i, cmd, kind, err.decode(errors="replace")))
-        results[reader] = {"inputs": n, "seconds": round(time.time() - start), "outcomes": tally}
+        top = sorted(errors.items(), key=lambda kv: -kv[1])[:6]
+        results[reader] = {"inputs": n, "seconds": round(time.time() - start), "outcomes": tally,
+                           "top_errors": [f"{c}: {m} ({k})" for (c, m), k in top]}
         print(json.dumps({"reader": reader, **results[reader]}), flush=True)
     results["live"] = live_messages(tier2, n, tmp, rng)
     print(json.dumps({"reader": "live", **results["live"]}), flush=True)
@@ -300,9 +312,11 @@ def live_messages(tier2, n, tmp, rng):
         p.send_signal(signal.SIGTERM)
         code = p.wait(30)
     panicked = any("panicked" in l for l in lines)
+    # `simulate` has no SIGTERM handler: -15 is its normal end here. What counts is that it
+    # served every message and was still running, without a panic.
     return {"inputs": sent, "seconds": round(time.time() - start), "replies": replies,
             "connections_refused": refused, "alive_after": alive, "exit": code,
-            "outcomes": {"panic" if panicked else ("ok" if alive and code == 0 else "died"): 1}}
+            "outcomes": {"panic" if panicked else ("ok" if alive else "died"): sent}}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -327,6 +341,24 @@ def open_pty():
     master, slave = os.openpty()
     tty.setraw(slave)
     return master, slave, os.ttyname(slave)
+
+
+class Feeder:
+    """`feed` in a process of its own: a hostile client building 6 MB of JSON in this process
+    must not delay the garment's bytes (that would be a gap of the test's making)."""
+
+    def __init__(self, master, reads, paced=True):
+        import multiprocessing
+        self.stop = multiprocessing.Event()
+        self.p = multiprocessing.Process(target=feed, args=(master, reads, self.stop, paced),
+                                         daemon=True)
+        self.p.start()
+
+    def set(self):
+        self.stop.set()
+        self.p.join(5)
+        if self.p.is_alive():
+            self.p.kill()
 
 
 def feed(master, reads, stop, paced=True, loop=True):
@@ -361,18 +393,23 @@ def complete(path):
         return False
 
 
-def packet_gaps(path):
-    """Largest gap between consecutive packets of any one sensor, s, and the packet count."""
-    last, worst, n = {}, 0.0, 0
+def packet_gaps(path, window=None):
+    """Largest gap between consecutive packets of any one sensor, s, and the packet count; with
+    `window` (Unix s, from, to), also the largest gap ending inside it and outside it."""
+    last, worst, n = {}, [0.0, 0.0, 0.0], 0
     with open(path, "rb") as f:
         for _, channel, m in mcap.reader.make_reader(f).iter_messages():
             if channel.topic.endswith("/packet") and channel.topic.startswith("/sensor/"):
                 t = m.log_time / 1e9
                 if channel.topic in last:
-                    worst = max(worst, t - last[channel.topic])
+                    gap = t - last[channel.topic]
+                    worst[0] = max(worst[0], gap)
+                    if window:
+                        inside = window[0] <= t <= window[1] + 0.5
+                        worst[1 if inside else 2] = max(worst[1 if inside else 2], gap)
                 last[channel.topic] = t
                 n += 1
-    return worst, n
+    return (worst[0], n) if window is None else (worst[0], n, worst[1], worst[2])
 
 
 def sigterm_part(tier2, tmp, trials=20):
@@ -385,9 +422,7 @@ def sigterm_part(tier2, tmp, trials=20):
                              stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                              stderr=subprocess.DEVNULL)
         time.sleep(0.5)
-        stop = threading.Event()
-        t = threading.Thread(target=feed, args=(master, reads, stop, False), daemon=True)
-        t.start()
+        stop = Feeder(master, reads, paced=False)
         time.sleep(3)
         sent = time.time()
         p.send_signal(signal.SIGTERM)
@@ -452,21 +487,25 @@ def hostile(addr, kind):
 def live_part(tier2, tmp):
     reads = garment_bytes(tier2, tmp, 10)
     master, slave, p, addr, lines, out = live_daemon(tier2, tmp, "hostile")
-    stop = threading.Event()
-    threading.Thread(target=feed, args=(master, reads, stop), daemon=True).start()
+    stop = Feeder(master, reads, paced=True)
     time.sleep(2)
     clients = {}
+    window = [time.time(), None]
     for kind in ["unsubscribe 150000", "unsubscribe 200000", "unfinished 60 MiB",
                  "subscribe all, never read"]:
         clients[kind] = hostile(addr, kind)
+    window[1] = time.time()
     time.sleep(2)
     p.send_signal(signal.SIGTERM)
     code = p.wait(30)
     stop.set()
     os.close(slave)
     os.close(master)
-    gap, packets = packet_gaps(out)
-    return {"clients": clients, "exit": code, "largest_packet_gap_ms": round(gap * 1000, 1),
+    gap, packets, during, quiet = packet_gaps(out, window)
+    return {"clients": clients, "hostile_seconds": round(window[1] - window[0], 1),
+            "exit": code, "largest_packet_gap_ms": round(gap * 1000, 1),
+            "largest_gap_during_hostile_ms": round(during * 1000, 1),
+            "largest_gap_otherwise_ms": round(quiet * 1000, 1),
             "packets": packets, "panicked": any("panicked" in l for l in lines)}
 
 
@@ -479,9 +518,8 @@ def idle_part(tier2, tmp, connections=2000):
     soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
     resource.setrlimit(resource.RLIMIT_NOFILE, (max(soft, min(hard, connections + 512)), hard))
     reads = garment_bytes(tier2, tmp, 10)
-    master, slave, p, addr, lines, out = live_daemon(tier2, tmp, "idle", ["--rotate-mb", "1"])
-    stop = threading.Event()
-    threading.Thread(target=feed, args=(master, reads, stop), daemon=True).start()
+    master, slave, p, addr, lines, out = live_daemon(tier2, tmp, "idle", ["--rotate-mib", "1"])
+    stop = Feeder(master, reads, paced=True)
     time.sleep(2)
     before = proc_counts(p.pid)
     host, port = addr.split(":")
@@ -544,8 +582,7 @@ def disk_part(tier2, tmp):
         runs = []
         for attempt in range(4):
             master, slave, pty = open_pty()
-            stop = threading.Event()
-            threading.Thread(target=feed, args=(master, reads, stop), daemon=True).start()
+            stop = Feeder(master, reads, paced=True)
             start = time.time()
             r = subprocess.run([tier2, "run", "--port", pty, "--out", str(mnt / "suit.mcap"),
                                 "--rotate-minutes", "60"], stdin=subprocess.DEVNULL,
@@ -553,7 +590,8 @@ def disk_part(tier2, tmp):
             stop.set()
             os.close(slave)
             os.close(master)
-            err = [l for l in r.stderr.decode(errors="replace").splitlines() if "ERROR" in l or "Error" in l]
+            err = [l for l in r.stderr.decode(errors="replace").splitlines()
+                   if l.startswith("tier2:") or " ERROR " in l]
             runs.append({"exit": r.returncode, "seconds": round(time.time() - start, 1),
                          "error": (err or [""])[-1][-200:]})
         files = sorted(mnt.iterdir())

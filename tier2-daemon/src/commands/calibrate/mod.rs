@@ -289,8 +289,9 @@ pub fn load_set(path: &Path) -> Result<CalibrationSet> {
     }
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("cannot read the calibration file {}", path.display()))?;
-    crate::config::parse_calibration(&text, path)
-        .map_err(|e| anyhow::anyhow!("{e}; not overwriting it"))
+    crate::config::parse_calibration(&text, path).map_err(|e| {
+        anyhow::anyhow!("{e}\n(not a calibration file tier2 accepts; not overwriting it)")
+    })
 }
 
 /// Write `set` to `path` (through a temporary file beside it).
