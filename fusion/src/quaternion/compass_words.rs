@@ -27,9 +27,9 @@ impl QuaternionFilter {
             self.config.tau_compass
         };
         let k = dt / (tau + dt);
-        // The recovery trusts our tilt over the compass': with the compass' own tilt as the
-        // inclination reference ours is only its lagged copy, and the recovery would turn the
-        // lag (gyro bias · tau_acc_compass) into tan(dip) times as much heading error.
+        // The recovery trusts our tilt over the compass'. On the garment's datasheet-calibrated
+        // boards (`compass_inclination`) it does not pay: measured on `tier2 simulate --motion
+        // walk`, seed 1, the forearm's heading 7.3° off with it against 1.3° without.
         if !self.config.compass_dip_correction || self.config.compass_inclination {
             let north = qrot(conj(qc), [0.0, 1.0, 0.0]);
             self.heading_step(q6, qrot(q6, north), k);

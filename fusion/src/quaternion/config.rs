@@ -39,6 +39,9 @@ pub struct QuaternionConfig {
     /// a raw-magnetometer IMU's, so it is shorter than `tau_acc`). Default 1 s (tuned on
     /// `tier2 simulate`).
     pub tau_acc_compass: f32,
+    /// Time constant with which the accelerometer's offset follows the compass' tilt at
+    /// quasi-static moments (garment, `compass_inclination`), s of such moments. Default 5.
+    pub tau_accel_offset: f32,
     /// Estimate the gyro bias while moving (from the inclination corrections). Default true.
     pub motion_bias: bool,
     /// Estimate the gyro bias at rest. Default true.
@@ -142,6 +145,7 @@ impl QuaternionConfig {
         tau_compass_own_tilt: 0.5,
         compass_inclination: true,
         tau_acc_compass: 1.0,
+        tau_accel_offset: 5.0,
         motion_bias: true,
         rest_bias: true,
         bias_sigma_init_dps: 0.5,
@@ -185,6 +189,7 @@ impl QuaternionConfig {
             self.tau_compass,
             self.tau_compass_own_tilt,
             self.tau_acc_compass,
+            self.tau_accel_offset,
             self.bias_sigma_init_dps,
             self.bias_forgetting_time,
             self.bias_sigma_motion_dps,
@@ -246,6 +251,7 @@ impl std::error::Error for InvalidQuaternionConfig {}
 pub(super) struct Gains {
     pub(super) dt: f32,
     pub(super) acc: f32,
+    pub(super) acc_compass: f32,
     pub(super) rest: f32,
     pub(super) mag: f32,
     pub(super) mag_detect: f32,
@@ -260,6 +266,7 @@ impl Gains {
         Gains {
             dt,
             acc: k(0.5 * c.tau_acc),
+            acc_compass: k(0.5 * c.tau_acc_compass),
             rest: k(c.rest_tau),
             mag: k(c.tau_mag),
             mag_detect: k(c.mag_tau_detect),

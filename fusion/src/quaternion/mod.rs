@@ -69,6 +69,7 @@
 //! perpendicular to the field whatever tilt it assumed, so with our tilt and the site's dip
 //! ([`QuaternionConfig::compass_dip_deg`]) the true north follows from it.
 
+mod accel_offset;
 mod bias;
 mod compass_words;
 mod config;
@@ -87,6 +88,7 @@ use crate::angles::board_orientation;
 use crate::compass::from_words;
 use crate::estimator::{ImuSample, OrientationEstimator, SampleError};
 
+use accel_offset::AccelOffset;
 use bias::BiasAccumulator;
 use config::Gains;
 pub use config::{InvalidQuaternionConfig, QuaternionConfig};
@@ -134,6 +136,8 @@ pub struct QuaternionFilter {
     rest_acc_lp: Vec3,
     rest_time: f32,
     rest: bool,
+    /// The rest thresholds held at the latest sample (not yet for `rest_min_time`).
+    rest_still: bool,
     rest_started: bool,
     /// Rest detector: low-pass field direction (board axes), its value when the current rest
     /// candidate began, whether a field has been seen.
@@ -151,6 +155,8 @@ pub struct QuaternionFilter {
     compass_seen: bool,
     /// Time since the last compass-tilt inclination update, s.
     compass_tilt_dt: f32,
+    /// The accelerometer's offset, learnt against the compass' tilt.
+    accel_offset: AccelOffset,
     /// Time since the last heading correction, s.
     head_dt: f32,
     /// Low-pass (the heading correction's own first-order filter) of the vertical row of
@@ -200,6 +206,7 @@ impl QuaternionFilter {
             rest_acc_lp: [0.0; 3],
             rest_time: 0.0,
             rest: false,
+            rest_still: false,
             rest_started: false,
             rest_field_lp: [0.0; 3],
             rest_field_anchor: [0.0; 3],
@@ -210,6 +217,7 @@ impl QuaternionFilter {
             compass_dt: 0.0,
             compass_seen: false,
             compass_tilt_dt: 0.0,
+            accel_offset: AccelOffset::default(),
             head_dt: 0.0,
             h_lp: [0.0; 3],
             hb_lp: 0.0,
@@ -312,22 +320,32 @@ impl OrientationEstimator for QuaternionFilter {
         } else {
             self.rest_time = 0.0;
             self.rest = false;
+            self.rest_still = false;
         }
         self.compass_seen |= sample.compass.is_some() && sample.mag.is_none();
         // The inclination reference of this sample, the low-pass gain and the time it covers.
         let reference = if self.config.compass_inclination && self.compass_seen {
+            // The garment: the accelerometer with its offset learnt from the compass' tilt
+            // (accel_offset.rs says why not the compass' tilt itself).
             self.compass_tilt_dt += dt;
-            match sample.compass {
-                Some(c) if sample.mag.is_none() => {
-                    let span = self.compass_tilt_dt;
-                    self.compass_tilt_dt = 0.0;
-                    let qc = board_orientation(from_words(c.words), c.frame);
-                    let up = qrot(conj([qc.w, qc.i, qc.j, qc.k]), [0.0, 0.0, 9.81]);
-                    let k = 1.0 - libm::expf(-span / (0.5 * self.config.tau_acc_compass));
-                    Some((up, k, span))
-                }
-                _ => None,
+            if accel_usable {
+                self.accel_offset.feed(sample.accel, self.rest_still, dt);
             }
+            if let (Some(c), None) = (sample.compass, sample.mag) {
+                let span = self.compass_tilt_dt;
+                self.compass_tilt_dt = 0.0;
+                let qc = board_orientation(from_words(c.words), c.frame);
+                let up = qrot(conj([qc.w, qc.i, qc.j, qc.k]), [0.0, 0.0, 1.0]);
+                let k = span / (self.config.tau_accel_offset + span);
+                self.accel_offset.compass_up(up, k);
+            }
+            accel_usable.then(|| {
+                (
+                    self.accel_offset.correct(sample.accel),
+                    self.gains.acc_compass,
+                    dt,
+                )
+            })
         } else if accel_usable {
             Some((sample.accel, self.gains.acc, dt))
         } else {

@@ -123,6 +123,8 @@ pub fn simulate(
                 let q = to_quaternion(&truth.rotation);
                 let true_limb = q * Vector3::x();
                 if e.t_ns >= SCORE_FROM_NS {
+                    let board_q = q * placed[i].board_to_segment;
+                    scores[i].add_orientation(f64::from(e.board.angle_to(&board_q).to_degrees()));
                     if let Some(err) = fusion::metrics::error_angle(
                         e.limb,
                         [true_limb.x, true_limb.y, true_limb.z],
@@ -167,6 +169,7 @@ pub fn simulate(
             vertical_samples: s.vertical_n,
             vertical_rms_deg: rms(s.vertical_sq, s.vertical_n),
             other_rms_deg: rms(s.sq - s.vertical_sq, s.n - s.vertical_n),
+            orientation_rms_deg: rms(s.orientation_sq, s.orientation_n),
         })
         .collect();
     Ok(SimSummary {

@@ -31,6 +31,9 @@ pub struct SegmentAccuracy {
     pub vertical_rms_deg: f64,
     /// RMS error angle over the others, degrees (NaN without any).
     pub other_rms_deg: f64,
+    /// RMS angle of the rotation between estimated and true board orientation (all three
+    /// axes, heading included), degrees: the filter's own error.
+    pub orientation_rms_deg: f64,
 }
 
 /// |limb z| above this counts as near vertical: sin 75°.
@@ -44,6 +47,8 @@ pub(super) struct Score {
     pub(super) n: u64,
     pub(super) vertical_sq: f64,
     pub(super) vertical_n: u64,
+    pub(super) orientation_sq: f64,
+    pub(super) orientation_n: u64,
 }
 
 pub(super) fn rms(sq: f64, n: u64) -> f64 {
@@ -110,6 +115,12 @@ impl Score {
             self.vertical_n += 1;
         }
     }
+
+    /// One estimate's board-orientation error angle, degrees.
+    pub(super) fn add_orientation(&mut self, d: f64) {
+        self.orientation_sq += d * d;
+        self.orientation_n += 1;
+    }
 }
 
 impl SimSummary {
@@ -127,8 +138,8 @@ impl SimSummary {
         }
         writeln!(
             t,
-            "{:<3} {:<16} {:>8} {:>9} {:>9}   {:>8} {:>6} {:>6}",
-            "id", "segment", "samples", "rms (°)", "max (°)", "vert. n", "rms", "other"
+            "{:<3} {:<16} {:>8} {:>9} {:>9}   {:>8} {:>6} {:>6} {:>7}",
+            "id", "segment", "samples", "rms (°)", "max (°)", "vert. n", "rms", "other", "orient."
         )
         .ok();
         for seg in &self.segments {
@@ -147,15 +158,21 @@ impl SimSummary {
             );
             writeln!(
                 t,
-                "{:<3} {:<16} {:>8} {:>9.2} {:>9.2}   {vertical}",
-                seg.sensor, seg.segment, seg.samples, seg.rms_deg, seg.max_deg
+                "{:<3} {:<16} {:>8} {:>9.2} {:>9.2}   {vertical}  {}",
+                seg.sensor,
+                seg.segment,
+                seg.samples,
+                seg.rms_deg,
+                seg.max_deg,
+                angle(seg.orientation_rms_deg)
             )
             .ok();
         }
         writeln!(
             t,
             "vert.: estimates while the true limb was within 15° of straight up or down, rms over \
-             them and over the others"
+             them and over the others; orient.: rms angle between estimated and true board \
+             orientation"
         )
         .ok();
         let p = &self.packets;
