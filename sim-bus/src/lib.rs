@@ -79,6 +79,7 @@ pub mod board;
 pub mod body_poses;
 pub mod calibration_poses;
 pub mod clock;
+pub mod exercises;
 pub mod fault;
 pub mod garment;
 pub mod hard_iron_turns;

@@ -141,3 +141,37 @@ fn isb_angles_of_the_true_walk_are_the_skeletons_own() {
     assert!(knee < 0.01, "{knee}");
     assert!(hip < 0.1, "{hip}");
 }
+
+/// Squats, arm raises and sitting down with random mounts, after the body calibration: the
+/// joint angles against truth and the feet on the floor. Measured (seeds 1, 2): knee flexion
+/// 2.06, 2.10°; hip 2.25, 2.09°; elbow 1.59, 1.82°; shoulder elevation 2.06, 3.63°; stance
+/// ankles 0.5 cm rms off the floor; pelvis 0.2, 0.9 cm off at the end.
+#[test]
+fn exercises_joint_angles_after_calibration() {
+    use tier2_daemon::commands::simulate::body::body_report;
+    use tier2_daemon::commands::simulate::MotionChoice;
+    for seed in [1u64, 2] {
+        let body = BodyOptions {
+            mounting: MountingChoice::Random,
+            wearer_height_m: None,
+        };
+        let r = body_report(
+            MotionChoice::Exercises,
+            seed,
+            47.0,
+            &body,
+            &GarmentOptions::default(),
+            &SuitConfig::default(),
+        )
+        .unwrap();
+        print!("seed {seed}\n{}", r.table());
+        let f = r.stages.iter().find(|s| s.stage == "+ functional").unwrap();
+        assert!(f.knee_flexion_deg < 3.2, "{f:?}");
+        assert!(f.hip_flexion_deg < 3.4, "{f:?}");
+        assert!(f.elbow_flexion_deg < 2.8, "{f:?}");
+        assert!(f.shoulder_elevation_deg < 5.5, "{f:?}");
+        let root = r.root.unwrap();
+        assert!(root.stance_floor_rms_m < 0.008, "{root:?}");
+        assert!(root.final_error_m < 0.02, "{root:?}");
+    }
+}

@@ -13,6 +13,7 @@ use fusion::body::{BodyDimensions, JointAngles, Segment};
 use nalgebra::{UnitQuaternion, Vector3};
 use serde::Serialize;
 use sim_bus::body_poses::{BodyCalibrationPoses, WINDOWS};
+use sim_bus::exercises::Exercises;
 use sim_bus::mounting::MountingSpec;
 use sim_bus::truth::{BodyState, Motion, Mount};
 use sim_bus::walk::Walk;
@@ -79,6 +80,7 @@ impl BodyOptions {
         let inner: Box<dyn Motion> = match (choice, wearer) {
             (MotionChoice::Walk, _) => Box::new(Walk::for_wearer(&w)),
             (MotionChoice::BodyCalibration, _) => Box::new(BodyCalibrationPoses::for_wearer(&w)),
+            (MotionChoice::Exercises, _) => Box::new(Exercises::for_wearer(&w)),
             (MotionChoice::Natural, Some(w)) => Box::new(sim_bus::motions::FullBodySequence {
                 skeleton: w.skeleton(),
                 ..Default::default()
@@ -320,7 +322,7 @@ pub struct StageScore {
     pub torso_inclination_deg: f64,
 }
 
-/// Where the body went (the walk only).
+/// Where the body went (the walk and the exercises: motions with feet on the floor).
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct RootScore {
     /// Distance the true pelvis travelled over the floor, m.
@@ -340,6 +342,29 @@ pub struct RootScore {
     pub pelvis_height_rms_m: f64,
     /// Stance changes the tracker made.
     pub steps: u32,
+}
+
+/// Where the feet are in a motion with feet on the floor.
+enum Feet {
+    /// The walk's stance phases.
+    Walk(Walk),
+    /// Both feet planted throughout (ankle height, m).
+    Planted(f64),
+}
+
+impl Feet {
+    fn in_stance(&self, t: f64, side: f64) -> bool {
+        match self {
+            Feet::Walk(w) => w.in_stance(t, side),
+            Feet::Planted(_) => true,
+        }
+    }
+    fn ankle_height(&self) -> f64 {
+        match self {
+            Feet::Walk(w) => w.ankle_height,
+            Feet::Planted(h) => *h,
+        }
+    }
 }
 
 /// What `--body` reports.
@@ -406,7 +431,12 @@ pub fn body_report(
         ("N-pose + T-pose", a.tpose),
         ("+ functional", a.functional),
     ];
-    let walk = (choice == MotionChoice::Walk).then(|| Walk::for_wearer(&wearer));
+    // Motions with feet on the floor: which feet stand when, and the ankle height.
+    let feet: Option<Feet> = match choice {
+        MotionChoice::Walk => Some(Feet::Walk(Walk::for_wearer(&wearer))),
+        MotionChoice::Exercises => Some(Feet::Planted(wearer.ankle_height())),
+        _ => None,
+    };
     let dims = BodyDimensions::from_height(wearer.height_m as f32);
     let mut root = RootTracker::new(dims, BodyDimensions::ankle_height(wearer.height_m as f32));
     let mut sums = [Sums::default(); 4];
@@ -443,7 +473,7 @@ pub fn body_report(
                 core::array::from_fn(|i| truth[i] * true_mounts[i] * a.functional[i].inverse());
             split[1].add(&JointAngles::from_segments(&true_boards), &true_angles);
         }
-        let Some(w) = &walk else { return };
+        let Some(w) = &feet else { return };
         let segments = seg(&a.functional);
         let mut shin_rate = |k: usize, s: Segment| -> f32 {
             let now = all[s.index()];
@@ -472,7 +502,7 @@ pub fn body_report(
         root_err.3 += 1;
         for (k, side) in [(0usize, 1.0), (1, -1.0)] {
             if w.in_stance(t_torso, side) {
-                let h = f64::from(e.ankles[k].z) - w.ankle_height;
+                let h = f64::from(e.ankles[k].z) - w.ankle_height();
                 floor.0 += h * h;
                 floor.1 = floor.1.max(h.abs());
                 floor.2 += 1;
@@ -512,7 +542,7 @@ pub fn body_report(
             }
         })
         .collect();
-    let root = walk.map(|_| RootScore {
+    let root = feet.map(|_| RootScore {
         distance_m: distance,
         final_error_m: root_err.1,
         max_error_m: root_err.0,

@@ -30,6 +30,8 @@ pub enum MotionChoice {
     Walk,
     /// 53 s: N-pose, T-pose, a bow, arm and leg movements, for calibrating the body (9 sensors).
     BodyCalibration,
+    /// 47 s: squats, arm raises, sitting down and standing up, feet on the floor (9 sensors).
+    Exercises,
     /// Print the motions with what they are, and exit.
     List,
 }
@@ -48,6 +50,7 @@ impl MotionChoice {
             MotionChoice::CalibrationPoses => "calibration-poses",
             MotionChoice::Walk => "walk",
             MotionChoice::BodyCalibration => "body-calibration",
+            MotionChoice::Exercises => "exercises",
             MotionChoice::List => "list",
         }
     }
@@ -67,6 +70,7 @@ impl MotionChoice {
             MotionChoice::BodyCalibration => {
                 Box::new(sim_bus::body_poses::BodyCalibrationPoses::default())
             }
+            MotionChoice::Exercises => Box::new(sim_bus::exercises::Exercises::default()),
             MotionChoice::List => return None,
         })
     }
