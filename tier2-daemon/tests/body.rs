@@ -175,3 +175,44 @@ fn exercises_joint_angles_after_calibration() {
         assert!(root.final_error_m < 0.02, "{root:?}");
     }
 }
+
+/// `--mounting random-slipping`: the boards creep after the calibration, so the calibration's
+/// share of the joint-angle error grows (the truth stays the segments, not the slipped boards).
+#[test]
+fn slipping_boards_spoil_the_calibration_and_are_scored_against_the_segments() {
+    use tier2_daemon::commands::simulate::body::body_report;
+    use tier2_daemon::commands::simulate::MotionChoice;
+    let report = |mounting| {
+        let body = BodyOptions {
+            mounting,
+            wearer_height_m: None,
+        };
+        let r = body_report(
+            MotionChoice::Exercises,
+            1,
+            47.0,
+            &body,
+            &GarmentOptions::default(),
+            &SuitConfig::default(),
+        )
+        .unwrap();
+        r.stages
+            .into_iter()
+            .find(|s| s.stage == "calibration only")
+            .unwrap()
+    };
+    let (fixed, slipping) = (
+        report(MountingChoice::Random),
+        report(MountingChoice::RandomSlipping),
+    );
+    println!("calibration only, fixed: {fixed:?}\nslipping: {slipping:?}");
+    let sum = |s: &tier2_daemon::commands::simulate::body::StageScore| {
+        s.knee_flexion_deg + s.hip_flexion_deg + s.elbow_flexion_deg + s.shoulder_elevation_deg
+    };
+    assert!(
+        sum(&slipping) > sum(&fixed) + 0.5,
+        "{slipping:?} vs {fixed:?}"
+    );
+    // A few degrees over 47 s at most: the slip is slow.
+    assert!(slipping.knee_flexion_deg < fixed.knee_flexion_deg + 4.0);
+}

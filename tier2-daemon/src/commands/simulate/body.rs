@@ -14,7 +14,7 @@ use nalgebra::{UnitQuaternion, Vector3};
 use serde::Serialize;
 use sim_bus::body_poses::{BodyCalibrationPoses, WINDOWS};
 use sim_bus::exercises::Exercises;
-use sim_bus::mounting::MountingSpec;
+use sim_bus::mounting::{MountingSpec, SlipSpec, Slipping};
 use sim_bus::truth::{BodyState, Motion, Mount};
 use sim_bus::walk::Walk;
 use sim_bus::wearer::Wearer;
@@ -32,6 +32,9 @@ pub enum MountingChoice {
     Nominal,
     /// Turned by up to 30° about a random axis and shifted by up to 4 cm, drawn from the seed.
     Random,
+    /// As `random`, and slipping on the segments after the body calibration, each board at a
+    /// rate up to 3°/min about a random axis (sim-bus `Slipping`).
+    RandomSlipping,
 }
 
 /// The wearer and the mounts (`--wearer-height`, `--mounting`).
@@ -44,11 +47,13 @@ pub struct BodyOptions {
     pub wearer_height_m: Option<f64>,
 }
 
-/// A boxed motion with crooked mounts (sim-bus [`MountingSpec::draw`]).
+/// A boxed motion with crooked mounts (sim-bus [`MountingSpec::draw`]), slipping if asked
+/// ([`Slipping`]'s carrier: the segment turned by the slip).
 struct MountedBox {
     inner: Box<dyn Motion>,
     seed: u64,
     spec: MountingSpec,
+    slip: Option<SlipSpec>,
 }
 
 impl Motion for MountedBox {
@@ -56,7 +61,15 @@ impl Motion for MountedBox {
         self.inner.body_count()
     }
     fn body(&self, body: usize, t: f64) -> BodyState {
-        self.inner.body(body, t)
+        match self.slip {
+            Some(spec) => Slipping {
+                motion: &*self.inner,
+                seed: self.seed,
+                spec,
+            }
+            .body(body, t),
+            None => self.inner.body(body, t),
+        }
     }
     fn default_mount(&self, body: usize) -> Mount {
         self.spec
@@ -95,14 +108,30 @@ impl BodyOptions {
             }),
             _ => choice.motion()?,
         };
+        let slip = (self.mounting == MountingChoice::RandomSlipping
+            && choice != MotionChoice::BodyCalibration)
+            .then(SlipSpec::default);
         Some(match self.mounting {
             MountingChoice::Nominal => inner,
-            MountingChoice::Random => Box::new(MountedBox {
+            MountingChoice::Random | MountingChoice::RandomSlipping => Box::new(MountedBox {
                 inner,
                 seed,
                 spec: MountingSpec::default(),
+                slip,
             }),
         })
+    }
+
+    /// The true segments of `choice` (the boards' slip taken out).
+    fn truth(&self, choice: MotionChoice, seed: u64) -> Option<Box<dyn Motion>> {
+        BodyOptions {
+            mounting: match self.mounting {
+                MountingChoice::RandomSlipping => MountingChoice::Random,
+                m => m,
+            },
+            ..*self
+        }
+        .motion(choice, seed)
     }
 }
 
@@ -422,6 +451,7 @@ pub fn body_report(
     let motion = body
         .motion(choice, seed)
         .context("`list` is not a motion")?;
+    let segments_truth = body.truth(choice, seed).context("`list` is not a motion")?;
     if motion.body_count() < 9 {
         anyhow::bail!("--body needs a whole-body motion (nine segments)");
     }
@@ -455,7 +485,11 @@ pub fn body_report(
             return;
         };
         let t_torso = motion_time(all[0].0);
-        let truth: [UnitQuaternion<f32>; 9] =
+        let truth: [UnitQuaternion<f32>; 9] = core::array::from_fn(|i| {
+            to_quaternion(&segments_truth.body(i, motion_time(all[i].0)).rotation)
+        });
+        // The bodies the boards sit on: the segments, turned by any slip.
+        let carriers: [UnitQuaternion<f32>; 9] =
             core::array::from_fn(|i| to_quaternion(&m.body(i, motion_time(all[i].0)).rotation));
         let true_angles = JointAngles::from_segments(&truth);
         let seg = |b2s: &[UnitQuaternion<f32>; 9]| -> [UnitQuaternion<f32>; 9] {
@@ -470,7 +504,7 @@ pub fn body_report(
                 &true_angles,
             );
             let true_boards: [UnitQuaternion<f32>; 9] =
-                core::array::from_fn(|i| truth[i] * true_mounts[i] * a.functional[i].inverse());
+                core::array::from_fn(|i| carriers[i] * true_mounts[i] * a.functional[i].inverse());
             split[1].add(&JointAngles::from_segments(&true_boards), &true_angles);
         }
         let Some(w) = &feet else { return };
@@ -489,7 +523,7 @@ pub fn body_report(
             shin_rate(1, Segment::RightShin),
         ];
         let e = root.update(&segments, rates);
-        let p = m.body(0, t_torso).position;
+        let p = segments_truth.body(0, t_torso).position;
         let truth_p = Vector3::new(p.x, p.y, p.z);
         if let Some(l) = last_true {
             distance += (truth_p.xy() - l.xy()).norm();
@@ -557,6 +591,7 @@ pub fn body_report(
         mounting: match body.mounting {
             MountingChoice::Nominal => "nominal",
             MountingChoice::Random => "random (up to 30°)",
+            MountingChoice::RandomSlipping => "random (up to 30°), slipping (up to 3°/min)",
         },
         stages,
         root,
