@@ -279,7 +279,8 @@ pub struct SimulateArgs {
     #[arg(long, value_name = "M")]
     pub wearer_height: Option<f64>,
     /// Also calibrate the garment on its wearer (body-calibration script, same seed) and score
-    /// the body: joint angles per calibration stage and, on `walk`, the pelvis from the legs.
+    /// the body: joint angles per calibration stage and, on `walk` and `exercises`, the pelvis
+    /// from the legs.
     #[arg(long)]
     pub body: bool,
     /// The magnetic environment: the earth's field alone, or indoors (steel in the floor and
