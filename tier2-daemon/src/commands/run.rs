@@ -1,6 +1,11 @@
 //! `tier2 run`: the live daemon. One reader thread per serial port feeds a bounded queue; the
 //! pipeline drains it, records, and redraws the status line. SIGINT/SIGTERM (or `--duration`)
 //! stop the readers, the queue is drained, the recording finished, and the exit is clean.
+//!
+//! Re-taking the N-pose without a restart (the garment slipped, or was put on again): the line
+//! `npose` on stdin, or SIGUSR1 (`systemctl kill -s USR1 tier2`), makes the pipeline take the
+//! last two seconds as an N-pose ([`Pipeline::retake_npose`]); the recording marks it on
+//! `/body/calibration`, and a refusal (someone moved) is logged with the reason.
 
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -93,11 +98,18 @@ pub fn run(args: &RunArgs, shutdown: Arc<AtomicBool>) -> Result<RunSummary> {
         .map(|s| epoch + Duration::from_secs_f64(s.max(0.0)));
     let mut status = StatusLine::new();
     let mut on_estimate = |_: &crate::tracker::Estimate| {};
+    let requests = npose_requests()?;
     loop {
         let stop =
             shutdown.load(Ordering::Relaxed) || deadline.is_some_and(|d| Instant::now() >= d);
         if stop {
             break;
+        }
+        for source in requests.take() {
+            match pipeline.retake_npose(source) {
+                Ok(done) => info!(source, "{done}"),
+                Err(why) => tracing::warn!(source, "N-pose not re-taken: {why}"),
+            }
         }
         match rx.recv_timeout(Duration::from_millis(100)) {
             Ok(SourceEvent::Data(chunk)) => pipeline.feed(&chunk, &mut on_estimate)?,
@@ -149,6 +161,52 @@ pub fn run(args: &RunArgs, shutdown: Arc<AtomicBool>) -> Result<RunSummary> {
         bytes_dropped: dropped,
         opens,
     })
+}
+
+/// Requests to re-take the N-pose: SIGUSR1, and `npose` lines on stdin.
+pub struct NposeRequests {
+    signal: Arc<AtomicBool>,
+    stdin: Arc<AtomicBool>,
+}
+
+impl NposeRequests {
+    /// The sources that asked since the last call.
+    pub fn take(&self) -> Vec<&'static str> {
+        let mut out = Vec::new();
+        if self.signal.swap(false, Ordering::Relaxed) {
+            out.push("SIGUSR1");
+        }
+        if self.stdin.swap(false, Ordering::Relaxed) {
+            out.push("stdin");
+        }
+        out
+    }
+}
+
+/// Listen for N-pose requests. The stdin reader is a detached thread that ends at end of
+/// input (a service's stdin is /dev/null); other lines are answered with a warning.
+pub fn npose_requests() -> Result<NposeRequests> {
+    let signal = Arc::new(AtomicBool::new(false));
+    signal_hook::flag::register(signal_hook::consts::SIGUSR1, signal.clone())?;
+    let stdin = Arc::new(AtomicBool::new(false));
+    let flag = stdin.clone();
+    std::thread::Builder::new()
+        .name("stdin commands".into())
+        .spawn(move || {
+            use std::io::BufRead;
+            for line in std::io::stdin().lock().lines() {
+                let Ok(line) = line else { break };
+                match line.trim() {
+                    "npose" | "n-pose" => flag.store(true, Ordering::Relaxed),
+                    "" => {}
+                    other => tracing::warn!(
+                        "unknown command {:?} on stdin (known: npose)",
+                        other.chars().take(40).collect::<String>()
+                    ),
+                }
+            }
+        })?;
+    Ok(NposeRequests { signal, stdin })
 }
 
 /// MCAP files start with these magic bytes.
