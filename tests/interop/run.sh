@@ -7,7 +7,9 @@
 #  2. the live server: every advertised channel through Foxglove's WebSocket client and
 #     parseChannel, and bad requests answered with error statuses;
 #  3. a SIGKILLed recording: refused by the indexed reader, then `tier2 recover` and read by
-#     the Python and Foxglove indexed readers.
+#     the Python and Foxglove indexed readers;
+#  4. `tier2 export bvh` of a walk through PyPI's `bvh` parser: hierarchy, channels, frame
+#     rate, the rest pose on the floor and the walking figure's ankles on it.
 # Usage: tests/interop/run.sh PATH/TO/tier2   (installs its npm and PyPI packages itself)
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
@@ -16,7 +18,7 @@ work=$(mktemp -d)
 trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$work"' EXIT
 
 (cd "$here" && npm ci --no-audit --no-fund --silent)
-python3 -m pip install --quiet mcap==1.6.0 zstandard jsonschema
+python3 -m pip install --quiet mcap==1.6.0 zstandard jsonschema bvh==0.3
 
 port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])'; }
 wait_port() {
@@ -53,4 +55,8 @@ fi
 "$tier2" recover "$work/killed.mcap" "$work/recovered.mcap"
 python3 "$here/mcap_indexed.py" "$work/recovered.mcap" --min-channels 30 --min-messages 1000
 node "$here/recording.mjs" "$work/recovered.mcap" 30
+echo "-- BVH"
+(cd "$work" && "$tier2" simulate --motion walk --duration 20 --out walk.mcap > /dev/null \
+  && "$tier2" export bvh walk.mcap --out walk.bvh)
+python3 "$here/bvh_check.py" "$work/walk.bvh" --fps 60 --min-travel 4
 echo "interop: all channels accepted"

@@ -16,7 +16,8 @@
 //! child's OFFSET is that segment's configured length ([`BodyDimensions`]); shoulders are
 //! `shoulder_width/2` either side of the neck and `torso_length` above the pelvis, hips
 //! `hip_width/2` either side of it. Rest pose (all channels zero): standing on the floor
-//! (the root's OFFSET is the leg length), limbs hanging.
+//! (the root's OFFSET is the leg length plus the ankle's height above the sole,
+//! [`crate::figure::ankle_height`]), limbs hanging.
 //! Units: metres (Blender's importer: scale 1). Frame Time: a whole number of frames per
 //! second when the garment's rate is one, written to ten decimals.
 //!
@@ -24,15 +25,23 @@
 //! `X = east`, `Y = up`, `Z = −north` (south) — a proper rotation of ENU. The rest pose faces
 //! north (BVH −Z), the wearer's right is +X. Rotation channels are `Zrotation Xrotation
 //! Yrotation` everywhere: the local rotation is `Rz·Rx·Ry` (degrees), each joint's relative to
-//! its parent's. Root position: the pelvis, with the standing leg length added to Y so the feet
-//! of the rest pose are on the floor.
+//! its parent's. Root position: the pelvis over the floor (floor Y = 0), placed from the legs
+//! frame by frame ([`crate::figure::Figure`]: the stance foot held where it landed), so the
+//! figure walks across the room; a frame lacking a segment stands at the rest height.
 //!
 //! # CSV
 //! Long format, one row per frame and segment:
 //! `t_s,segment,sensor,qw,qx,qy,qz,start_joint,start_x_m,start_y_m,start_z_m,end_joint,end_x_m,
-//! end_y_m,end_z_m` (units as suffixes) — time (s from the recording's first frame), the segment's orientation (segment → ENU,
-//! scalar first) and the positions (ENU, m, from the torso box centre) of the joints it spans,
-//! from the stick figure of sec. 4.8 ([`fusion::body::Body`]).
+//! end_y_m,end_z_m,joint,sequence,flexion_deg,adduction_deg,rotation_deg,plane_of_elevation_deg,
+//! elevation_deg,axial_rotation_deg,inclination_deg` (units as suffixes) — time (s from the
+//! recording's first frame), the segment's orientation (segment frame → ENU, scalar first: the
+//! board's with the calibrated alignment removed) and the positions (ENU, m, floor z = 0, the
+//! figure placed from the legs) of the joints it spans, from the stick figure of sec. 4.8
+//! ([`fusion::body::Body`]); then the ISB angles of the joint the segment hangs from
+//! (`fusion::body::isb`; the upper arm's row: the shoulder, `Y-X-Y`, plane of elevation,
+//! elevation, axial rotation; forearm: elbow, thigh: hip, shin: knee, `Z-X-Y`, flexion,
+//! adduction — the elbow's carrying angle —, rotation; torso: its inclination from the
+//! vertical), empty when a segment of the frame is missing.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -43,6 +52,7 @@ use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 
 use crate::commands::progress::Progress;
 use crate::config::{SuitConfig, SEGMENT_NAMES};
+use crate::figure::{ankle_height, Figure, Placed};
 use crate::recording::{self, Recording, Want};
 
 /// Output format.
@@ -78,17 +88,7 @@ pub const FRAMES_PER_ESTIMATE: u64 = 4;
 /// Frames allowed beyond [`FRAMES_PER_ESTIMATE`] (a minute at 60 Hz).
 pub const MIN_FRAME_ALLOWANCE: u64 = 3600;
 
-/// Segment frames at rest (standing facing north, limbs hanging), segment → ENU.
-pub fn rest_orientation(s: Segment) -> UnitQuaternion<f32> {
-    let m = if s == Segment::Torso {
-        // x up, y east (the wearer's right), z north (front).
-        Matrix3::from_columns(&[Vector3::z(), Vector3::x(), Vector3::y()])
-    } else {
-        // x down, z north (front), y = z × x = west.
-        Matrix3::from_columns(&[-Vector3::z(), -Vector3::x(), Vector3::y()])
-    };
-    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(m))
-}
+pub use crate::figure::rest_orientation;
 
 /// ENU → BVH (X east, Y up, Z south).
 pub fn enu_to_bvh() -> UnitQuaternion<f32> {
@@ -218,6 +218,21 @@ pub fn frames(rec: &Recording, config: &SuitConfig) -> Result<Frames> {
     })
 }
 
+/// The figure of every frame: joint angles and where it stands ([`Figure`]).
+pub fn place(frames: &Frames, d: &BodyDimensions) -> Vec<Placed> {
+    let mut figure = Figure::new(*d);
+    let frame_ns = (frames.frame_time * 1e9).round() as u64;
+    frames
+        .segments
+        .iter()
+        .enumerate()
+        .map(|(k, f)| {
+            let segs = f.map(|s| s.map(|(q, _)| q));
+            figure.update(frames.t0_ns + k as u64 * frame_ns, &segs)
+        })
+        .collect()
+}
+
 /// One joint of the exported hierarchy.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BvhJoint {
@@ -248,7 +263,7 @@ pub fn bvh_skeleton(d: &BodyDimensions) -> Vec<BvhJoint> {
         j(
             "Pelvis",
             None,
-            [0.0, d.thigh + d.shin, 0.0],
+            [0.0, d.thigh + d.shin + ankle_height(d), 0.0],
             Some(Segment::Torso),
             None,
         ),
@@ -333,6 +348,7 @@ fn fmt_v(v: [f32; 3]) -> String {
 /// Write the BVH animation of `frames`.
 pub fn write_bvh(out: &mut dyn Write, frames: &Frames, d: &BodyDimensions) -> Result<()> {
     let joints = bvh_skeleton(d);
+    let placed = place(frames, d);
     writeln!(out, "HIERARCHY")?;
     fn write_joint(
         out: &mut dyn Write,
@@ -380,7 +396,6 @@ pub fn write_bvh(out: &mut dyn Write, frames: &Frames, d: &BodyDimensions) -> Re
     let m = enu_to_bvh();
     let mi = m.inverse();
     let rest: [UnitQuaternion<f32>; 9] = Segment::ALL.map(rest_orientation);
-    let stand = d.thigh + d.shin;
     let progress = Progress::bar(frames.segments.len() as u64, "writing BVH");
     let mut line = String::new();
     for (k, f) in frames.segments.iter().enumerate() {
@@ -394,14 +409,10 @@ pub fn write_bvh(out: &mut dyn Write, frames: &Frames, d: &BodyDimensions) -> Re
         });
         let torso = world[0];
         let torso_enu = f[0].map_or(rest[0], |(q, _)| q);
-        let pelvis = m * (torso_enu * Vector3::new(-d.torso_length / 2.0, 0.0, 0.0));
+        let pelvis = m
+            * (placed[k].torso_center + torso_enu * Vector3::new(-d.torso_length / 2.0, 0.0, 0.0));
         line.clear();
-        line.push_str(&format!(
-            "{:.6} {:.6} {:.6}",
-            pelvis.x,
-            pelvis.y + stand + d.torso_length / 2.0,
-            pelvis.z
-        ));
+        line.push_str(&format!("{:.6} {:.6} {:.6}", pelvis.x, pelvis.y, pelvis.z));
         for j in &joints {
             let w = j.segment.map_or(torso, |s| world[s.index()]);
             let parent = j
@@ -450,28 +461,84 @@ pub fn frame_pose(f: &[Option<(UnitQuaternion<f32>, u8)>; 9], body: &Body) -> fu
 
 /// The CSV header: units as name suffixes (`_s`, `_m`; quaternion components are unitless).
 pub const CSV_HEADER: &str = "t_s,segment,sensor,qw,qx,qy,qz,start_joint,start_x_m,start_y_m,\
-     start_z_m,end_joint,end_x_m,end_y_m,end_z_m";
+     start_z_m,end_joint,end_x_m,end_y_m,end_z_m,joint,sequence,flexion_deg,adduction_deg,\
+     rotation_deg,plane_of_elevation_deg,elevation_deg,axial_rotation_deg,inclination_deg";
+
+/// The joint-angle cells of a segment's row (module docs), without the leading comma.
+fn angle_cells(s: Segment, a: Option<&fusion::body::JointAngles>) -> String {
+    let (joint, kind) = match s {
+        Segment::Torso => ("torso", 0),
+        Segment::LeftUpperArm => ("left_shoulder", 1),
+        Segment::RightUpperArm => ("right_shoulder", 1),
+        Segment::LeftForearm => ("left_elbow", 2),
+        Segment::RightForearm => ("right_elbow", 2),
+        Segment::LeftThigh => ("left_hip", 2),
+        Segment::RightThigh => ("right_hip", 2),
+        Segment::LeftShin => ("left_knee", 2),
+        Segment::RightShin => ("right_knee", 2),
+    };
+    let sequence = ["", "Y-X-Y", "Z-X-Y"][kind];
+    let Some(a) = a else {
+        return format!("{joint},{sequence},,,,,,,");
+    };
+    let deg = |v: f32| format!("{:.3}", v.to_degrees());
+    let side = usize::from(matches!(
+        s,
+        Segment::RightUpperArm | Segment::RightForearm | Segment::RightThigh | Segment::RightShin
+    ));
+    match s {
+        Segment::Torso => format!("{joint},,,,,,,,{}", deg(a.torso_inclination)),
+        Segment::LeftUpperArm | Segment::RightUpperArm => {
+            let sh = a.shoulders[side];
+            format!(
+                "{joint},{sequence},,,,{},{},{},",
+                deg(sh.plane_of_elevation),
+                deg(sh.elevation),
+                deg(sh.axial_rotation)
+            )
+        }
+        _ => {
+            let h = match s {
+                Segment::LeftForearm | Segment::RightForearm => a.elbows[side],
+                Segment::LeftThigh | Segment::RightThigh => a.hips[side],
+                _ => a.knees[side],
+            };
+            format!(
+                "{joint},{sequence},{},{},{},,,,",
+                deg(h.flexion),
+                deg(h.adduction),
+                deg(h.rotation)
+            )
+        }
+    }
+}
 
 /// Write the tidy CSV of `frames`.
 pub fn write_csv(out: &mut dyn Write, frames: &Frames, d: &BodyDimensions) -> Result<()> {
     writeln!(out, "{}", CSV_HEADER)?;
     let body = Body::new(*d);
+    let placed = place(frames, d);
     let progress = Progress::bar(frames.segments.len() as u64, "writing CSV");
     for (k, f) in frames.segments.iter().enumerate() {
         if k % 256 == 0 {
             progress.set_position(k as u64);
         }
         let pose = frame_pose(f, &body);
+        let c = placed[k].torso_center;
+        let at = |j: Joint| {
+            let p = pose.joint(j);
+            [p[0] + c.x, p[1] + c.y, p[2] + c.z]
+        };
         let t = k as f64 * frames.frame_time;
         for s in Segment::ALL {
             let Some((q, id)) = f[s.index()] else {
                 continue;
             };
             let (a, b) = s.joints().unwrap_or((Joint::Pelvis, Joint::Neck));
-            let (pa, pb) = (pose.joint(a), pose.joint(b));
+            let (pa, pb) = (at(a), at(b));
             writeln!(
                 out,
-                "{t:.6},{},{id},{:.6},{:.6},{:.6},{:.6},{},{:.5},{:.5},{:.5},{},{:.5},{:.5},{:.5}",
+                "{t:.6},{},{id},{:.6},{:.6},{:.6},{:.6},{},{:.5},{:.5},{:.5},{},{:.5},{:.5},{:.5},{}",
                 crate::config::segment_name(s),
                 q.w,
                 q.i,
@@ -484,7 +551,8 @@ pub fn write_csv(out: &mut dyn Write, frames: &Frames, d: &BodyDimensions) -> Re
                 joint_name(b),
                 pb[0],
                 pb[1],
-                pb[2]
+                pb[2],
+                angle_cells(s, placed[k].angles.as_ref())
             )?;
         }
     }
@@ -555,7 +623,9 @@ mod tests {
                 lowest = lowest.min(at[i][1] + e[1]);
             }
         }
-        assert!(lowest.abs() < 1e-6, "feet at {lowest} m");
+        // The ankles (the chains' ends) stand the ankle's height above the soles on the floor.
+        let ankle = crate::figure::ankle_height(&d);
+        assert!((lowest - ankle).abs() < 1e-6, "ankles at {lowest} m");
     }
 
     #[test]
