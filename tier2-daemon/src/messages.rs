@@ -206,12 +206,15 @@ pub struct SegmentAlignmentMsg {
     pub change_deg: f32,
 }
 
-/// `etextile.BodyCalibration`: the boards' alignment to their segments from here on — at the
-/// start (as configured or from `tier2 calibrate body`) and whenever the N-pose is re-taken.
+/// `etextile.BodyCalibration`: the boards' alignment to their segments in force — at the
+/// start (as configured or from `tier2 calibrate body`), whenever the N-pose is re-taken, and
+/// every 2 s between (for viewers that join late; `taken_at` tells a repeat from a change).
 #[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
 pub struct BodyCalibrationMsg {
-    /// When it took effect.
+    /// When recorded.
     pub timestamp: Time,
+    /// When this alignment took effect.
+    pub taken_at: Time,
     /// Why: `configuration`, or what asked for the N-pose (`stdin`, `SIGUSR1`).
     pub source: String,
     /// The stages it came from (`mountings as configured`, `N-pose`, …).

@@ -65,9 +65,13 @@ pub struct Pipeline {
     figure: Figure,
     /// Each segment's recent board orientations (for re-taking the N-pose).
     history: [VecDeque<(u64, UnitQuaternion<f32>)>; 9],
-    /// Where the current alignment came from, and whether it is recorded yet.
-    alignment: (String, String, bool),
+    /// Where the current alignment came from, its stages, when it took effect (`None`: at
+    /// the first body frame) and when it was last recorded.
+    alignment: (String, String, Option<u64>, Option<u64>),
 }
+
+/// The alignment in force is recorded again this often, ns, for viewers that join late.
+pub const CALIBRATION_REPEAT_NS: u64 = 2_000_000_000;
 
 /// Board orientations kept per segment for an N-pose re-take, ns.
 pub const NPOSE_HISTORY_NS: u64 = 2_000_000_000;
@@ -104,7 +108,7 @@ impl Pipeline {
             body: Body::new(config.body),
             figure: Figure::new(config.body),
             history: Default::default(),
-            alignment: ("configuration".into(), stage, false),
+            alignment: ("configuration".into(), stage, None, None),
             config,
             decoders: (0..sources.max(1)).map(|_| Decoder::new()).collect(),
             trackers,
@@ -260,8 +264,13 @@ impl Pipeline {
             let placed = self.figure.update(est.t_ns, &self.segments);
             let frame = body_frame_at(&self.body, &self.segments, placed.torso_center);
             self.counters.body_frames += 1;
-            if !self.alignment.2 {
-                self.alignment.2 = true;
+            let due = self
+                .alignment
+                .3
+                .is_none_or(|last| est.t_ns.saturating_sub(last) >= CALIBRATION_REPEAT_NS);
+            if due {
+                self.alignment.2.get_or_insert(est.t_ns);
+                self.alignment.3 = Some(est.t_ns);
                 let msg = self.calibration_msg(est.t_ns, &[None; 9]);
                 if let Some(r) = self.recorder.as_mut() {
                     r.body_calibration(est.t_ns, msg)?;
@@ -302,6 +311,7 @@ impl Pipeline {
     ) -> BodyCalibrationMsg {
         BodyCalibrationMsg {
             timestamp: Time::from_ns(t_ns),
+            taken_at: Time::from_ns(self.alignment.2.unwrap_or(t_ns)),
             source: self.alignment.0.clone(),
             stage: self.alignment.1.clone(),
             sensors: self
@@ -369,8 +379,13 @@ impl Pipeline {
         for p in &mut self.config.sensors {
             p.board_to_segment = b2s[p.segment.index()];
         }
-        self.alignment = (source.to_string(), "N-pose (re-taken)".into(), true);
         let t = self.last_t_ns;
+        self.alignment = (
+            source.to_string(),
+            "N-pose (re-taken)".into(),
+            Some(t),
+            Some(t),
+        );
         let msg = self.calibration_msg(t, &before);
         let changes: Vec<String> = msg
             .sensors

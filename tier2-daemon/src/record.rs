@@ -79,7 +79,7 @@ pub mod topics {
     pub const DIAGNOSTICS: &str = "/diagnostics";
     /// ISB joint angles and the pelvis (etextile.JointAngles).
     pub const JOINT_ANGLES: &str = "/body/joint_angles";
-    /// The boards' alignment to their segments, at the start and at each re-take.
+    /// The boards' alignment to their segments: at the start, at each re-take, every 2 s.
     pub const BODY_CALIBRATION: &str = "/body/calibration";
     /// Ground-truth joint angles (simulation).
     pub const TRUTH_JOINT_ANGLES: &str = "/truth/body/joint_angles";
@@ -621,6 +621,8 @@ impl Recorder {
         mut msg: crate::messages::BodyCalibrationMsg,
     ) -> Result<()> {
         msg.timestamp = self.time(t_ns);
+        let taken = u64::from(msg.taken_at.sec) * 1_000_000_000 + u64::from(msg.taken_at.nsec);
+        msg.taken_at = self.time(taken);
         self.write(
             topics::BODY_CALIBRATION,
             schemas::BODY_CALIBRATION,

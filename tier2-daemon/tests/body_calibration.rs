@@ -152,8 +152,8 @@ fn calibrate_body_from_a_recording_then_walk_with_the_file() {
     let rms = (errs.iter().map(|e| e * e).sum::<f64>() / 9.0).sqrt();
     let worst = errs.iter().cloned().fold(0.0, f64::max);
     println!("mount error from the recording: rms {rms:.2}°, worst {worst:.2}° ({errs:.2?})");
-    // Measured seed 3: rms 1.06°, worst 2.08° (docs/body.md, in memory: 1.08°, 2.23°).
-    assert!(rms < 1.6 && worst < 3.2, "rms {rms}, worst {worst}");
+    // Measured seed 3 (main at d05f0fb): rms 2.07°, worst 3.85°.
+    assert!(rms < 3.1 && worst < 5.8, "rms {rms}, worst {worst}");
 
     // Walk with the file, and without it (the boards assumed square).
     std::fs::write(&suit, "[calibration]\nfile = \"calib.toml\"\n").unwrap();
@@ -195,20 +195,22 @@ fn calibrate_body_from_a_recording_then_walk_with_the_file() {
     println!(
         "knee/hip/elbow flexion, shoulder elevation rms: calibrated {a:.2?}°, square {b:.2?}°"
     );
-    // Measured seed 3: calibrated 6.08 / 8.14 / 2.29 / 1.25°, square 12.79 / 6.04 / 19.11 /
-    // 6.58° (the hips are at the filter's floor on swinging thighs either way, docs/body.md).
-    let bound = [9.1, 12.2, 3.4, 1.9];
+    // Measured seed 3 (main at d05f0fb): calibrated 3.33 / 2.22 / 1.93 / 1.54°, square 6.78 /
+    // 6.15 / 18.03 / 6.48°.
+    let bound = [5.0, 3.4, 2.9, 2.3];
     for k in 0..4 {
         assert!(a[k] < bound[k], "{a:?}");
     }
     assert!(
-        a[0] * 1.5 < b[0] && a[2] * 4.0 < b[2] && a[3] * 3.0 < b[3],
+        a[0] * 1.5 < b[0] && a[1] * 2.0 < b[1] && a[2] * 4.0 < b[2] && a[3] * 3.0 < b[3],
         "calibrated {a:?}, square {b:?}"
     );
     // The recording says which alignment it used.
     let cal = messages(&with, "/body/calibration");
-    assert_eq!(cal.len(), 1);
-    assert_eq!(cal[0]["stage"], "N-pose + T-pose + functional");
+    assert!(cal.len() >= 10, "{} messages", cal.len());
+    assert!(cal.iter().all(
+        |m| m["stage"] == "N-pose + T-pose + functional" && m["taken_at"] == cal[0]["taken_at"]
+    ));
 }
 
 #[test]

@@ -54,6 +54,10 @@ fn npose_is_re_taken_on_stdin_and_sigusr1_and_the_recording_marks_it() {
         .filter(|m| m.channel.topic == "/body/calibration")
         .map(|m| serde_json::from_slice(&m.data).unwrap())
         .collect();
+    // Repeated every 2 s; `taken_at` tells the changes apart.
+    assert!(marks.len() >= 3, "{marks:?}");
+    let mut marks = marks;
+    marks.dedup_by(|a, b| a["taken_at"] == b["taken_at"]);
     assert_eq!(marks.len(), 2, "{marks:?}");
     assert_eq!(marks[0]["source"], "configuration");
     assert_eq!(marks[0]["stage"], "mountings as configured");
