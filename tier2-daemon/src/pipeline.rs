@@ -76,8 +76,9 @@ pub const CALIBRATION_REPEAT_NS: u64 = 2_000_000_000;
 /// Board orientations kept per segment for an N-pose re-take, ns.
 pub const NPOSE_HISTORY_NS: u64 = 2_000_000_000;
 /// A re-taken N-pose needs every board within this angle of its middle orientation over
-/// [`NPOSE_HISTORY_NS`], degrees.
-pub const NPOSE_STILL_DEG: f32 = 3.0;
+/// [`NPOSE_HISTORY_NS`], degrees (a still board moved by up to 3.2° in the quaternion filter's first
+/// seconds, `tests/npose_retake.rs`; walking moves them by tens).
+pub const NPOSE_STILL_DEG: f32 = 5.0;
 
 /// Recorded time between diagnostics messages.
 const DIAGNOSTICS_INTERVAL_NS: u64 = 1_000_000_000;
