@@ -150,8 +150,8 @@ impl Sums {
 
     fn add(&mut self, est: &[UnitQuaternion<f32>; 9], truth: &[UnitQuaternion<f32>; 9]) {
         let h: [f64; 9] = core::array::from_fn(|i| heading_deg(&(est[i] * truth[i].inverse())));
-        for i in 0..9 {
-            self.heading[i] += h[i] * h[i];
+        for (sum, v) in self.heading.iter_mut().zip(&h) {
+            *sum += v * v;
         }
         for v in &h[1..] {
             let r = (v - h[0] + 180.0).rem_euclid(360.0) - 180.0;
@@ -380,7 +380,7 @@ impl HeadingReport {
 /// A column name for a segment.
 fn short(name: &str) -> String {
     let mut s: String = name
-        .split(|c: char| c == '_' || c == '-' || c == ' ')
+        .split(['_', '-', ' '])
         .filter(|w| !w.is_empty())
         .map(|w| {
             let mut c = w.chars();
