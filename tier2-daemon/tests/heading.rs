@@ -40,9 +40,8 @@ fn joints_keep_the_limbs_together_indoors() {
     ];
     let indoor = run(MagneticChoice::Indoor, &all);
     let clean = run(MagneticChoice::Clean, &[HeadingChoice::Compass]);
-    let right_thigh = |m: &tier2_daemon::commands::simulate::heading::HeadingScore| {
-        m.segment_heading_deg[7].1
-    };
+    let right_thigh =
+        |m: &tier2_daemon::commands::simulate::heading::HeadingScore| m.segment_heading_deg[7].1;
     let (compass, joints, free) = (&indoor.modes[0], &indoor.modes[1], &indoor.modes[2]);
     // The phone and the floor turn the compass-only thigh.
     assert!(right_thigh(compass) > 2.0 * right_thigh(&clean.modes[0]));
