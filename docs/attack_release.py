@@ -193,7 +193,7 @@ def mutate_part(tier2, n, tmp):
         results[reader] = {"inputs": n, "seconds": round(time.time() - start), "outcomes": tally,
                            "top_errors": [f"{c}: {m} ({k})" for (c, m), k in top]}
         print(json.dumps({"reader": reader, **results[reader]}), flush=True)
-    results["live"] = live_messages(tier2, n, tmp, rng)
+    results["live"] = live_messages(tier2, n, tmp, random.Random(16))
     print(json.dumps({"reader": "live", **results["live"]}), flush=True)
     for reader, f in failures.items():
         print(f"{reader}: {len(f)} failures, first: {f[:3]}")
@@ -234,8 +234,9 @@ def ws_frame(payload, opcode=1, fin=True, claimed=None):
     return head + mask + bytes(b ^ mask[i % 4] for i, b in enumerate(payload))
 
 
-def ws_read_text(s, buf, deadline):
-    """The next text message (server frames are unmasked); None at the deadline."""
+def ws_read(s, buf, deadline):
+    """The next frame (server frames are unmasked) as (opcode, payload); None at the deadline
+    or when the server closes."""
     while time.time() < deadline:
         while len(buf) >= 2:
             n = buf[1] & 0x7F
@@ -246,10 +247,9 @@ def ws_read_text(s, buf, deadline):
                 n, off = int.from_bytes(buf[2:10], "big"), 10
             if len(buf) < off + n:
                 break
-            op, payload = buf[0] & 0x0F, bytes(buf[off:off + n])
+            frame = (buf[0] & 0x0F, bytes(buf[off:off + n]))
             del buf[:off + n]
-            if op == 1:
-                return payload.decode()
+            return frame
         s.settimeout(max(0.01, deadline - time.time()))
         try:
             chunk = s.recv(65536)
@@ -259,6 +259,16 @@ def ws_read_text(s, buf, deadline):
             return None
         buf.extend(chunk)
     return None
+
+
+def ws_read_text(s, buf, deadline):
+    """The next text message; None at the deadline or when the server closes."""
+    while True:
+        frame = ws_read(s, buf, deadline)
+        if frame is None:
+            return None
+        if frame[0] == 1:
+            return frame[1].decode()
 
 
 def start_with_live(cmd):
@@ -281,14 +291,17 @@ def start_with_live(cmd):
 
 
 def live_messages(tier2, n, tmp, rng):
-    """N mutated client messages (text and binary frames) to one simulating live daemon."""
+    """N mutated client messages (text, some binary) to one simulating live daemon, one at a
+    time: each is followed by a ping, and counts as handled when the pong comes back (the
+    server read past it) or the server closes the connection (it refused it, e.g. text that is
+    not UTF-8 or a binary frame)."""
     seeds = [p.read_bytes() for p in sorted((CORPUS / "live").iterdir())]
     p, addr, lines = start_with_live([tier2, "simulate", "--duration", "3600", "--live",
                                       "127.0.0.1:0", "--out", str(tmp / "live.mcap")])
-    sent = replies = refused = 0
+    handled = closed = replies = refused = 0
     start = time.time()
     try:
-        while sent < n:
+        while handled + closed < n:
             try:
                 s, rest = ws_connect(addr)
             except (ConnectionError, OSError):
@@ -296,16 +309,22 @@ def live_messages(tier2, n, tmp, rng):
                 time.sleep(0.05)
                 continue
             buf = bytearray(rest)
-            ws_read_text(s, buf, time.time() + 2)  # serverInfo
             try:
-                for _ in range(100):
+                while handled + closed < n:
                     msg = mutate(rng, rng.choice(seeds))
                     s.sendall(ws_frame(msg, opcode=1 if rng.random() < 0.9 else 2))
-                    sent += 1
-                while ws_read_text(s, buf, time.time() + 0.05) is not None:
-                    replies += 1
+                    s.sendall(ws_frame(b"p", opcode=9))
+                    while True:
+                        frame = ws_read(s, buf, time.time() + 5)
+                        if frame is None or frame[0] == 8:
+                            raise ConnectionResetError
+                        if frame[0] == 10:
+                            handled += 1
+                            break
+                        if frame[0] == 1 and b'"status"' in frame[1]:
+                            replies += 1
             except OSError:
-                pass  # the server closed a client that sent what the protocol forbids
+                closed += 1
             s.close()
         alive = p.poll() is None
     finally:
@@ -314,9 +333,10 @@ def live_messages(tier2, n, tmp, rng):
     panicked = any("panicked" in l for l in lines)
     # `simulate` has no SIGTERM handler: -15 is its normal end here. What counts is that it
     # served every message and was still running, without a panic.
-    return {"inputs": sent, "seconds": round(time.time() - start), "replies": replies,
+    return {"inputs": handled + closed, "seconds": round(time.time() - start),
+            "handled": handled, "refused_by_closing": closed, "status_replies": replies,
             "connections_refused": refused, "alive_after": alive, "exit": code,
-            "outcomes": {"panic" if panicked else ("ok" if alive else "died"): sent}}
+            "outcomes": {"panic" if panicked else ("ok" if alive else "died"): handled + closed}}
 
 
 # ---------------------------------------------------------------------------------------------

@@ -3,6 +3,9 @@
 //! long runs with `cargo +nightly fuzz run TARGET`), so both search for the same failures.
 //! A check panics on a broken invariant; the code under test must never panic itself.
 
+// Each libFuzzer target uses one of these; tests/fuzz.rs uses them all.
+#![allow(dead_code)]
+
 use std::collections::BTreeSet;
 use std::io::Cursor;
 use std::path::Path;

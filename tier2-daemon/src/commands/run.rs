@@ -31,6 +31,10 @@ pub struct RunSummary {
     pub opens: Vec<u64>,
 }
 
+/// Longest the queue is drained for at shutdown; what is still queued then is dropped (and
+/// logged).
+pub const SHUTDOWN_DRAIN: Duration = Duration::from_millis(500);
+
 /// Run the live daemon until `shutdown` is set or `args.duration` passes.
 pub fn run(args: &RunArgs, shutdown: Arc<AtomicBool>) -> Result<RunSummary> {
     let config = match &args.config {
@@ -125,10 +129,26 @@ pub fn run(args: &RunArgs, shutdown: Arc<AtomicBool>) -> Result<RunSummary> {
     for r in readers {
         r.join();
     }
+    // Bounded: a queue filled by a flood holds seconds of work, and a stop must finish well
+    // inside systemd's stop timeout (issue 15: exit within 2 s under a flood).
+    let drain_until = Instant::now() + SHUTDOWN_DRAIN;
+    let (mut unprocessed, mut unprocessed_bytes) = (0u64, 0usize);
     while let Ok(event) = rx.try_recv() {
         if let SourceEvent::Data(chunk) = event {
-            pipeline.feed(&chunk, &mut on_estimate)?;
+            if Instant::now() < drain_until {
+                pipeline.feed(&chunk, &mut on_estimate)?;
+            } else {
+                unprocessed += 1;
+                unprocessed_bytes += chunk.bytes.len();
+            }
         }
+    }
+    if unprocessed > 0 {
+        tracing::warn!(
+            reads = unprocessed,
+            bytes = unprocessed_bytes,
+            "shutdown: queued reads not processed (the drain is bounded to {SHUTDOWN_DRAIN:?})"
+        );
     }
     status.finish();
     let counters = *pipeline.counters();
