@@ -355,6 +355,10 @@ pub struct ReplayArgs {
     /// Recording to write.
     #[arg(long, default_value = "replay.mcap")]
     pub out: PathBuf,
+    /// Smooth each sensor over the whole recording (forward and backward, non-causal) instead
+    /// of filtering sample by sample; the quaternion filter only.
+    #[arg(long)]
+    pub offline: bool,
 }
 
 /// `tier2 decode`.

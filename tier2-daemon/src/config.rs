@@ -268,21 +268,34 @@ impl FilterChoice {
 
     /// A fresh estimator for a sensor with `calibration`: the quaternion filter takes its
     /// inclination from an ADXL345 with a fitted calibration (`tier2 calibrate accel`, 0 g
-    /// offsets known to a fraction of a mg) and from the HMC6343's tilt otherwise (datasheet
-    /// values leave up to ≈ 2.3° of offset per axis; `QuaternionConfig::compass_inclination`).
+    /// offsets known to a fraction of a mg) as it is, otherwise with its offsets learnt against
+    /// the HMC6343's tilt (datasheet values leave up to ≈ 2.3° per axis;
+    /// `QuaternionConfig::compass_inclination`).
     pub fn build_for(
         &self,
         calibration: &SensorCalibration,
     ) -> Box<dyn fusion::OrientationEstimator + Send> {
+        match self.quaternion_config_for(calibration) {
+            Some(c) => Box::new(fusion::QuaternionFilter::new(c).unwrap_or_default()),
+            None => self.build(),
+        }
+    }
+
+    /// The quaternion filter's parameters for a sensor with `calibration` (`None` for the
+    /// thesis filter): a fitted accelerometer is its own inclination reference.
+    pub fn quaternion_config_for(
+        &self,
+        calibration: &SensorCalibration,
+    ) -> Option<QuaternionConfig> {
         match self {
             FilterChoice::Quaternion(c) if calibration.accel != AccelCalibration::DATASHEET => {
-                let c = QuaternionConfig {
+                Some(QuaternionConfig {
                     compass_inclination: false,
                     ..*c
-                };
-                Box::new(fusion::QuaternionFilter::new(c).unwrap_or_default())
+                })
             }
-            _ => self.build(),
+            FilterChoice::Quaternion(c) => Some(*c),
+            FilterChoice::Thesis(_) => None,
         }
     }
 

@@ -9,7 +9,9 @@ use nalgebra::{UnitQuaternion, Vector3};
 use protocol::{Decoder, DecoderStats, Packet, MAX_SENSORS};
 use serde::Serialize;
 
-use crate::config::{segment_name, SuitConfig};
+use fusion::calibration::SensorCalibration;
+
+use crate::config::{segment_name, SensorPlacement, SuitConfig};
 use crate::figure::{foot_name, Figure};
 use crate::messages::{
     frame_name, BodyCalibrationMsg, JointAnglesMsg, OrientationMsg, Quat, SegmentAlignmentMsg,
@@ -86,13 +88,28 @@ const DIAGNOSTICS_INTERVAL_NS: u64 = 1_000_000_000;
 impl Pipeline {
     /// A pipeline for `sources` byte streams, recording into `recorder` if given.
     pub fn new(config: SuitConfig, sources: usize, recorder: Option<Recorder>) -> Pipeline {
+        let filter = config.filter;
+        Pipeline::with_estimators(config, sources, recorder, &mut |_, c| filter.build_for(c))
+    }
+
+    /// As [`Pipeline::new`], each sensor's estimator made by `make` (`tier2 replay --offline`
+    /// replays smoothed orientations through it).
+    pub fn with_estimators(
+        config: SuitConfig,
+        sources: usize,
+        recorder: Option<Recorder>,
+        make: &mut dyn FnMut(
+            &SensorPlacement,
+            &SensorCalibration,
+        ) -> Box<dyn fusion::OrientationEstimator + Send>,
+    ) -> Pipeline {
         let mut trackers: Vec<Option<Tracker>> = (0..MAX_SENSORS).map(|_| None).collect();
         for placement in &config.sensors {
             let calibration = config.calibration.get_or_datasheet(placement.id);
             trackers[placement.id.index()] = Some(Tracker::new(
                 *placement,
                 calibration,
-                config.filter.build_for(&calibration),
+                make(placement, &calibration),
                 config.sample_rate_hz,
             ));
         }

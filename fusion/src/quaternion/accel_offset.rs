@@ -11,7 +11,7 @@
 //! one compass period (100 ms) old and sampled at 10 Hz. The accelerometer is neither, but its
 //! 0 g offsets (40 mg, ≈ 2.3°, 1σ per axis, ADXL345 datasheet) tilt it. So the accelerometer is
 //! the reference, with its offset removed, and the offset is learnt from the compass only at
-//! quasi-static moments (the rest detector's thresholds hold over the whole compass period), where the
+//! quasi-static moments (gyro and accelerometer steady over the whole compass period), where the
 //! compass' direction, however old, is the accelerometer's to within its own accuracy.
 //!
 //! Only the offset's component perpendicular to the compass' up is observed in one pose (the
@@ -41,9 +41,9 @@ pub(super) struct AccelOffset {
 }
 
 impl AccelOffset {
-    /// One accelerometer sample (raw, m/s²), time `dt`; `still`: the rest detector's thresholds
-    /// hold (gyro and accelerometer close to their low-pass values, the low-passed rate below
-    /// the bias limit: the compass' 100 ms of age then turn its up by well under 1°).
+    /// One accelerometer sample (raw, m/s²), time `dt`; `still`: gyro and accelerometer close
+    /// to their low-pass values (the rest detector's thresholds; not its limit on the low-passed
+    /// rate, which an unlearnt gyro bias of the garment's LPR530ALs, 3 °/s 1σ, would fail).
     pub(super) fn feed(&mut self, accel: Vec3, still: bool, dt: f32) {
         if !self.started {
             self.started = true;

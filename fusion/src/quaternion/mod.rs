@@ -136,8 +136,9 @@ pub struct QuaternionFilter {
     rest_acc_lp: Vec3,
     rest_time: f32,
     rest: bool,
-    /// The rest thresholds held at the latest sample (not yet for `rest_min_time`).
-    rest_still: bool,
+    /// Gyro and accelerometer were close to their low-pass values at the latest sample (the
+    /// rest thresholds without the bias limit, not yet for `rest_min_time`).
+    rest_steady: bool,
     rest_started: bool,
     /// Rest detector: low-pass field direction (board axes), its value when the current rest
     /// candidate began, whether a field has been seen.
@@ -206,7 +207,7 @@ impl QuaternionFilter {
             rest_acc_lp: [0.0; 3],
             rest_time: 0.0,
             rest: false,
-            rest_still: false,
+            rest_steady: false,
             rest_started: false,
             rest_field_lp: [0.0; 3],
             rest_field_anchor: [0.0; 3],
@@ -320,7 +321,7 @@ impl OrientationEstimator for QuaternionFilter {
         } else {
             self.rest_time = 0.0;
             self.rest = false;
-            self.rest_still = false;
+            self.rest_steady = false;
         }
         self.compass_seen |= sample.compass.is_some() && sample.mag.is_none();
         // The inclination reference of this sample, the low-pass gain and the time it covers.
@@ -329,7 +330,7 @@ impl OrientationEstimator for QuaternionFilter {
             // (accel_offset.rs says why not the compass' tilt itself).
             self.compass_tilt_dt += dt;
             if accel_usable {
-                self.accel_offset.feed(sample.accel, self.rest_still, dt);
+                self.accel_offset.feed(sample.accel, self.rest_steady, dt);
             }
             if let (Some(c), None) = (sample.compass, sample.mag) {
                 let span = self.compass_tilt_dt;

@@ -28,8 +28,9 @@ impl QuaternionFilter {
         }
         let thg = c.rest_th_gyro_dps * DEG;
         let bmax = c.bias_max_dps * DEG;
-        let still = dg < thg * thg && da < c.rest_th_acc * c.rest_th_acc && glp < bmax * bmax;
-        self.rest_still = still;
+        let steady = dg < thg * thg && da < c.rest_th_acc * c.rest_th_acc;
+        self.rest_steady = steady;
+        let still = steady && glp < bmax * bmax;
         if still && self.rest_time == 0.0 {
             self.rest_field_anchor = self.rest_field_lp;
         }

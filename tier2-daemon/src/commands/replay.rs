@@ -1,5 +1,8 @@
 //! `tier2 replay`: a raw capture, or the raw channel of a tier2 recording, through the pipeline
-//! again — with today's filter and calibration.
+//! again — with today's filter and calibration; with `--offline`, every sensor smoothed over
+//! the whole recording ([`offline`]).
+
+pub mod offline;
 
 use std::path::Path;
 
@@ -95,10 +98,15 @@ pub fn replay(args: &ReplayArgs) -> Result<ReplaySummary> {
     } else {
         Recorder::create(&args.out)?
     };
-    let mut pipeline = Pipeline::new(config, sources, Some(recorder));
-    for chunk in &chunks {
-        pipeline.feed(chunk, &mut |_| {})?;
-    }
+    let pipeline = if args.offline {
+        offline::replay_offline(config, sources, &chunks, recorder)?
+    } else {
+        let mut pipeline = Pipeline::new(config, sources, Some(recorder));
+        for chunk in &chunks {
+            pipeline.feed(chunk, &mut |_| {})?;
+        }
+        pipeline
+    };
     let counters = *pipeline.counters();
     let recording = pipeline.finish()?;
     Ok(ReplaySummary {
