@@ -19,6 +19,9 @@
 //! factor); each update moves the estimate in that plane only, so poses held over time fill in
 //! the whole vector.
 
+// Index loops over the 3-vectors read like the maths they implement.
+#![allow(clippy::needless_range_loop)]
+
 use super::vecmath::{dot, Vec3};
 
 /// Offsets larger than this are no accelerometer error, m/s² (0.2 g, five times the datasheet's

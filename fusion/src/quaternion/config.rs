@@ -28,16 +28,18 @@ pub struct QuaternionConfig {
     /// keeps the heading lag behind datasheet-calibrated gyros (biases of a few °/s) small.
     /// Default 0.5 s (tuned on `tier2 simulate`).
     pub tau_compass_own_tilt: f32,
-    /// With compass words and no magnetometer (the garment): take the inclination from the
-    /// HMC6343's pitch and roll, low-pass filtered in the almost-inertial frame like the
-    /// accelerometer, instead of from the accelerometer. The compass' tilt is factory
-    /// calibrated; the ADXL345's 0 g offsets (40 mg, ≈ 2.3°, 1σ per axis) are not removed by
-    /// datasheet calibration. The accelerometer still drives rest detection. Default true; the
-    /// daemon turns it off for a sensor whose accelerometer has a fitted calibration.
+    /// With compass words and no magnetometer (the garment): the accelerometer's board-fixed
+    /// offset is learnt against the HMC6343's factory-calibrated tilt at quasi-static moments
+    /// and removed before the accelerometer is used (`accel_offset.rs`; the ADXL345's 0 g
+    /// offsets, 40 mg ≈ 2.3° 1σ per axis, are not removed by datasheet calibration). The
+    /// compass' tilt itself is no inclination reference in sustained acceleration (a normalised,
+    /// 10-Hz, up to 100-ms-old direction). Default true; the daemon turns it off for a sensor
+    /// whose accelerometer has a fitted calibration.
     pub compass_inclination: bool,
-    /// Time constant of that low-pass filter, s (the garment's 10-bit gyros drift faster than
-    /// a raw-magnetometer IMU's, so it is shorter than `tau_acc`). Default 1 s (tuned on
-    /// `tier2 simulate`).
+    /// Time constant of the accelerometer low-pass filter in the almost-inertial frame with
+    /// `compass_inclination`, s (the garment's 10-bit gyros with datasheet calibration drift
+    /// faster than a raw-magnetometer IMU's, so it is shorter than `tau_acc`). Default 1 s
+    /// (tuned on `tier2 simulate`).
     pub tau_acc_compass: f32,
     /// Time constant with which the accelerometer's offset follows the compass' tilt at
     /// quasi-static moments (garment, `compass_inclination`), s of such moments. Default 5.

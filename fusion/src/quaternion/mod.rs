@@ -60,10 +60,11 @@
 //! Compass words (the garment's HMC6343): readings whose tilt disagrees with ours by more than
 //! [`QuaternionConfig::compass_max_tilt_deg`] were tilt-compensated with a corrupted
 //! (accelerated) gravity vector and are skipped. Norm and dip are not available from words.
-//! With [`QuaternionConfig::compass_inclination`] (default) the reading's up direction, not the
-//! accelerometer, is the inclination reference (same almost-inertial low-pass, time constant
-//! [`QuaternionConfig::tau_acc_compass`]; for an ADXL345 with datasheet values only, whose 0 g
-//! offsets are off by up to ≈ 2.3°), and the reading's north axis is the heading reference.
+//! With [`QuaternionConfig::compass_inclination`] (default; for an ADXL345 with datasheet values
+//! only, whose 0 g offsets are off by up to ≈ 2.3°) the accelerometer's offset is learnt against
+//! the reading's up direction at quasi-static moments and removed (`accel_offset.rs`), the
+//! low-pass has the time constant [`QuaternionConfig::tau_acc_compass`], and the reading's north
+//! axis is the heading reference.
 //! Without it (a calibrated accelerometer: the daemon switches it off per sensor) the compass'
 //! tilt errors, which turn its heading by tilt error · tan(dip), are undone: its east axis is
 //! perpendicular to the field whatever tilt it assumed, so with our tilt and the site's dip
