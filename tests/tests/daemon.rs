@@ -258,6 +258,7 @@ fn run_daemon(
         live: None,
         live_allow_remote: false,
         vmc: None,
+        zenoh: Default::default(),
     };
     std::thread::spawn(move || {
         tier2_daemon::commands::run::run(&args, Arc::new(AtomicBool::new(false))).unwrap()
@@ -414,6 +415,7 @@ fn two_bridges_at_once() {
         live: None,
         live_allow_remote: false,
         vmc: None,
+        zenoh: Default::default(),
     };
     let daemon = std::thread::spawn(move || {
         tier2_daemon::commands::run::run(&args, Arc::new(AtomicBool::new(false))).unwrap()

@@ -38,7 +38,7 @@ fn paced_sim(
     seconds: f64,
 ) -> std::thread::JoinHandle<tier2_daemon::commands::simulate::SimSummary> {
     let mut recorder = Recorder::create(out).unwrap();
-    recorder.set_tap(server.tap());
+    recorder.add_tap(server.tap());
     std::thread::spawn(move || {
         let options = SimOptions {
             real_time: true,

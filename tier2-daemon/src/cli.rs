@@ -45,6 +45,40 @@ pub enum Command {
     Reproduce,
     /// Rewrite a recording cut short (a killed daemon) as a complete, indexed MCAP file.
     Recover(RecoverArgs),
+    /// Record every suit publishing through Zenoh into one MCAP, with one live view of all.
+    Studio(StudioArgs),
+}
+
+/// `tier2 studio`.
+#[derive(Debug, Clone, PartialEq, Args)]
+pub struct StudioArgs {
+    /// Recording to write (topics `/<suit>/…`).
+    #[arg(long, default_value = "studio.mcap")]
+    pub out: PathBuf,
+    /// Record only this suit (repeatable; default: every suit seen).
+    #[arg(long = "suit", value_name = "NAME")]
+    pub suits: Vec<String>,
+    /// Zenoh endpoint to listen on, e.g. tcp/0.0.0.0:7447 (repeatable).
+    #[arg(long, value_name = "ENDPOINT")]
+    pub listen: Vec<String>,
+    /// Zenoh endpoint to connect to (repeatable; none: multicast scouting on the LAN).
+    #[arg(long, value_name = "ENDPOINT")]
+    pub connect: Vec<String>,
+    /// Serve the Foxglove WebSocket protocol on ADDR:PORT: every performer, side by side.
+    #[arg(long, value_name = "ADDR:PORT")]
+    pub live: Option<String>,
+    /// Allow `--live` to bind an address other than loopback.
+    #[arg(long)]
+    pub live_allow_remote: bool,
+    /// Stop after this many seconds (default: run until SIGINT/SIGTERM).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Metres between performers in the live view and the recorded scenes (east).
+    #[arg(long, default_value_t = 1.5)]
+    pub spacing: f32,
+    /// Print the summary as one JSON object on stdout.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// `tier2 recover`.
@@ -301,6 +335,9 @@ pub struct SimulateArgs {
     /// 127.0.0.1:39539; paces the simulation in real time (overrides the config's network.vmc).
     #[arg(long, value_name = "HOST:PORT")]
     pub vmc: Option<String>,
+    /// Publish through Zenoh (paces the simulation in real time).
+    #[command(flatten)]
+    pub zenoh: ZenohArgs,
 }
 
 /// `tier2 run`.
@@ -338,6 +375,25 @@ pub struct RunArgs {
     /// 127.0.0.1:39539 (overrides the config's network.vmc).
     #[arg(long, value_name = "HOST:PORT")]
     pub vmc: Option<String>,
+    /// Publish through Zenoh.
+    #[command(flatten)]
+    pub zenoh: ZenohArgs,
+}
+
+/// Zenoh publishing of `run` and `simulate` (docs/network.md); each flag overrides the config's
+/// `[network]` key of the same name.
+#[derive(Debug, Clone, PartialEq, Default, Args)]
+pub struct ZenohArgs {
+    /// Publish everything recorded through Zenoh under etextile/NAME/… (network.zenoh).
+    #[arg(long, value_name = "NAME")]
+    pub zenoh: Option<String>,
+    /// Zenoh endpoint to connect to, e.g. tcp/192.168.1.5:7447 (repeatable; none: multicast
+    /// scouting on the LAN).
+    #[arg(long, value_name = "ENDPOINT")]
+    pub zenoh_connect: Vec<String>,
+    /// Zenoh endpoint to listen on, e.g. tcp/0.0.0.0:7447 (repeatable).
+    #[arg(long, value_name = "ENDPOINT")]
+    pub zenoh_listen: Vec<String>,
 }
 
 /// `tier2 replay`.

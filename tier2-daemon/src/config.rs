@@ -89,6 +89,9 @@ struct RawConfig {
 #[serde(default, deny_unknown_fields)]
 struct RawNetwork {
     vmc: Option<String>,
+    zenoh: Option<String>,
+    zenoh_connect: Vec<String>,
+    zenoh_listen: Vec<String>,
 }
 
 /// `[body]`: the wearer's stature (`height`, m: segment lengths from Winter's fractions,
@@ -334,6 +337,12 @@ pub struct SuitConfig {
 pub struct NetworkOptions {
     /// VMC protocol target, `host:port` (see `crate::network::vmc`).
     pub vmc: Option<String>,
+    /// Publish through Zenoh under `etextile/<this name>/…` (see `crate::network::publish`).
+    pub zenoh: Option<String>,
+    /// Zenoh endpoints to connect to (e.g. `tcp/192.168.1.5:7447`); none: multicast scouting.
+    pub zenoh_connect: Vec<String>,
+    /// Zenoh endpoints to listen on (default: Zenoh's, any interface, a free port).
+    pub zenoh_listen: Vec<String>,
 }
 
 impl Default for SuitConfig {
@@ -714,6 +723,21 @@ impl SuitConfig {
                 format!("its [[segment]] alignment: {reason}"),
             )
         })?;
+
+        if let Some(name) = &raw.network.zenoh {
+            crate::network::keys::check_suit_name(name)
+                .map_err(|reason| bad("network.zenoh".into(), reason))?;
+        }
+        for (key, endpoints) in [
+            ("network.zenoh_connect", &raw.network.zenoh_connect),
+            ("network.zenoh_listen", &raw.network.zenoh_listen),
+        ] {
+            for e in endpoints {
+                crate::network::keys::check_endpoint(e)
+                    .map_err(|reason| bad(key.into(), reason))?;
+            }
+        }
+
         Ok(SuitConfig {
             sample_rate_hz: rate,
             sensors,
@@ -728,6 +752,9 @@ impl SuitConfig {
             },
             network: NetworkOptions {
                 vmc: raw.network.vmc,
+                zenoh: raw.network.zenoh,
+                zenoh_connect: raw.network.zenoh_connect,
+                zenoh_listen: raw.network.zenoh_listen,
             },
         })
     }

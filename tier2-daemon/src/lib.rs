@@ -246,6 +246,7 @@ pub fn run(cli: Cli) -> Result<()> {
             );
             Ok(())
         }
+        Command::Studio(args) => commands::studio::studio_command(&args, shutdown_flag()?),
         Command::Plot(args) => {
             let s = commands::plot::plot(&args.input, &args.out, &args.at, args.config.as_ref())?;
             for f in &s.files {

@@ -187,7 +187,7 @@ impl LiveServer {
             return Ok(None);
         };
         let server = LiveServer::bind(addr, allow_remote)?;
-        recorder.set_tap(server.tap());
+        recorder.add_tap(server.tap());
         Ok(Some(server))
     }
 
@@ -241,7 +241,7 @@ impl Tap for LiveTap {
         }
     }
 
-    fn publish(&mut self, channel: Channel, t_ns: u64, json: &[u8]) {
+    fn publish(&mut self, channel: Channel, t_ns: u64, _acquired_ns: u64, json: &[u8]) {
         if self.shared.client_count.load(Ordering::Relaxed) == 0 {
             return;
         }

@@ -213,8 +213,8 @@ impl Rotation {
 pub trait Tap: Send {
     /// A channel was added.
     fn advertise(&mut self, channel: Channel, topic: &str, schema_name: &str, schema: &str);
-    /// A message was written.
-    fn publish(&mut self, channel: Channel, t_ns: u64, json: &[u8]);
+    /// A message was written: its log time and its publish (acquisition) time, Unix ns.
+    fn publish(&mut self, channel: Channel, log_ns: u64, acquired_ns: u64, json: &[u8]);
 }
 
 /// Writes an MCAP recording: one file, or a numbered series when rotation is on
@@ -230,7 +230,7 @@ pub struct Recorder {
     clock_zero_ns: u64,
     /// The last log time written (log times never step back).
     last_log_ns: u64,
-    tap: Option<Box<dyn Tap>>,
+    taps: Vec<Box<dyn Tap>>,
     schema_ids: BTreeMap<&'static str, u16>,
     channels: Vec<ChannelRef>,
     by_topic: std::collections::HashMap<String, usize>,
@@ -356,7 +356,7 @@ impl Recorder {
             writer,
             clock_zero_ns,
             last_log_ns: 0,
-            tap: None,
+            taps: Vec::new(),
             schema_ids: BTreeMap::new(),
             channels: Vec::new(),
             by_topic: std::collections::HashMap::new(),
@@ -384,14 +384,14 @@ impl Recorder {
         Time::from_ns(self.clock_zero_ns.saturating_add(t_ns))
     }
 
-    /// Send every channel and message to `tap` as well (the live view). Channels added before
-    /// are advertised to it now.
-    pub fn set_tap(&mut self, mut tap: Box<dyn Tap>) {
+    /// Send every channel and message to `tap` as well (the live view, the network). Channels
+    /// added before are advertised to it now.
+    pub fn add_tap(&mut self, mut tap: Box<dyn Tap>) {
         for (i, c) in self.channels.iter().enumerate() {
             let text = schemas::schema(c.schema).unwrap_or_default();
             tap.advertise(Channel(i), &c.topic, c.schema, &text);
         }
-        self.tap = Some(tap);
+        self.taps.push(tap);
     }
 
     fn add_to_file(
@@ -449,6 +449,20 @@ impl Recorder {
                 source,
             })?;
         Ok(())
+    }
+
+    /// A metadata record `name` (e.g. a studio's copy of a suit's configuration).
+    pub fn metadata(&mut self, name: &str, metadata: BTreeMap<String, String>) -> Result<()> {
+        self.writer
+            .write_metadata(&mcap::records::Metadata {
+                name: name.to_string(),
+                metadata,
+            })
+            .map_err(|source| RecordError::Mcap {
+                what: "write metadata to",
+                path: self.path.clone(),
+                source,
+            })
     }
 
     /// Finish the current file and continue in the next numbered one, with every channel.
@@ -518,9 +532,11 @@ impl Recorder {
         });
         let channel = Channel(self.channels.len() - 1);
         self.by_topic.insert(topic.to_string(), channel.0);
-        if let Some(tap) = self.tap.as_mut() {
+        if !self.taps.is_empty() {
             let text = schemas::schema(schema).unwrap_or_default();
-            tap.advertise(channel, topic, schema, &text);
+            for tap in &mut self.taps {
+                tap.advertise(channel, topic, schema, &text);
+            }
         }
         Ok(channel)
     }
@@ -564,8 +580,8 @@ impl Recorder {
                 path: self.path.clone(),
                 source,
             })?;
-        if let Some(tap) = self.tap.as_mut() {
-            tap.publish(channel, log_ns, &self.scratch);
+        for tap in &mut self.taps {
+            tap.publish(channel, log_ns, publish_ns, &self.scratch);
         }
         self.file_start_ns.get_or_insert(t_ns);
         self.maybe_flush(t_ns)

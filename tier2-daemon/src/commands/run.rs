@@ -60,6 +60,7 @@ pub fn run(args: &RunArgs, shutdown: Arc<AtomicBool>) -> Result<RunSummary> {
         args.live_allow_remote,
         &mut recorder,
     )?;
+    let zenoh = crate::network::publish::attach(&args.zenoh, &config, &mut recorder)?;
     info!(out = %recorder.path().display(), ports = args.ports.len(), "recording");
     let vmc = crate::network::vmc::open(args.vmc.as_deref(), &config.network)?;
     let mut pipeline = Pipeline::new(config, args.ports.len(), Some(recorder));
@@ -136,6 +137,7 @@ pub fn run(args: &RunArgs, shutdown: Arc<AtomicBool>) -> Result<RunSummary> {
         info!(?v, "VMC out");
     }
     let recording = pipeline.finish()?;
+    crate::network::publish::finish(zenoh);
     drop(live);
     info!(
         packets = counters.packets,

@@ -96,7 +96,13 @@ pub fn run(args: &SimulateArgs) -> Result<Simulated> {
         args.live_allow_remote,
         &mut recorder,
     )?;
-    // A VMC peer animates an avatar: it wants the body in real time, as --live does.
+    let zenoh = crate::network::publish::attach(
+        &args.zenoh,
+        config.as_ref().unwrap_or(&SuitConfig::default()),
+        &mut recorder,
+    )?;
+    // A VMC peer animates an avatar: it wants the body in real time, as --live does; so do
+    // the suit's Zenoh subscribers.
     let vmc = args
         .vmc
         .clone()
@@ -104,7 +110,7 @@ pub fn run(args: &SimulateArgs) -> Result<Simulated> {
     let options = SimOptions {
         config,
         filter,
-        real_time: live.is_some() || vmc.is_some(),
+        real_time: live.is_some() || vmc.is_some() || zenoh.is_some(),
         vmc,
         garment: GarmentOptions {
             ideal_sensors: args.ideal_sensors,
@@ -127,6 +133,7 @@ pub fn run(args: &SimulateArgs) -> Result<Simulated> {
         options,
         Some(recorder),
     )?;
+    crate::network::publish::finish(zenoh);
     let body = if args.body {
         Some(super::body::body_report(
             args.motion,
