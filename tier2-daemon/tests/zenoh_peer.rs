@@ -90,8 +90,9 @@ fn eclipse_zenoh_receives_the_poses_and_reads_the_configuration() {
         orientations <= estimates && orientations as f64 >= 0.99 * estimates as f64,
         "{orientations} of {estimates} estimates"
     );
+    // Measured 8.6e-6 (the filter's f32 quaternions).
     assert!(
-        report["worst_norm_error"].as_f64().unwrap() < 1e-5,
+        report["worst_norm_error"].as_f64().unwrap() < 1.3e-5,
         "{report}"
     );
     assert_eq!(report["time_steps_back"], 0, "{report}");

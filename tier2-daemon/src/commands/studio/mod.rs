@@ -212,8 +212,10 @@ pub fn studio(args: &StudioArgs, shutdown: Arc<AtomicBool>) -> Result<StudioSumm
                     m.envelope.run,
                     m.envelope.seq,
                     payload.len(),
-                    sent_ns.map(|s| arrived_ns.saturating_sub(s) as f64 * 1e-3),
-                    arrived_ns as f64 * 1e-3 - m.envelope.acquired_ns as f64 * 1e-3,
+                    sent_ns.map(|sent| {
+                        let us = |a: u64, b: u64| (a as f64 - b as f64) * 1e-3;
+                        (us(arrived_ns, sent), us(sent, m.envelope.acquired_ns))
+                    }),
                 );
                 let offset = [p.slot as f64 * f64::from(args.spacing), 0.0, 0.0];
                 let mut json = m.json;

@@ -26,8 +26,10 @@ pub struct Performer {
     configs: u64,
     /// Zenoh timestamp (the suit's clock at the put) → arrival (the studio's clock), µs.
     network_us: Vec<f64>,
-    /// Acquisition → arrival, µs.
-    acquisition_us: Vec<f64>,
+    /// Acquisition → the suit's put (its Zenoh timestamp), both on the suit's clock, µs.
+    suit_us: Vec<f64>,
+    /// Sequence numbers of the first message seen of each run: missed before the link was up.
+    missed_at_start: u64,
 }
 
 /// What the studio says about one suit at the end.
@@ -57,10 +59,13 @@ pub struct PerformerSummary {
     pub network_p50_us: Option<f64>,
     /// See `network_p50_us`.
     pub network_p99_us: Option<f64>,
-    /// Acquisition → arrival, median and 99th percentile, µs.
-    pub acquisition_p50_us: Option<f64>,
-    /// See `acquisition_p50_us`.
-    pub acquisition_p99_us: Option<f64>,
+    /// Acquisition → the suit's put, median and 99th percentile, µs: the suit's pipeline,
+    /// recording and publish queue (one clock).
+    pub suit_p50_us: Option<f64>,
+    /// See `suit_p50_us`.
+    pub suit_p99_us: Option<f64>,
+    /// Of `missed`, those before the first message of a run arrived (the link coming up).
+    pub missed_at_start: u64,
 }
 
 impl Performer {
@@ -78,38 +83,36 @@ impl Performer {
             leaves: 0,
             configs: 0,
             network_us: Vec::new(),
-            acquisition_us: Vec::new(),
+            suit_us: Vec::new(),
+            missed_at_start: 0,
         }
     }
 
     /// One message of run `run` with sequence number `seq`, `bytes` long; latencies in µs
-    /// (the network's when the sample had a Zenoh timestamp).
-    pub fn arrived(
-        &mut self,
-        run: u64,
-        seq: u64,
-        bytes: usize,
-        network_us: Option<f64>,
-        acq_us: f64,
-    ) {
+    /// when the sample had a Zenoh timestamp: (suit's put → arrival, acquisition → put).
+    pub fn arrived(&mut self, run: u64, seq: u64, bytes: usize, latency: Option<(f64, f64)>) {
         match self.last {
             Some((r, last)) if r == run => self.missed += seq.saturating_sub(last + 1),
             Some(_) => {
                 // A new process: it numbers from 0 again.
                 self.restarts += 1;
                 self.missed += seq;
+                self.missed_at_start += seq;
                 tracing::info!(suit = %self.suit, "suit started again");
             }
-            None => self.missed += seq,
+            None => {
+                self.missed += seq;
+                self.missed_at_start += seq;
+            }
         }
         self.last = Some((run, seq));
         self.messages += 1;
         self.bytes += bytes as u64;
-        if self.network_us.len() < MAX_LATENCY_SAMPLES {
-            if let Some(n) = network_us {
-                self.network_us.push(n);
+        if let Some((network, suit)) = latency {
+            if self.network_us.len() < MAX_LATENCY_SAMPLES {
+                self.network_us.push(network);
+                self.suit_us.push(suit);
             }
-            self.acquisition_us.push(acq_us);
         }
     }
 
@@ -130,7 +133,7 @@ impl Performer {
     /// The summary.
     pub fn summary(&self) -> PerformerSummary {
         let (n50, n99) = percentiles(&self.network_us);
-        let (a50, a99) = percentiles(&self.acquisition_us);
+        let (s50, s99) = percentiles(&self.suit_us);
         PerformerSummary {
             suit: self.suit.clone(),
             slot: self.slot,
@@ -143,8 +146,9 @@ impl Performer {
             configs: self.configs,
             network_p50_us: n50,
             network_p99_us: n99,
-            acquisition_p50_us: a50,
-            acquisition_p99_us: a99,
+            suit_p50_us: s50,
+            suit_p99_us: s99,
+            missed_at_start: self.missed_at_start,
         }
     }
 }
@@ -168,11 +172,11 @@ mod tests {
     fn gaps_and_restarts_are_counted() {
         let mut p = Performer::new("a", 0);
         for seq in [0, 1, 2, 5, 6] {
-            p.arrived(7, seq, 10, Some(1.0), 2.0);
+            p.arrived(7, seq, 10, Some((1.0, 2.0)));
         }
         // Started again; its first 3 messages never came.
         for seq in [3, 4] {
-            p.arrived(8, seq, 10, None, 2.0);
+            p.arrived(8, seq, 10, None);
         }
         let s = p.summary();
         assert_eq!(
