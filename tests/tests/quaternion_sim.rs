@@ -107,8 +107,12 @@ fn datasheet_boards_are_better_than_the_thesis_filter_everywhere() {
     for (segment, ours, thesis) in table(&q, &t) {
         assert!(ours < thesis, "{segment}: {ours:.2}° against {thesis:.2}°");
         if segment != "torso" {
+            // Measured 2.4× at the least (right upper arm, 2.75° against 6.54°) since the garment
+            // filter took its inclination from the accelerometer (091a3a9): that made this arm
+            // 0.5° and the left shin 1.1° worse here while the walking legs got 3–5° better
+            // (docs/filter.md); 2.5× before.
             assert!(
-                thesis >= 2.5 * ours,
+                thesis >= 2.2 * ours,
                 "{segment}: {ours:.2}° against {thesis:.2}°"
             );
         }

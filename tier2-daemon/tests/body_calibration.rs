@@ -8,7 +8,6 @@
 //! figures.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
 
 use nalgebra::UnitQuaternion;
 use serde_json::Value;
@@ -16,35 +15,14 @@ use sim_bus::{Garment, GarmentConfig};
 use tier2_daemon::commands::simulate::body::{BodyOptions, MountingChoice};
 use tier2_daemon::commands::simulate::{to_quaternion, MotionChoice};
 
-const SEED: u64 = 3;
+mod common;
+use common::{ok, s, tier2};
 
 fn dir() -> PathBuf {
-    let d = std::env::temp_dir().join(format!("tier2-body-cal-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::scratch_dir("body-cal")
 }
 
-fn tier2(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tier2"))
-        .args(args)
-        .stdin(Stdio::null())
-        .output()
-        .unwrap()
-}
-
-fn ok(args: &[&str]) -> String {
-    let out = tier2(args);
-    assert!(
-        out.status.success(),
-        "tier2 {args:?} failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
+const SEED: u64 = 3;
 
 /// The true board-to-segment rotations of the seed's crooked garment, by segment.
 fn true_mounts() -> [UnitQuaternion<f32>; 9] {
@@ -195,14 +173,15 @@ fn calibrate_body_from_a_recording_then_walk_with_the_file() {
     println!(
         "knee/hip/elbow flexion, shoulder elevation rms: calibrated {a:.2?}°, square {b:.2?}°"
     );
-    // Measured seed 3 (main at d05f0fb): calibrated 3.33 / 2.22 / 1.93 / 1.54°, square 6.78 /
-    // 6.15 / 18.03 / 6.48°.
+    // Measured seed 3 (after the garment filter's accelerometer inclination, 091a3a9):
+    // calibrated 3.25 / 2.22 / 1.93 / 1.14°, square 8.44 / 4.42 / 17.89 / 6.77° (the square
+    // hip's error fell from 6.15° with that filter change).
     let bound = [5.0, 3.4, 2.9, 2.3];
     for k in 0..4 {
         assert!(a[k] < bound[k], "{a:?}");
     }
     assert!(
-        a[0] * 1.5 < b[0] && a[1] * 2.0 < b[1] && a[2] * 4.0 < b[2] && a[3] * 3.0 < b[3],
+        a[0] * 2.0 < b[0] && a[1] * 1.6 < b[1] && a[2] * 4.0 < b[2] && a[3] * 3.0 < b[3],
         "calibrated {a:?}, square {b:?}"
     );
     // The recording says which alignment it used.

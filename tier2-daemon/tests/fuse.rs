@@ -6,28 +6,16 @@
 //! motion is a level board turning about the vertical at 0.5 rad/s, heading 0.5·t, in the earth
 //! field (exact values), so the truth is known at every row.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::path::PathBuf;
 
-const PANDAS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/pandas_imu.csv");
+mod common;
+use common::{s, tier2};
 
 fn dir() -> PathBuf {
-    let d = std::env::temp_dir().join(format!("tier2-fuse-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::scratch_dir("fuse")
 }
 
-fn tier2(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tier2"))
-        .args(args)
-        .stdin(Stdio::null())
-        .output()
-        .unwrap()
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
+const PANDAS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/pandas_imu.csv");
 
 /// Run fuse on `csv` (written to a file named `name`) and return (stderr, rows of t,q).
 fn fuse(name: &str, csv: &str, extra: &[&str]) -> (String, Vec<[f64; 5]>) {

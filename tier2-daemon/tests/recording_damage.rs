@@ -16,6 +16,12 @@ use proptest::prelude::*;
 use tier2_daemon::commands::simulate::MotionChoice;
 use tier2_daemon::recording::{self, container, Recording, Want};
 
+mod common;
+
+fn dir() -> PathBuf {
+    common::scratch_dir("damage")
+}
+
 struct Counting;
 
 static LIVE: AtomicUsize = AtomicUsize::new(0);
@@ -90,12 +96,6 @@ fn sparse(step: usize) -> usize {
     } else {
         step
     }
-}
-
-fn dir() -> PathBuf {
-    let d = std::env::temp_dir().join(format!("tier2-damage-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
 }
 
 /// A real recording: 2.5 s of the simulated garment through the pipeline (chunks closed once

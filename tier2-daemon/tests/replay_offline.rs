@@ -14,10 +14,10 @@ use tier2_daemon::config::FilterKind;
 use tier2_daemon::record::Recorder;
 use tier2_daemon::recording::{self, OrientationTrack, Want};
 
+mod common;
+
 fn dir() -> PathBuf {
-    let d = std::env::temp_dir().join(format!("tier2-replay-offline-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::scratch_dir("replay-offline")
 }
 
 fn args(input: &Path, out: &Path, offline: bool, filter: Option<FilterKind>) -> ReplayArgs {

@@ -5,7 +5,6 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
 use std::sync::OnceLock;
 
 use fusion::body::BodyDimensions;
@@ -16,38 +15,15 @@ use sim_bus::calibration_poses::CalibrationPoses;
 use sim_bus::{Garment, GarmentConfig};
 use tier2_daemon::commands::calibrate::{CalibrateKind, CalibrateOptions, CalibrationReport};
 
-const CAL_SEED: u64 = 11;
-const NATURAL_SEED: u64 = 4;
+mod common;
+use common::{ok, s, tier2};
 
 fn dir() -> PathBuf {
-    let d = std::env::temp_dir().join(format!("tier2-tools-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::scratch_dir("tools")
 }
 
-fn tier2(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tier2"))
-        .args(args)
-        .stdin(Stdio::null())
-        .output()
-        .unwrap()
-}
-
-fn ok(args: &[&str]) -> String {
-    let out = tier2(args);
-    assert!(
-        out.status.success(),
-        "tier2 {args:?} failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    // Progress bars are hidden when stderr is not a terminal.
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        !err.contains('\u{1b}'),
-        "escape codes on a non-terminal stderr: {err:?}"
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
+const CAL_SEED: u64 = 11;
+const NATURAL_SEED: u64 = 4;
 
 /// Fails without a panic (exit code 101 is Rust's panic), with `needle` in the message.
 fn fails_with(args: &[&str], needle: &str) {
@@ -97,10 +73,6 @@ fn gyro_fit(r: &CalibrationReport) -> &GyroFit {
         KindFit::Gyro(g) => g,
         other => panic!("not a gyro fit: {other:?}"),
     }
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
 }
 
 /// 72 s of the calibration poses (all nine boards), simulated once.

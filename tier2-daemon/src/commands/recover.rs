@@ -250,21 +250,27 @@ mod tests {
         assert_eq!((s.metadata, summary.metadata_indexes.len()), (1, 1));
     }
 
+    /// Where each top-level chunk record of an undamaged file starts (opcode 0x06).
+    fn chunk_offsets(file: &[u8]) -> Vec<usize> {
+        let mut i = MCAP_MAGIC.len();
+        let mut chunks = Vec::new();
+        while i.saturating_add(9) <= file.len() {
+            if file[i] == 0x06 {
+                chunks.push(i);
+            }
+            let len = u64::from_le_bytes(file[i + 1..i + 9].try_into().unwrap());
+            i = i.saturating_add(9).saturating_add(len as usize);
+        }
+        chunks
+    }
+
     /// The mcap crate's linear reader, which `recover` used before, stopped at the first
     /// damaged length: a flipped bit in the second chunk's length lost the chunks after it.
     #[test]
     fn damage_in_the_middle_loses_only_its_chunk() {
         let killed = killed_recording(4);
         let mut damaged = killed.clone();
-        let mut i = MCAP_MAGIC.len();
-        let mut chunks = Vec::new();
-        while i.saturating_add(9) <= damaged.len() {
-            if damaged[i] == 0x06 {
-                chunks.push(i);
-            }
-            let len = u64::from_le_bytes(damaged[i + 1..i + 9].try_into().unwrap());
-            i = i.saturating_add(9).saturating_add(len as usize);
-        }
+        let chunks = chunk_offsets(&damaged);
         // Its length's top byte: 2^42 bytes more than the file holds.
         damaged[chunks[1] + 6] ^= 0x04;
         let s = recover_bytes(&damaged, std::io::Cursor::new(Vec::new())).unwrap();
@@ -284,17 +290,8 @@ mod tests {
     fn a_chunk_claiming_an_implausible_size_is_skipped_not_allocated() {
         let killed = killed_recording(2);
         let mut damaged = killed.clone();
-        // The second chunk (the first defines the channel): walk the records to it.
-        let mut i = MCAP_MAGIC.len();
-        let mut chunks = Vec::new();
-        while i.saturating_add(9) <= damaged.len() {
-            if damaged[i] == 0x06 {
-                chunks.push(i);
-            }
-            let len = u64::from_le_bytes(damaged[i + 1..i + 9].try_into().unwrap());
-            i = i.saturating_add(9).saturating_add(len as usize);
-        }
-        let chunk = chunks[1];
+        // The second chunk (the first defines the channel).
+        let chunk = chunk_offsets(&damaged)[1];
         // uncompressed_size: after opcode, length and the two u64 times.
         damaged[chunk + 25..chunk + 33].copy_from_slice(&(1u64 << 61).to_le_bytes());
         let s = recover_bytes(&damaged, std::io::Cursor::new(Vec::new())).unwrap();

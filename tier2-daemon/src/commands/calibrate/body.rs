@@ -152,7 +152,7 @@ pub fn rates(track: &Track) -> Vec<(f64, Vector3<f32>)> {
 }
 
 /// `r` at time `t` by linear interpolation (`r` sorted by time).
-fn rate_at(r: &[(f64, Vector3<f32>)], t: f64) -> Option<Vector3<f32>> {
+pub fn rate_at(r: &[(f64, Vector3<f32>)], t: f64) -> Option<Vector3<f32>> {
     let k = r.partition_point(|s| s.0 < t);
     if k == 0 || k >= r.len() {
         return None;

@@ -21,6 +21,7 @@ use sim_bus::wearer::Wearer;
 use sim_bus::{Garment, GarmentConfig};
 
 use super::{run_garment, to_quaternion, GarmentOptions, MotionChoice};
+use crate::commands::calibrate::body::{rate_at, rates, Track};
 use crate::config::{SensorPlacement, SuitConfig};
 use crate::pipeline::Pipeline;
 
@@ -136,7 +137,19 @@ impl BodyOptions {
 }
 
 /// One board's estimates over a run: time (s) and board orientation.
-type Track = Vec<(f64, UnitQuaternion<f32>)>;
+/// `config` with sensor `i` on segment `i` and every board assumed square on it: the
+/// simulations read the boards' own orientations and align them themselves.
+pub fn square_placements(config: &SuitConfig) -> SuitConfig {
+    let mut cfg = config.clone();
+    cfg.sensors = (0..9)
+        .map(|i| SensorPlacement {
+            id: protocol::SensorId::from_nibble(i as u8),
+            segment: Segment::ALL[i],
+            board_to_segment: UnitQuaternion::identity(),
+        })
+        .collect();
+    cfg
+}
 
 /// Run `motion` through the pipeline with square placements; every sensor's estimates.
 fn track(
@@ -147,15 +160,7 @@ fn track(
     config: &SuitConfig,
     mut on_tick: impl FnMut(&[Option<(f64, UnitQuaternion<f32>)>; 9], &dyn Motion),
 ) -> Result<[Track; 9]> {
-    let mut cfg = config.clone();
-    cfg.sensors = (0..9)
-        .map(|i| SensorPlacement {
-            id: protocol::SensorId::from_nibble(i as u8),
-            segment: Segment::ALL[i],
-            board_to_segment: UnitQuaternion::identity(),
-        })
-        .collect();
-    let mut pipeline = Pipeline::new(cfg, 1, None);
+    let mut pipeline = Pipeline::new(square_placements(config), 1, None);
     let mut tracks: [Track; 9] = Default::default();
     let mut latest: [Option<(f64, UnitQuaternion<f32>)>; 9] = [None; 9];
     let mut estimates = Vec::new();
@@ -181,52 +186,6 @@ fn track(
 /// Motion time (s) of a pipeline time: both count from the garment's power-up.
 fn motion_time(t: f64) -> f64 {
     t
-}
-
-/// Angular rate in board axes between consecutive estimates, rad/s, at their midpoint, with a
-/// 3-sample median per axis: the filter's orientation steps by about 1.4° every 30th estimate
-/// (a correction applied at once), which differencing would turn into a 1.5 rad/s spike.
-fn rates(track: &Track) -> Vec<(f64, Vector3<f32>)> {
-    let raw = raw_rates(track);
-    (0..raw.len())
-        .map(|k| {
-            if k == 0 || k + 1 == raw.len() {
-                return raw[k];
-            }
-            let med = |i: usize| {
-                let mut v = [raw[k - 1].1[i], raw[k].1[i], raw[k + 1].1[i]];
-                v.sort_by(f32::total_cmp);
-                v[1]
-            };
-            (raw[k].0, Vector3::new(med(0), med(1), med(2)))
-        })
-        .collect()
-}
-
-fn raw_rates(track: &Track) -> Vec<(f64, Vector3<f32>)> {
-    track
-        .windows(2)
-        .filter_map(|w| {
-            let dt = (w[1].0 - w[0].0) as f32;
-            (dt > 1e-4 && dt < 0.1).then(|| {
-                (
-                    0.5 * (w[0].0 + w[1].0),
-                    (w[0].1.inverse() * w[1].1).scaled_axis() / dt,
-                )
-            })
-        })
-        .collect()
-}
-
-/// `r` at time `t` by linear interpolation (`r` sorted by time).
-fn rate_at(r: &[(f64, Vector3<f32>)], t: f64) -> Option<Vector3<f32>> {
-    let k = r.partition_point(|s| s.0 < t);
-    if k == 0 || k >= r.len() {
-        return None;
-    }
-    let (a, b) = (r[k - 1], r[k]);
-    let f = ((t - a.0) / (b.0 - a.0)) as f32;
-    Some(a.1 * (1.0 - f) + b.1 * f)
 }
 
 fn in_window(t: f64, w: (f64, f64)) -> bool {

@@ -19,7 +19,7 @@ use sim_bus::wearer::Wearer;
 
 use super::body::{calibrate_on_wearer, BodyOptions, BODY_SCORE_FROM_S};
 use super::{run_garment, to_quaternion, GarmentOptions, MotionChoice};
-use crate::config::{segment_name, SensorPlacement, SuitConfig};
+use crate::config::{segment_name, SuitConfig};
 use crate::pipeline::Pipeline;
 
 /// The magnetic environment of the simulated garment (`--magnetic`).
@@ -241,15 +241,7 @@ pub fn heading_report(
         .collect::<Result<Vec<_>, _>>()
         .context("the joint estimators' configuration")?;
     let mut sums = vec![Sums::new(); modes.len()];
-    let mut cfg = config.clone();
-    cfg.sensors = (0..9)
-        .map(|i| SensorPlacement {
-            id: protocol::SensorId::from_nibble(i as u8),
-            segment: Segment::ALL[i],
-            board_to_segment: UnitQuaternion::identity(),
-        })
-        .collect();
-    let mut pipeline = Pipeline::new(cfg, 1, None);
+    let mut pipeline = Pipeline::new(super::body::square_placements(config), 1, None);
     let mut latest: [Option<(f64, BoardReading)>; 9] = [None; 9];
     // Boards with a sample since the last step: a step takes each board's sample once.
     let mut fresh = [false; 9];

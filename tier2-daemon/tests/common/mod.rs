@@ -1,0 +1,44 @@
+//! What the command-line tests share: running the built `tier2`, and a scratch directory per
+//! test binary. Each test file uses part of it.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+
+/// A directory of this test process' own under the system's temporary directory.
+pub fn scratch_dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("tier2-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// `tier2 ARGS` with no stdin, its output collected.
+pub fn tier2(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_tier2"))
+        .args(args)
+        .stdin(Stdio::null())
+        .output()
+        .unwrap()
+}
+
+/// `tier2 ARGS`, which must succeed; its stdout.
+pub fn ok(args: &[&str]) -> String {
+    let out = tier2(args);
+    assert!(
+        out.status.success(),
+        "tier2 {args:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // Progress bars are hidden when stderr is not a terminal.
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !err.contains('\u{1b}'),
+        "escape codes on a non-terminal stderr: {err:?}"
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+/// A path as the command-line argument it is (the tests' paths are UTF-8).
+pub fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
