@@ -18,10 +18,28 @@ fn tmp(name: &str) -> std::path::PathBuf {
 }
 
 fn connect(addr: std::net::SocketAddr) -> WebSocket<TcpStream> {
+    connect_over(addr, TcpStream::connect(addr).unwrap())
+}
+
+/// A client whose kernel receive buffer is small: when it stops reading, what the server sends
+/// backs up into the server's queue within a second, instead of into a loopback buffer the
+/// kernel may grow to megabytes (which made the stalled-client test depend on the machine).
+fn connect_small_buffer(addr: std::net::SocketAddr) -> WebSocket<TcpStream> {
+    let socket = socket2::Socket::new(
+        socket2::Domain::for_address(addr),
+        socket2::Type::STREAM,
+        None,
+    )
+    .unwrap();
+    socket.set_recv_buffer_size(4096).unwrap();
+    socket.connect(&addr.into()).unwrap();
+    connect_over(addr, socket.into())
+}
+
+fn connect_over(addr: std::net::SocketAddr, stream: TcpStream) -> WebSocket<TcpStream> {
     let mut req = format!("ws://{addr}/").into_client_request().unwrap();
     req.headers_mut()
         .insert("Sec-WebSocket-Protocol", SUBPROTOCOL.parse().unwrap());
-    let stream = TcpStream::connect(addr).unwrap();
     let (ws, resp) = tungstenite::client(req, stream).unwrap();
     assert_eq!(
         resp.headers().get("Sec-WebSocket-Protocol").unwrap(),
@@ -152,7 +170,7 @@ fn a_client_that_stops_reading_does_not_change_the_recording() {
     let server = LiveServer::bind("127.0.0.1:0", false).unwrap();
     let b = tmp("stalled.mcap");
     let sim = paced_sim(&server, &b, 3.0);
-    let mut ws = connect(server.local_addr());
+    let mut ws = connect_small_buffer(server.local_addr());
     ws.get_mut()
         .set_read_timeout(Some(Duration::from_millis(1500)))
         .unwrap();
