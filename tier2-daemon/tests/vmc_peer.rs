@@ -6,6 +6,9 @@
 use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
 
+mod common;
+use common::{python_peer, scratch_dir};
+
 const BONES: [&str; 11] = [
     "Hips",
     "Spine",
@@ -20,24 +23,9 @@ const BONES: [&str; 11] = [
     "RightLowerLeg",
 ];
 
-fn python_osc_missing() -> Option<String> {
-    match Command::new("python3")
-        .args(["-c", "import pythonosc"])
-        .output()
-    {
-        Ok(o) if o.status.success() => None,
-        Ok(_) => Some("python-osc is not installed (pip install python-osc)".into()),
-        Err(e) => Some(format!("python3 cannot run: {e}")),
-    }
-}
-
 #[test]
 fn python_osc_receives_one_well_formed_bundle_per_body_frame_in_real_time() {
-    if let Some(why) = python_osc_missing() {
-        if std::env::var("REQUIRE_PEERS").as_deref() == Ok("1") {
-            panic!("REQUIRE_PEERS=1 but {why}");
-        }
-        eprintln!("skipped: {why}");
+    if !python_peer("pythonosc", "python-osc") {
         return;
     }
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/peers/vmc_receiver.py");
@@ -49,8 +37,7 @@ fn python_osc_receives_one_well_formed_bundle_per_body_frame_in_real_time() {
     let mut lines = BufReader::new(peer.stdout.take().unwrap()).lines();
     let port: u16 = lines.next().unwrap().unwrap().trim().parse().unwrap();
 
-    let dir = std::env::temp_dir().join(format!("vmc-peer-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch_dir("vmc-peer");
     let seconds = 4.0;
     let sim = Command::new(env!("CARGO_BIN_EXE_tier2"))
         .args(["simulate", "--json", "--duration", &seconds.to_string()])

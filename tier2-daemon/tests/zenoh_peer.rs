@@ -7,32 +7,12 @@
 use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
 
-fn eclipse_zenoh_missing() -> Option<String> {
-    match Command::new("python3")
-        .args(["-c", "import zenoh"])
-        .output()
-    {
-        Ok(o) if o.status.success() => None,
-        Ok(_) => Some("eclipse-zenoh is not installed (pip install eclipse-zenoh)".into()),
-        Err(e) => Some(format!("python3 cannot run: {e}")),
-    }
-}
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
+mod common;
+use common::{free_port, python_peer, scratch_dir};
 
 #[test]
 fn eclipse_zenoh_receives_the_poses_and_reads_the_configuration() {
-    if let Some(why) = eclipse_zenoh_missing() {
-        if std::env::var("REQUIRE_PEERS").as_deref() == Ok("1") {
-            panic!("REQUIRE_PEERS=1 but {why}");
-        }
-        eprintln!("skipped: {why}");
+    if !python_peer("zenoh", "eclipse-zenoh") {
         return;
     }
     let endpoint = format!("tcp/127.0.0.1:{}", free_port());
@@ -50,8 +30,7 @@ fn eclipse_zenoh_receives_the_poses_and_reads_the_configuration() {
     let mut lines = BufReader::new(peer.stdout.take().unwrap()).lines();
     assert_eq!(lines.next().unwrap().unwrap().trim(), "ready");
 
-    let dir = std::env::temp_dir().join(format!("zenoh-peer-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch_dir("zenoh-peer");
     let seconds = 4.0;
     let sim = Command::new(env!("CARGO_BIN_EXE_tier2"))
         .args(["simulate", "--json", "--duration", &seconds.to_string()])

@@ -42,3 +42,32 @@ pub fn ok(args: &[&str]) -> String {
 pub fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
+
+/// A loopback TCP port nothing listens on right now (the OS picks it; it is free again when
+/// this returns, so a test binds it soon after).
+pub fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+/// Whether python3 can import the real peer `module` (PyPI package `package`). Without it the
+/// test says why and passes as skipped, unless `REQUIRE_PEERS=1` (as `.ci/run` sets it), when a
+/// missing peer is a failure.
+pub fn python_peer(module: &str, package: &str) -> bool {
+    let why = match Command::new("python3")
+        .args(["-c", &format!("import {module}")])
+        .output()
+    {
+        Ok(o) if o.status.success() => return true,
+        Ok(_) => format!("{package} is not installed (pip install {package})"),
+        Err(e) => format!("python3 cannot run: {e}"),
+    };
+    if std::env::var("REQUIRE_PEERS").as_deref() == Ok("1") {
+        panic!("REQUIRE_PEERS=1 but {why}");
+    }
+    eprintln!("skipped: {why}");
+    false
+}
