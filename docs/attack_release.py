@@ -623,7 +623,10 @@ def disk_part(tier2, tmp):
             kept = {"file": first.name, "bytes": first.stat().st_size,
                     "recover": rr.stderr.decode(errors="replace").strip()[-200:],
                     "recovered_packets": packet_gaps(rec)[1] if rr.returncode == 0 else None}
+        # A finished MCAP ends with its footer and the closing magic (MCAP spec).
+        finished = [f.name for f in files if f.read_bytes().endswith(b"\x89MCAP0\r\n")]
         return {"runs": runs, "files": [(f.name, f.stat().st_size) for f in files],
+                "finished_files": finished,
                 "zero_byte_files": sum(1 for f in files if f.stat().st_size == 0), "first": kept}
     finally:
         subprocess.run(["umount", str(mnt)])

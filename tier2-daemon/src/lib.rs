@@ -8,6 +8,7 @@ pub mod cli;
 pub mod commands;
 pub mod config;
 pub mod figure;
+pub mod free_space;
 pub mod live;
 pub mod messages;
 pub mod network;

@@ -19,6 +19,7 @@ use std::time::{Duration, Instant, SystemTime};
 
 use serde::Serialize;
 
+use crate::free_space::{self, FileShape, Probe, FLOOR_BYTES};
 use crate::messages::{base64, OrientationMsg, PacketMsg, RawChunkMsg, Time};
 use crate::pipeline::Diagnostics;
 use crate::scene::foxglove_body;
@@ -57,6 +58,35 @@ pub enum RecordError {
     /// A channel was asked for with a schema the daemon does not define.
     #[error("no schema named {0:?}")]
     UnknownSchema(String),
+    /// Too little room on the disk to start a file (and later finish it).
+    #[error(
+        "cannot start recording {}: {free} bytes free on its disk, at least {needed} needed",
+        path.display()
+    )]
+    NoRoom {
+        /// The file that was not created.
+        path: PathBuf,
+        /// Bytes free.
+        free: u64,
+        /// Bytes a new file needs.
+        needed: u64,
+    },
+    /// The disk is nearly full: the file was finished (summary and footer written) while it
+    /// still could be, and nothing more is recorded. A write that returns this was recorded;
+    /// it is the file's last message.
+    #[error(
+        "recording stopped, disk nearly full: {free} bytes left, {needed} kept to finish {}; \
+         that file is finished and complete up to here",
+        path.display()
+    )]
+    DiskNearlyFull {
+        /// The finished file.
+        path: PathBuf,
+        /// Bytes free when it stopped.
+        free: u64,
+        /// Bytes the reserve asked for.
+        needed: u64,
+    },
 }
 
 type Result<T> = std::result::Result<T, RecordError>;
@@ -238,6 +268,13 @@ pub struct Recorder {
     last_flush_data_ns: u64,
     chunks: u64,
     scratch: Vec<u8>,
+    /// How full the current file's summary will be, for the free-space reserve.
+    shape: FileShape,
+    /// The current file's length at the last check.
+    checked_len: u64,
+    free_space: Probe,
+    /// Set once the recording stopped on a nearly full disk: the file is finished.
+    stopped: Option<(u64, u64)>,
 }
 
 /// The number of the next file of the series at `base`: one past the highest present, so a
@@ -289,7 +326,19 @@ fn numbered(base: &Path, n: usize) -> PathBuf {
 
 /// A new MCAP file at `path`. A file this creates but cannot start (a full disk) is removed
 /// again, so a service restarted on failure does not leave an empty file per attempt.
-fn open_writer(path: &Path) -> Result<mcap::Writer<BufWriter<File>>> {
+fn open_writer(path: &Path, free_space: Probe) -> Result<mcap::Writer<BufWriter<File>>> {
+    // Room for the header, the first chunks and their summary; a restart on a full disk then
+    // refuses at once instead of leaving a file it cannot finish.
+    let needed = 2 * FLOOR_BYTES;
+    if let Ok(free) = free_space(path) {
+        if free < needed {
+            return Err(RecordError::NoRoom {
+                path: path.to_path_buf(),
+                free,
+                needed,
+            });
+        }
+    }
     let existed = path.exists();
     let file = File::create(path).map_err(|source| RecordError::Create {
         path: path.to_path_buf(),
@@ -341,12 +390,23 @@ impl Recorder {
         rotation: Rotation,
         clock_zero_ns: u64,
     ) -> Result<Recorder> {
+        Recorder::with_free_space(path, rotation, clock_zero_ns, free_space::available)
+    }
+
+    /// As [`Recorder::with_clock_zero`], with the disk's free space read by `free_space` (the
+    /// tests give a disk that fills).
+    pub fn with_free_space(
+        path: &Path,
+        rotation: Rotation,
+        clock_zero_ns: u64,
+        free_space: Probe,
+    ) -> Result<Recorder> {
         let first = if rotation.is_off() {
             path.to_path_buf()
         } else {
             numbered(path, next_number(path, 0))
         };
-        let writer = open_writer(&first)?;
+        let writer = open_writer(&first, free_space)?;
         let mut recorder = Recorder {
             path: first.clone(),
             base: path.to_path_buf(),
@@ -364,6 +424,10 @@ impl Recorder {
             last_flush_data_ns: 0,
             chunks: 0,
             scratch: Vec::with_capacity(4096),
+            shape: FileShape::default(),
+            checked_len: 0,
+            free_space,
+            stopped: None,
         };
         recorder.write_metadata()?;
         Ok(recorder)
@@ -453,6 +517,7 @@ impl Recorder {
 
     /// A metadata record `name` (e.g. a studio's copy of a suit's configuration).
     pub fn metadata(&mut self, name: &str, metadata: BTreeMap<String, String>) -> Result<()> {
+        self.still_recording()?;
         self.writer
             .write_metadata(&mcap::records::Metadata {
                 name: name.to_string(),
@@ -473,7 +538,7 @@ impl Recorder {
             .and_then(|p| p.file_stem()?.to_str()?.rsplit('-').next()?.parse().ok())
             .unwrap_or(0);
         let next = numbered(&self.base, next_number(&self.base, last));
-        let writer = open_writer(&next)?;
+        let writer = open_writer(&next, self.free_space)?;
         let mut old = std::mem::replace(&mut self.writer, writer);
         let finished = old.finish().map_err(|source| RecordError::Mcap {
             what: "finish",
@@ -484,6 +549,8 @@ impl Recorder {
         finished?;
         self.write_metadata()?;
         self.schema_ids.clear();
+        self.shape = FileShape::default();
+        self.checked_len = 0;
         for c in &mut self.channels {
             c.id = Recorder::add_to_file(
                 &mut self.writer,
@@ -492,6 +559,7 @@ impl Recorder {
                 &c.topic,
                 c.schema,
             )?;
+            Recorder::count_channel(&mut self.shape, &self.schema_ids, &c.topic, c.schema);
         }
         tracing::info!(finished = %old_path.display(), next = %next.display(), "recording rotated");
         self.files.push(next);
@@ -516,6 +584,7 @@ impl Recorder {
         if let Some(&i) = self.by_topic.get(topic) {
             return Ok(Channel(i));
         }
+        self.still_recording()?;
         let id = Recorder::add_to_file(
             &mut self.writer,
             &self.path,
@@ -523,6 +592,7 @@ impl Recorder {
             topic,
             schema,
         )?;
+        Recorder::count_channel(&mut self.shape, &self.schema_ids, topic, schema);
         self.channels.push(ChannelRef {
             topic: topic.to_string(),
             schema,
@@ -556,6 +626,7 @@ impl Recorder {
     /// Serialise `msg` as JSON onto a channel from [`Recorder::channel`], acquired at pipeline
     /// time `t_ns`.
     pub fn write_to<T: Serialize>(&mut self, channel: Channel, t_ns: u64, msg: &T) -> Result<()> {
+        self.still_recording()?;
         self.scratch.clear();
         let c = &mut self.channels[channel.0];
         serde_json::to_writer(&mut self.scratch, msg).map_err(|source| RecordError::Serialise {
@@ -670,6 +741,7 @@ impl Recorder {
         if data_due || self.last_flush_wall.elapsed() >= CHUNK_INTERVAL {
             self.flush()?;
             self.last_flush_data_ns = t_ns;
+            self.keep_room_to_finish()?;
             // Rotation happens at chunk boundaries, so no chunk spans two files.
             if !self.rotation.is_off() && self.rotation_due(t_ns) {
                 self.rotate()?;
@@ -680,14 +752,69 @@ impl Recorder {
 
     /// Close the open chunk and push it to the file now.
     pub fn flush(&mut self) -> Result<()> {
+        self.still_recording()?;
         self.writer.flush().map_err(|source| RecordError::Mcap {
             what: "flush",
             path: self.path.clone(),
             source,
         })?;
         self.chunks += 1;
+        self.shape.chunks += 1;
         self.last_flush_wall = Instant::now();
         Ok(())
+    }
+
+    fn count_channel(
+        shape: &mut FileShape,
+        schema_ids: &BTreeMap<&'static str, u16>,
+        topic: &str,
+        schema: &'static str,
+    ) {
+        // A schema's text is counted with the first channel that brings it into the file.
+        if schema_ids.len() as u64 > shape.schemas {
+            shape.schemas += 1;
+            shape.schema_bytes += schemas::schema(schema).map_or(0, |t| t.len() as u64);
+        }
+        shape.channels += 1;
+        shape.topic_bytes += topic.len() as u64;
+    }
+
+    /// After a chunk close: finish the file now if the disk would not hold one more interval
+    /// and the summary (`free_space.rs`).
+    fn keep_room_to_finish(&mut self) -> Result<()> {
+        let Ok(len) = std::fs::metadata(&self.path).map(|m| m.len()) else {
+            return Ok(());
+        };
+        self.shape.last_interval_bytes = len.saturating_sub(self.checked_len);
+        self.checked_len = len;
+        let Ok(free) = (self.free_space)(&self.path) else {
+            return Ok(());
+        };
+        let needed = self.shape.reserve();
+        if free >= needed {
+            return Ok(());
+        }
+        self.writer.finish().map_err(|source| RecordError::Mcap {
+            what: "finish",
+            path: self.path.clone(),
+            source,
+        })?;
+        self.stopped = Some((free, needed));
+        tracing::error!(file = %self.path.display(), free, needed, "disk nearly full: recording finished");
+        self.still_recording()
+    }
+
+    /// `Err` once the recording stopped on a nearly full disk (the writer is finished: writing
+    /// on would be refused by mcap).
+    fn still_recording(&self) -> Result<()> {
+        match self.stopped {
+            None => Ok(()),
+            Some((free, needed)) => Err(RecordError::DiskNearlyFull {
+                path: self.path.clone(),
+                free,
+                needed,
+            }),
+        }
     }
 
     /// Write the summary and close the file.
@@ -754,5 +881,72 @@ mod tests {
             .collect();
         assert_eq!(times, [(zero + 50, zero + 50), (zero + 50, zero + 10)]);
         assert!(utc_string(zero).starts_with("2027-01-15T08:00:00"));
+    }
+
+    /// The disk the recorder sees in `a_nearly_full_disk_ends_the_recording_with_a_finished_file`.
+    static FREE: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(u64::MAX);
+
+    fn filling_disk(_: &Path) -> std::io::Result<u64> {
+        Ok(FREE.load(std::sync::atomic::Ordering::Relaxed))
+    }
+
+    #[test]
+    fn a_nearly_full_disk_ends_the_recording_with_a_finished_file() {
+        use std::sync::atomic::Ordering::Relaxed;
+        let dir = crate::free_space::tests_dir("reserve");
+        let path = dir.join("full.mcap");
+        FREE.store(u64::MAX, Relaxed);
+        let mut r = Recorder::with_free_space(&path, Rotation::default(), 0, filling_disk).unwrap();
+        let c = r
+            .channel(topics::DIAGNOSTICS, schemas::DIAGNOSTICS)
+            .unwrap();
+        let mut written = 0;
+        let mut stopped = None;
+        for i in 0..20_000u64 {
+            // 100 ms of recorded time per message: a chunk closes every 10 messages.
+            let t = i * 100_000_000;
+            if i == 300 {
+                // Less than the reserve: its floor plus this file's summary.
+                FREE.store(FLOOR_BYTES + 1000, Relaxed);
+            }
+            match r.write_to(c, t, &serde_json::json!({ "i": i, "pad": "x".repeat(200) })) {
+                Ok(()) => written += 1,
+                Err(e) => {
+                    stopped = Some(e);
+                    break;
+                }
+            }
+        }
+        let e = stopped.expect("the recorder never stopped on a nearly full disk");
+        assert!(matches!(e, RecordError::DiskNearlyFull { .. }), "{e}");
+        assert!(e.to_string().contains("disk nearly full"), "{e}");
+        // Stopped at the first chunk close after the disk filled, and refuses more, politely.
+        assert!((300..=310).contains(&written), "{written}");
+        let again = r.write_to(c, 1 << 40, &serde_json::json!({}));
+        assert!(matches!(again, Err(RecordError::DiskNearlyFull { .. })));
+        let summary = r.finish().unwrap();
+        // Every message is in a finished file, the one whose chunk close met the full disk
+        // last: summary and footer, so an indexed reader (the mcap crate's, which needs the
+        // summary) reads it.
+        let bytes = std::fs::read(&path).unwrap();
+        let s = mcap::Summary::read(&bytes).unwrap().expect("no summary");
+        let stats = s.stats.expect("no statistics");
+        let kept = written as u64 + 1;
+        assert_eq!(stats.message_count, kept);
+        assert_eq!(summary.messages[topics::DIAGNOSTICS], kept);
+        assert_eq!(
+            mcap::MessageStream::new(&bytes).unwrap().count() as u64,
+            kept
+        );
+
+        // A restart on that disk refuses at once and leaves no file.
+        FREE.store(1000, Relaxed);
+        let again = dir.join("again.mcap");
+        let e = Recorder::with_free_space(&again, Rotation::default(), 0, filling_disk)
+            .err()
+            .expect("started on a full disk");
+        assert!(matches!(e, RecordError::NoRoom { free: 1000, .. }), "{e}");
+        assert!(!again.exists());
+        FREE.store(u64::MAX, Relaxed);
     }
 }
