@@ -633,6 +633,20 @@ impl Recorder {
             topic: c.topic.clone(),
             source,
         })?;
+        self.record_scratch(channel, t_ns)
+    }
+
+    /// A message that is JSON already (a studio's copy of a suit's sample), as it is.
+    pub fn write_json(&mut self, channel: Channel, t_ns: u64, json: &[u8]) -> Result<()> {
+        self.still_recording()?;
+        self.scratch.clear();
+        self.scratch.extend_from_slice(json);
+        self.record_scratch(channel, t_ns)
+    }
+
+    /// Write the message in `scratch` to `channel` and every tap.
+    fn record_scratch(&mut self, channel: Channel, t_ns: u64) -> Result<()> {
+        let c = &mut self.channels[channel.0];
         let publish_ns = self.clock_zero_ns.saturating_add(t_ns);
         let log_ns = publish_ns.max(self.last_log_ns);
         self.last_log_ns = log_ns;

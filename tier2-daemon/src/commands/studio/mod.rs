@@ -218,15 +218,26 @@ pub fn studio(args: &StudioArgs, shutdown: Arc<AtomicBool>) -> Result<StudioSumm
                     }),
                 );
                 let offset = [p.slot as f64 * f64::from(args.spacing), 0.0, 0.0];
-                let mut json = m.json;
-                if m.schema == schemas::SCENE_UPDATE {
-                    stage::place_scene(&mut json, m.suit, offset);
-                } else if m.schema == schemas::FRAME_TRANSFORMS {
-                    stage::place_transforms(&mut json, m.suit, offset);
-                }
                 let topic = format!("/{}/{}", m.suit, m.topic);
-                last_t = last_t.max(m.envelope.acquired_ns);
-                recorder.write(&topic, m.schema, m.envelope.acquired_ns, &json)?;
+                let channel = recorder.channel(&topic, m.schema)?;
+                let t = m.envelope.acquired_ns;
+                last_t = last_t.max(t);
+                // Only the figures are rewritten (renamed and moved onto the stage); every
+                // other sample is recorded as the suit sent it, already checked to be JSON.
+                if m.schema == schemas::SCENE_UPDATE || m.schema == schemas::FRAME_TRANSFORMS {
+                    let Ok(mut json) = serde_json::from_slice::<Value>(&payload) else {
+                        rejected += 1;
+                        continue;
+                    };
+                    if m.schema == schemas::SCENE_UPDATE {
+                        stage::place_scene(&mut json, m.suit, offset);
+                    } else {
+                        stage::place_transforms(&mut json, m.suit, offset);
+                    }
+                    recorder.write_to(channel, t, &json)?;
+                } else {
+                    recorder.write_json(channel, t, &payload)?;
+                }
                 recorded += 1;
                 record_time += begun.elapsed();
             }
@@ -313,13 +324,12 @@ fn ask_config(
     }
 }
 
-/// One sample, read: whose, which topic, what schema, when, and its JSON.
+/// One sample, read: whose, which topic, what schema, when; its payload checked to be JSON.
 struct Incoming<'a> {
     suit: &'a str,
     topic: &'a str,
     schema: &'static str,
     envelope: Envelope,
-    json: Value,
 }
 
 impl<'a> Incoming<'a> {
@@ -327,13 +337,13 @@ impl<'a> Incoming<'a> {
         let (suit, topic) = keys::split_key(key)?;
         let envelope: Envelope = serde_json::from_slice(attachment?).ok()?;
         let schema = schemas::ALL.into_iter().find(|s| *s == envelope.schema)?;
-        let json: Value = serde_json::from_slice(payload).ok()?;
+        // Checked without building it: most samples are recorded as they came.
+        serde_json::from_slice::<serde::de::IgnoredAny>(payload).ok()?;
         Some(Incoming {
             suit,
             topic,
             schema,
             envelope,
-            json,
         })
     }
 }
