@@ -4,6 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
+use fusion::body::heading::HeadingMode;
 use fusion::body::{BodyDimensions, Segment};
 use fusion::calibration::{AccelCalibration, CalibrationSet, SensorCalibration};
 use fusion::{GyroMapping, KalmanConfig, QuaternionConfig, ThesisConfig};
@@ -96,10 +97,12 @@ struct RawNetwork {
 
 /// `[body]`: the wearer's stature (`height`, m: segment lengths from Winter's fractions,
 /// `BodyDimensions::from_height`) and/or any subset of [`BodyDimensions`]' fields, which win
-/// (measured lengths); the rest default.
+/// (measured lengths); the rest default. `heading`: where the figure's headings come from
+/// (`fusion::body::heading::HeadingMode`: `"compass"`, `"joints"`, `"no-compass"`).
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 struct RawBody {
+    heading: HeadingMode,
     height: Option<f32>,
     torso_length: Option<f32>,
     torso_depth: Option<f32>,
@@ -335,6 +338,8 @@ pub struct SuitConfig {
     pub sensors: Vec<SensorPlacement>,
     /// Segment lengths.
     pub body: BodyDimensions,
+    /// Where the figure's headings come from (`[body] heading`).
+    pub heading: HeadingMode,
     /// Filter.
     pub filter: FilterChoice,
     /// Calibration per sensor.
@@ -374,6 +379,7 @@ impl Default for SuitConfig {
                 })
                 .collect(),
             body: BodyDimensions::default(),
+            heading: HeadingMode::Compass,
             filter: FilterChoice::Quaternion(QuaternionConfig::default()),
             calibration: CalibrationSet::default(),
             recording: RecordingOptions {
@@ -755,6 +761,7 @@ impl SuitConfig {
             sample_rate_hz: rate,
             sensors,
             body,
+            heading: raw.body.heading,
             filter,
             calibration,
             recording: RecordingOptions {

@@ -9,6 +9,7 @@ pub mod commands;
 pub mod config;
 pub mod figure;
 pub mod free_space;
+pub mod headings;
 pub mod live;
 pub mod messages;
 pub mod network;

@@ -70,6 +70,8 @@ pub struct Pipeline {
     /// Where the current alignment came from, its stages, when it took effect (`None`: at
     /// the first body frame) and when it was last recorded.
     alignment: (String, String, Option<u64>, Option<u64>),
+    /// The figure's headings through the joints (`[body] heading`), unless each compass.
+    headings: Option<crate::headings::LiveHeadings>,
 }
 
 /// The alignment in force is recorded again this often, ns, for viewers that join late.
@@ -123,6 +125,7 @@ impl Pipeline {
             "mountings as configured".to_string()
         };
         Pipeline {
+            headings: crate::headings::LiveHeadings::new(&config),
             body: Body::new(config.body),
             figure: Figure::new(config.body),
             history: Default::default(),
@@ -261,6 +264,9 @@ impl Pipeline {
             r.orientation(channel, &msg)?;
         }
         self.segments[est.segment.index()] = Some(est.segment_orientation);
+        if let Some(h) = self.headings.as_mut() {
+            h.on_estimate(&est);
+        }
         let h = &mut self.history[est.segment.index()];
         h.push_back((est.t_ns, est.board));
         while h
@@ -279,8 +285,13 @@ impl Pipeline {
             .or(self.config.sensors.first())
             .map(|s| s.id);
         if driver == Some(id) {
-            let placed = self.figure.update(est.t_ns, &self.segments);
-            let frame = body_frame_at(&self.body, &self.segments, placed.torso_center);
+            let segments = self
+                .headings
+                .as_ref()
+                .and_then(|h| h.segments(est.t_ns))
+                .unwrap_or(self.segments);
+            let placed = self.figure.update(est.t_ns, &segments);
+            let frame = body_frame_at(&self.body, &segments, placed.torso_center);
             self.counters.body_frames += 1;
             let due = self
                 .alignment
@@ -295,7 +306,7 @@ impl Pipeline {
                 }
             }
             if let Some(v) = self.vmc.as_mut() {
-                v.send(est.t_ns as f64 * 1e-9, &self.segments, &self.body.dims);
+                v.send(est.t_ns as f64 * 1e-9, &segments, &self.body.dims);
             }
             if let Some(r) = self.recorder.as_mut() {
                 r.body(

@@ -219,3 +219,24 @@ fn unusable_calibrations_are_refused_naming_file_and_entry() {
         .unwrap_err();
     assert!(e.to_string().contains("calibration.sensor[0]"), "{e}");
 }
+
+#[test]
+fn the_body_heading_mode_is_read_and_an_unknown_one_refused() {
+    use fusion::body::heading::HeadingMode;
+    assert_eq!(parse("").unwrap().heading, HeadingMode::Compass);
+    for (name, mode) in [
+        ("compass", HeadingMode::Compass),
+        ("joints", HeadingMode::Joints),
+        ("no-compass", HeadingMode::NoCompass),
+    ] {
+        let c = parse(&format!("[body]\nheading = \"{name}\"\n")).unwrap();
+        assert_eq!(c.heading, mode, "{name}");
+    }
+    let e = parse("[body]\nheading = \"gps\"\n").unwrap_err();
+    let text = e.to_string();
+    assert!(text.contains("line 2"), "{text}");
+    assert!(
+        text.contains("`gps`") && text.contains("`joints`") && text.contains("`no-compass`"),
+        "{text}"
+    );
+}

@@ -146,7 +146,7 @@ fn empty_files_and_header_only_files_are_refused() {
     let empty = write("empty.csv", "");
     assert_fails(
         &joint(&empty, &good, &tmp("empty.out"), &[]),
-        &["empty.csv", "empty file"],
+        &["empty.csv", "the file is empty"],
     );
     let header = write("header.csv", "t,gx,gy,gz,ax,ay,az\n");
     assert_fails(

@@ -10,8 +10,11 @@
 //!
 //! Where the figure's heading comes from ([`HeadingMode`]):
 //! - [`HeadingMode::Compass`]: every board's own filter (compass), as before;
-//! - [`HeadingMode::Joints`]: the torso's filter only — the board highest above the floor and
-//!   farthest from pockets — and every limb through its joints;
+//! - [`HeadingMode::Joints`]: the torso's filter — the board highest above the floor and
+//!   farthest from pockets — and every limb through its joints, each limb's chain heading
+//!   drawn slowly towards the limb's own compass wherever the two agree (a consensus gate:
+//!   a compass bent by a phone or steel disagrees with the chain and is left out, one that
+//!   agrees removes the chain's slow drift);
 //! - [`HeadingMode::NoCompass`]: no compass at all: the torso's heading is its gyro integrated
 //!   from the start (its inclination still from its filter), so the whole figure's heading
 //!   drifts freely with the torso gyro's bias while the limbs stay together.
@@ -82,6 +85,15 @@ pub struct BoardSites {
 }
 
 impl BoardSites {
+    /// The garment's boards (sim-bus `Skeleton::default_mount`, as sewn): the torso board at
+    /// ¾ of the torso, limb boards mid-segment; 12 cm out from the torso's axis, 5 cm from
+    /// the arms', 7 cm from the legs'.
+    pub const GARMENT: BoardSites = BoardSites {
+        torso_along: 0.75,
+        limb_along: 0.5,
+        surface: [0.12, 0.05, 0.07],
+    };
+
     /// The joint centre → board lever arms of the eight joints ([`LINKS`] order), each in its
     /// board's frame, for a figure of `dims` whose boards sit at `board_to_segment` (by
     /// [`Segment::index`]). Segment frames as [`super`]: x along the segment away from the
@@ -131,6 +143,10 @@ impl BoardSites {
     }
 }
 
+/// The joint estimators' configuration in the body: the garment's accelerometers carry
+/// datasheet calibration unless jig-calibrated, so their offsets are estimated.
+pub const KEEPER_JOINTS: JointConfig = JointConfig::UNCALIBRATED_ACCEL;
+
 /// The rotation about the world vertical closest to `q` (the twist of its swing-twist
 /// decomposition about z); identity if `q` is a half-turn about a horizontal axis.
 pub fn twist_about_vertical(q: &UnitQuaternion<f32>) -> UnitQuaternion<f32> {
@@ -168,6 +184,53 @@ pub struct HeadingKeeper {
     /// Sums of each board's rates over the still start, then their means.
     offsets: [Vector3<f32>; 9],
     still_ticks: u32,
+    /// Per limb ([`LINKS`] order): the heading correction about the vertical applied to its
+    /// chain, rad, learnt from its compass through the gate.
+    corrections: [f32; 8],
+    gate: CompassGate,
+}
+
+/// When and how fast a limb's own compass corrects its joint-kept heading
+/// ([`HeadingMode::Joints`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CompassGate {
+    /// The compass is used while it is within this of the chain's heading, rad (0: never).
+    pub agree_rad: f32,
+    /// Time constant with which the chain follows an agreeing compass, s.
+    pub tau_s: f32,
+}
+
+impl CompassGate {
+    /// 15°: a few times the compass' own indoor-free error (2–5° RMS per limb in the clean
+    /// field, `docs/joint.md`) and under the phone's and floor steel's 10–20°; 20 s, long
+    /// against a stride so the chain, not the compass, carries the motion.
+    pub const DEFAULT: CompassGate = CompassGate {
+        agree_rad: 15.0 * core::f32::consts::PI / 180.0,
+        tau_s: 20.0,
+    };
+    /// Limbs from the chain alone.
+    pub const OFF: CompassGate = CompassGate {
+        agree_rad: 0.0,
+        tau_s: 1.0,
+    };
+}
+
+/// Heading (rotation about the vertical) of `q`, rad in (−π, π].
+fn heading_rad(q: &UnitQuaternion<f32>) -> f32 {
+    let t = twist_about_vertical(q);
+    2.0 * libm::atan2f(t.k, t.w)
+}
+
+fn wrap(a: f32) -> f32 {
+    let tau = 2.0 * core::f32::consts::PI;
+    let a = a % tau;
+    if a > core::f32::consts::PI {
+        a - tau
+    } else if a <= -core::f32::consts::PI {
+        a + tau
+    } else {
+        a
+    }
 }
 
 fn sample(b: &BoardReading, offset: &Vector3<f32>) -> SensorSample {
@@ -205,7 +268,15 @@ impl HeadingKeeper {
             settled_s: 0.0,
             offsets: [Vector3::zeros(); 9],
             still_ticks: 0,
+            corrections: [0.0; 8],
+            gate: CompassGate::DEFAULT,
         })
+    }
+
+    /// Use `gate` for the limbs' compasses (joints mode; [`CompassGate::DEFAULT`] unless set).
+    pub fn with_gate(mut self, gate: CompassGate) -> HeadingKeeper {
+        self.gate = gate;
+        self
     }
 
     /// The mode.
@@ -270,9 +341,20 @@ impl HeadingKeeper {
             _ => torso.orientation,
         };
         self.started = true;
+        let gated = self.mode == HeadingMode::Joints && self.gate.agree_rad > 0.0;
         for (k, (p, c, _)) in LINKS.iter().enumerate() {
+            let own = &boards[c.index()].orientation;
             let chain = out[p.index()] * rel[k];
-            out[c.index()] = with_heading_of(&boards[c.index()].orientation, &chain);
+            let corrected =
+                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), self.corrections[k]) * chain;
+            if gated {
+                let gap = wrap(heading_rad(&(own * corrected.inverse())));
+                if gap.abs() < self.gate.agree_rad {
+                    let step = (dt / self.gate.tau_s).min(1.0);
+                    self.corrections[k] = wrap(self.corrections[k] + step * gap);
+                }
+            }
+            out[c.index()] = with_heading_of(own, &corrected);
         }
         Ok(out)
     }

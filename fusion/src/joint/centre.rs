@@ -55,11 +55,13 @@ impl Kinematics {
         self.accel - lever_matrix(&self.rate, &self.rate_dot) * r
     }
 
-    /// The same with a gyro bias removed from the rate (a constant bias leaves ω̇ alone).
-    pub fn unbiased(&self, bias: &Vector3<f64>) -> Kinematics {
+    /// The same with a gyro bias removed from the rate (a constant bias leaves ω̇ alone) and
+    /// an accelerometer offset from the specific force.
+    pub fn unbiased(&self, bias: &Vector3<f64>, accel_offset: &Vector3<f64>) -> Kinematics {
         Kinematics {
             rate: self.rate - bias,
-            ..*self
+            rate_dot: self.rate_dot,
+            accel: self.accel - accel_offset,
         }
     }
 }

@@ -48,6 +48,11 @@ pub struct JointConfig {
     pub bias_sigma: f64,
     /// Random walk of the gyro biases, rad/s/√s.
     pub bias_walk: f64,
+    /// Initial sigma of each accelerometer's board-fixed offset, m/s² per component (start at
+    /// zero); 0: the offsets are not estimated (the accelerometers are calibrated).
+    pub accel_offset_sigma: f64,
+    /// Random walk of the accelerometer offsets, m/s²/√s (temperature drift).
+    pub accel_offset_walk: f64,
     /// Sigma of the relative angular rate across the constrained axes, rad/s (gyro noise,
     /// joint play).
     pub rate_sigma: f64,
@@ -73,11 +78,23 @@ impl JointConfig {
         lever_walk: 1e-4,
         bias_sigma: 0.01,
         bias_walk: 1e-5,
+        accel_offset_sigma: 0.0,
+        accel_offset_walk: 0.0,
         rate_sigma: 0.05,
         rate_sigma_rel: 0.2,
         axis_tau_s: 30.0,
         axis_min_energy: 0.25,
         axis_confidence: 0.9,
+    };
+
+    /// [`JointConfig::DEFAULT`] for boards whose accelerometers carry datasheet calibration
+    /// only (the garment's ADXL345: 0 g offsets of 40 mg in x, y and 60 mg in z, 1σ, thesis
+    /// 3.4.2): each accelerometer's offset is estimated with a prior of 0.6 m/s² — the
+    /// datasheet's z spread; not fitted to any run — and a drift of 10⁻³ m/s²/√s.
+    pub const UNCALIBRATED_ACCEL: JointConfig = JointConfig {
+        accel_offset_sigma: 0.6,
+        accel_offset_walk: 1e-3,
+        ..JointConfig::DEFAULT
     };
 
     /// Check every field.
@@ -102,6 +119,8 @@ impl JointConfig {
             ("lever_walk", self.lever_walk),
             ("bias_walk", self.bias_walk),
             ("rate_sigma_rel", self.rate_sigma_rel),
+            ("accel_offset_sigma", self.accel_offset_sigma),
+            ("accel_offset_walk", self.accel_offset_walk),
         ];
         for (name, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {

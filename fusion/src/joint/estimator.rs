@@ -6,7 +6,9 @@ use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
 use super::centre::{lever_matrix, Kinematics, SensorHistory};
 use super::config::{JointConfig, JointDof};
 use super::error::{InvalidJointConfig, JointSampleError, Side};
-use super::filter::{ProcessNoise, RelativeFilter, BIAS_A, BIAS_B, LEVER_A, LEVER_B, N};
+use super::filter::{
+    ProcessNoise, RelativeFilter, ACCEL_A, ACCEL_B, BIAS_A, BIAS_B, LEVER_A, LEVER_B, N,
+};
 use super::hinge::{hinge_measurement, AxisEstimate};
 use super::universal::UniversalAxes;
 use crate::estimator::{MAX_DT, MAX_RATE};
@@ -104,6 +106,7 @@ impl JointEstimator {
             config.initial_sigma_rad,
             sigma,
             config.bias_sigma,
+            config.accel_offset_sigma,
         )
     }
 
@@ -137,6 +140,13 @@ impl JointEstimator {
     /// b's frame in a's frame (`v_a = q * v_b`), after the latest sample pair.
     pub fn relative_orientation(&self) -> UnitQuaternion<f32> {
         single(&self.filter.q)
+    }
+
+    /// The accelerometer offsets removed (a in a's frame, b in b's, m/s²): zero unless the
+    /// configuration estimates them.
+    pub fn accel_offsets(&self) -> ([f32; 3], [f32; 3]) {
+        let r = |v: Vector3<f64>| [v.x as f32, v.y as f32, v.z as f32];
+        (r(self.filter.offset_a), r(self.filter.offset_b))
     }
 
     /// The lever arms in use (as given, or the current estimate).
@@ -184,17 +194,23 @@ impl JointEstimator {
                 c.lever_walk * c.lever_walk * dt
             },
             bias: c.bias_walk * c.bias_walk * dt,
+            accel_offset: c.accel_offset_walk * c.accel_offset_walk * dt,
         };
         self.filter.predict(&rate_a, &rate_b, dt, &noise);
         Ok(single(&self.filter.q))
     }
 
     /// Both accelerometers see the joint centre (Weygers & Kok 2020, MEKF-acc's measurement,
-    /// here on the relative orientation): `ã_a − q ã_b = 0`, `ã = a − K(ω, ω̇) r`.
+    /// here on the relative orientation): `ã_a − q ã_b = 0`, `ã = a − o − K(ω, ω̇) r`. An
+    /// accelerometer offset `o` fixed in its board is told from a tilt of `q` by the boards
+    /// turning against gravity (the offset turns with its board, gravity does not).
     fn correct_centre(&mut self, ka: &Kinematics, kb: &Kinematics) {
         let f = &self.filter;
         let rot: Matrix3<f64> = f.q.to_rotation_matrix().into_inner();
-        let (ka, kb) = (ka.unbiased(&f.bias_a), kb.unbiased(&f.bias_b));
+        let (ka, kb) = (
+            ka.unbiased(&f.bias_a, &f.offset_a),
+            kb.unbiased(&f.bias_b, &f.offset_b),
+        );
         let lever_a = lever_matrix(&ka.rate, &ka.rate_dot);
         let lever_b = lever_matrix(&kb.rate, &kb.rate_dot);
         let centre_a = ka.centre_accel(&f.r_a);
@@ -204,6 +220,11 @@ impl JointEstimator {
         h.fixed_view_mut::<3, 3>(0, LEVER_A).copy_from(&(-lever_a));
         h.fixed_view_mut::<3, 3>(0, LEVER_B)
             .copy_from(&(rot * lever_b));
+        if f.offsets_estimated {
+            h.fixed_view_mut::<3, 3>(0, ACCEL_A)
+                .copy_from(&(-Matrix3::identity()));
+            h.fixed_view_mut::<3, 3>(0, ACCEL_B).copy_from(&rot);
+        }
         // The mismatch grows with the lever terms: a centimetre of lever-arm error (or skin
         // motion) costs `|K| · 1 cm`.
         let spin = |k: &Kinematics| k.rate.norm_squared() + k.rate_dot.norm();

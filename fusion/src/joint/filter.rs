@@ -1,6 +1,7 @@
 //! The error-state (multiplicative) Kalman filter behind the joint estimator: the relative
-//! orientation `q` (b's frame → a's frame), the two lever arms and the two gyro biases, fifteen
-//! error states `[δθ (a frame), δr_a, δr_b, δb_a, δb_b]` with `q_true = Exp(δθ) ⊗ q` (Markley
+//! orientation `q` (b's frame → a's frame), the two lever arms, the two gyro biases and, when
+//! asked for, the two accelerometers' board-fixed offsets: up to 21 error states
+//! `[δθ (a frame), δr_a, δr_b, δb_a, δb_b, δo_a, δo_b]` with `q_true = Exp(δθ) ⊗ q` (Markley
 //! 2003; Solà 2017, sec. 7). Keeping only the *relative* orientation drops the two absolute
 //! headings that MEKF-acc (Weygers & Kok 2020) carries but no measurement reaches, so the
 //! filter has nothing unobservable to drift in. Fixed sizes, no allocation.
@@ -8,7 +9,7 @@
 use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
 
 /// Number of error states.
-pub const N: usize = 15;
+pub const N: usize = 21;
 /// Covariance.
 pub type Cov = SMatrix<f64, N, N>;
 
@@ -22,6 +23,10 @@ pub const LEVER_B: usize = 6;
 pub const BIAS_A: usize = 9;
 /// Gyro bias b.
 pub const BIAS_B: usize = 12;
+/// Accelerometer offset a (a frame).
+pub const ACCEL_A: usize = 15;
+/// Accelerometer offset b (b frame).
+pub const ACCEL_B: usize = 18;
 
 /// Process noise per step: variances added to each block.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -32,6 +37,8 @@ pub struct ProcessNoise {
     pub lever: f64,
     /// Each bias component, (rad/s)².
     pub bias: f64,
+    /// Each accelerometer-offset component, (m/s²)² (ignored when offsets are not estimated).
+    pub accel_offset: f64,
 }
 
 /// State and covariance.
@@ -47,15 +54,22 @@ pub struct RelativeFilter {
     pub bias_a: Vector3<f64>,
     /// Gyro bias of sensor b, rad/s.
     pub bias_b: Vector3<f64>,
+    /// Accelerometer offset of sensor a (a frame), m/s²: removed from its specific force.
+    pub offset_a: Vector3<f64>,
+    /// Accelerometer offset of sensor b (b frame), m/s².
+    pub offset_b: Vector3<f64>,
     /// Error covariance.
     pub p: Cov,
     /// The lever arms are given: their states have no variance and stay as they are.
     pub levers_known: bool,
+    /// The accelerometer offsets are estimated (else their states stay at zero, no variance).
+    pub offsets_estimated: bool,
 }
 
 impl RelativeFilter {
     /// Start at `q` with orientation sigma `sigma_rad`, lever-arm sigma `sigma_lever`
-    /// (0: the lever arms are known and never change) and bias sigma `sigma_bias`.
+    /// (0: the lever arms are known and never change), bias sigma `sigma_bias` and
+    /// accelerometer-offset sigma `sigma_offset` (0: offsets not estimated).
     pub fn new(
         q: UnitQuaternion<f64>,
         r_a: Vector3<f64>,
@@ -63,6 +77,7 @@ impl RelativeFilter {
         sigma_rad: f64,
         sigma_lever: f64,
         sigma_bias: f64,
+        sigma_offset: f64,
     ) -> RelativeFilter {
         let mut p = Cov::zeros();
         for i in 0..3 {
@@ -71,6 +86,8 @@ impl RelativeFilter {
             p[(LEVER_B + i, LEVER_B + i)] = sigma_lever * sigma_lever;
             p[(BIAS_A + i, BIAS_A + i)] = sigma_bias * sigma_bias;
             p[(BIAS_B + i, BIAS_B + i)] = sigma_bias * sigma_bias;
+            p[(ACCEL_A + i, ACCEL_A + i)] = sigma_offset * sigma_offset;
+            p[(ACCEL_B + i, ACCEL_B + i)] = sigma_offset * sigma_offset;
         }
         RelativeFilter {
             q,
@@ -78,18 +95,23 @@ impl RelativeFilter {
             r_b,
             bias_a: Vector3::zeros(),
             bias_b: Vector3::zeros(),
+            offset_a: Vector3::zeros(),
+            offset_b: Vector3::zeros(),
             p,
             levers_known: sigma_lever == 0.0,
+            offsets_estimated: sigma_offset > 0.0,
         }
     }
 
     /// The 3-state blocks that carry variance: known lever arms (zero variance, never
-    /// changed) drop out, which makes the filter a 9-state one when they are given.
+    /// changed) drop out, which makes the filter a 9-state one when they are given; so do
+    /// accelerometer offsets that are not estimated.
     fn blocks(&self) -> &'static [usize] {
-        if self.levers_known {
-            &[THETA, BIAS_A, BIAS_B]
-        } else {
-            &[THETA, LEVER_A, LEVER_B, BIAS_A, BIAS_B]
+        match (self.levers_known, self.offsets_estimated) {
+            (true, false) => &[THETA, BIAS_A, BIAS_B],
+            (false, false) => &[THETA, LEVER_A, LEVER_B, BIAS_A, BIAS_B],
+            (true, true) => &[THETA, BIAS_A, BIAS_B, ACCEL_A, ACCEL_B],
+            (false, true) => &[THETA, LEVER_A, LEVER_B, BIAS_A, BIAS_B, ACCEL_A, ACCEL_B],
         }
     }
 
@@ -141,6 +163,11 @@ impl RelativeFilter {
         if noise.lever > 0.0 && !self.levers_known {
             for i in LEVER_A..BIAS_A {
                 self.p[(i, i)] += noise.lever;
+            }
+        }
+        if self.offsets_estimated {
+            for i in ACCEL_A..N {
+                self.p[(i, i)] += noise.accel_offset;
             }
         }
     }
@@ -206,6 +233,10 @@ impl RelativeFilter {
         }
         self.bias_a += block(BIAS_A);
         self.bias_b += block(BIAS_B);
+        if self.offsets_estimated {
+            self.offset_a += block(ACCEL_A);
+            self.offset_b += block(ACCEL_B);
+        }
         true
     }
 }
@@ -223,11 +254,13 @@ mod tests {
             0.1,
             0.0,
             0.0,
+            0.0,
         );
         let none = ProcessNoise {
             orientation: 0.0,
             lever: 0.0,
             bias: 0.0,
+            accel_offset: 0.0,
         };
         // Both sensors turning together about the same axis: the relative orientation stays.
         let w = Vector3::new(0.0, 0.0, 1.0);

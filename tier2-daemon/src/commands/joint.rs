@@ -12,8 +12,7 @@ use std::path::Path;
 use anyhow::{bail, Context, Result};
 use fusion::joint::{JointConfig, JointDof, JointEstimator, LeverArms, SensorSample};
 
-/// Columns every log needs, in the order the parser stores them.
-pub const COLUMNS: [&str; 7] = ["t", "gx", "gy", "gz", "ax", "ay", "az"];
+use super::fuse::imu_log::{read_imu_log, ImuLogError};
 
 /// One row of a log.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -30,175 +29,50 @@ pub struct JointRow {
 /// caller.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum JointLogError {
-    /// No header line at all.
-    #[error("empty file: no header line `t,gx,gy,gz,ax,ay,az`")]
-    Empty,
-    /// A header without one of the needed columns.
-    #[error("line 1: no column `{0}` in the header (need t,gx,gy,gz,ax,ay,az)")]
-    MissingColumn(&'static str),
-    /// A header naming a needed column twice.
-    #[error("line 1, column {column}: `{name}` appears twice in the header")]
-    DuplicateColumn {
-        /// The column's name.
-        name: &'static str,
-        /// Where it appears the second time.
-        column: usize,
-    },
-    /// A header and no data.
-    #[error("no data rows after the header")]
-    NoRows,
-    /// A row with the wrong number of fields.
-    #[error("line {line}: {got} comma-separated fields, the header has {expected}")]
-    FieldCount {
-        /// Line.
-        line: usize,
-        /// Fields found.
-        got: usize,
-        /// Fields in the header.
-        expected: usize,
-    },
-    /// A field that is not a finite number.
-    #[error("line {line}, column {column} (`{name}`): `{text}` is not a finite number")]
-    NotANumber {
-        /// Line.
-        line: usize,
-        /// Column.
-        column: usize,
-        /// The column's name.
-        name: &'static str,
-        /// The text found.
-        text: String,
-    },
+    /// The CSV itself (`tier2 fuse`'s reader: header, fields, numbers).
+    #[error(transparent)]
+    Log(#[from] ImuLogError),
+    /// A header without `t`: pairs are matched by time.
+    #[error("line 1: no column `t` in the header (need t,gx,gy,gz,ax,ay,az)")]
+    NoTime,
     /// Times that do not increase.
-    #[error(
-        "line {line}, column {column} (`t`): time {t} does not increase (previous {previous})"
-    )]
+    #[error("line {line}: time {t} does not increase (previous {previous})")]
     TimeNotIncreasing {
         /// Line.
         line: usize,
-        /// Column of `t`.
-        column: usize,
         /// This row's time.
         t: f64,
         /// The previous row's.
         previous: f64,
     },
-    /// Reading failed (including text that is not UTF-8).
-    #[error("line {line}: {message}")]
-    Io {
-        /// Line.
-        line: usize,
-        /// The I/O error.
-        message: String,
-    },
 }
 
-/// Where each needed column sits in a header, and how many fields it has.
-fn header_columns(text: &str) -> Result<([usize; 7], usize), JointLogError> {
-    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-    let names: Vec<String> = text
-        .split(',')
-        .map(|f| f.trim().to_ascii_lowercase())
-        .collect();
-    let mut index = [usize::MAX; 7];
-    for (i, name) in names.iter().enumerate() {
-        if let Some(c) = COLUMNS.iter().position(|c| c == name) {
-            if index[c] != usize::MAX {
-                return Err(JointLogError::DuplicateColumn {
-                    name: COLUMNS[c],
-                    column: i + 1,
-                });
-            }
-            index[c] = i;
-        }
-    }
-    if let Some(c) = index.iter().position(|&i| i == usize::MAX) {
-        return Err(JointLogError::MissingColumn(COLUMNS[c]));
-    }
-    Ok((index, names.len()))
-}
-
-/// Parse a whole log; the first bad row ends the read with an error naming its line and column.
+/// Parse a whole log (the columns `t,gx,gy,gz,ax,ay,az` by name, others ignored, as `tier2
+/// fuse` reads them); the first bad row ends the read with an error naming its line.
 pub fn read_joint_log(input: &mut dyn BufRead) -> Result<Vec<JointRow>, JointLogError> {
-    let mut rows: Vec<JointRow> = Vec::new();
-    let mut header: Option<([usize; 7], usize)> = None;
-    let mut line = String::new();
-    let mut number = 0usize;
-    loop {
-        line.clear();
-        let n = input.read_line(&mut line).map_err(|e| JointLogError::Io {
-            line: number + 1,
-            message: e.to_string(),
-        })?;
-        if n == 0 {
-            break;
-        }
-        number += 1;
-        let text = line.trim_end_matches(['\n', '\r']);
-        let Some((index, width)) = header else {
-            header = Some(header_columns(text)?);
-            continue;
-        };
-        if text.trim().is_empty() {
-            continue;
-        }
-        let row = parse_row(text, number, &index, width)?;
-        if let Some(prev) = rows.last() {
-            if row.t <= prev.t {
+    let rows = read_imu_log(input)?;
+    let mut out: Vec<JointRow> = Vec::with_capacity(rows.len());
+    for r in rows {
+        let t = r.t.ok_or(JointLogError::NoTime)?;
+        if let Some(prev) = out.last() {
+            if t <= prev.t {
                 return Err(JointLogError::TimeNotIncreasing {
-                    line: number,
-                    column: index[0] + 1,
-                    t: row.t,
+                    line: r.line,
+                    t,
                     previous: prev.t,
                 });
             }
         }
-        rows.push(row);
-    }
-    match (header, rows.is_empty()) {
-        (None, _) => Err(JointLogError::Empty),
-        (Some(_), true) => Err(JointLogError::NoRows),
-        _ => Ok(rows),
-    }
-}
-
-fn parse_row(
-    text: &str,
-    line: usize,
-    index: &[usize; 7],
-    width: usize,
-) -> Result<JointRow, JointLogError> {
-    let fields: Vec<&str> = text.split(',').map(str::trim).collect();
-    if fields.len() != width {
-        return Err(JointLogError::FieldCount {
-            line,
-            got: fields.len(),
-            expected: width,
+        out.push(JointRow {
+            t,
+            sample: SensorSample {
+                gyro: r.gyro,
+                accel: r.accel,
+            },
+            line: r.line,
         });
     }
-    let mut values = [0.0f64; 7];
-    for (c, &i) in index.iter().enumerate() {
-        let text = fields[i];
-        values[c] = text
-            .parse::<f64>()
-            .ok()
-            .filter(|v| v.is_finite())
-            .ok_or_else(|| JointLogError::NotANumber {
-                line,
-                column: i + 1,
-                name: COLUMNS[c],
-                text: text.to_string(),
-            })?;
-    }
-    let v = |i: usize| values[i] as f32;
-    Ok(JointRow {
-        t: values[0],
-        sample: SensorSample {
-            gyro: [v(1), v(2), v(3)],
-            accel: [v(4), v(5), v(6)],
-        },
-        line,
-    })
+    Ok(out)
 }
 
 /// Read one log file, errors prefixed with its name.

@@ -1,4 +1,4 @@
-//! The IMU log `tier2 fuse` reads: CSV with a header naming its columns, in any order.
+//! The IMU log `tier2 fuse` and `tier2 joint` read: CSV with a header naming its columns, in any order.
 //!
 //! Required: `gx,gy,gz` (rad/s) and `ax,ay,az` (m/s²); optional `t` (s) and `mx,my,mz` (µT, all
 //! three or none; empty fields in a row mean "no magnetometer sample"). Other columns (a pandas
@@ -18,6 +18,8 @@ pub struct ImuRow {
     pub accel: [f32; 3],
     /// Magnetometer, µT, if the row has one.
     pub mag: Option<[f32; 3]>,
+    /// 1-based line number in its file.
+    pub line: usize,
 }
 
 /// Why a log could not be read.
@@ -236,6 +238,7 @@ fn parse_row(fields: &[&str], l: &Layout, line: usize) -> Result<ImuRow, ImuLogE
         gyro,
         accel,
         mag,
+        line,
     })
 }
 

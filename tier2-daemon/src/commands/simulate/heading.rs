@@ -8,10 +8,9 @@
 
 use anyhow::{Context, Result};
 use fusion::body::heading::{
-    twist_about_vertical, BoardReading, BoardSites, HeadingKeeper, HeadingMode,
+    twist_about_vertical, BoardSites, HeadingKeeper, HeadingMode, KEEPER_JOINTS,
 };
 use fusion::body::{BodyDimensions, JointAngles, Segment};
-use fusion::joint::JointConfig;
 use nalgebra::UnitQuaternion;
 use serde::Serialize;
 use sim_bus::indoor_field::IndoorField;
@@ -20,6 +19,7 @@ use sim_bus::wearer::Wearer;
 use super::body::{calibrate_on_wearer, BodyOptions, BODY_SCORE_FROM_S};
 use super::{run_garment, to_quaternion, GarmentOptions, MotionChoice};
 use crate::config::{segment_name, SuitConfig};
+use crate::headings::TickAssembler;
 use crate::pipeline::Pipeline;
 
 /// The magnetic environment of the simulated garment (`--magnetic`).
@@ -237,14 +237,15 @@ pub fn heading_report(
     let levers = Some(sites.lever_arms(&dims, &b2s));
     let mut keepers = modes
         .iter()
-        .map(|m| HeadingKeeper::new(m.mode(), JointConfig::DEFAULT, STILL_START_S as f32, levers))
+        .map(|m| HeadingKeeper::new(m.mode(), KEEPER_JOINTS, STILL_START_S as f32, levers))
         .collect::<Result<Vec<_>, _>>()
         .context("the joint estimators' configuration")?;
     let mut sums = vec![Sums::new(); modes.len()];
-    let mut pipeline = Pipeline::new(super::body::square_placements(config), 1, None);
-    let mut latest: [Option<(f64, BoardReading)>; 9] = [None; 9];
-    // Boards with a sample since the last step: a step takes each board's sample once.
-    let mut fresh = [false; 9];
+    // The boards' own filters only: the keepers here are the modes scored.
+    let mut filters = super::body::square_placements(config);
+    filters.heading = HeadingMode::Compass;
+    let mut pipeline = Pipeline::new(filters, 1, None);
+    let mut ticks = TickAssembler::default();
     let mut last_tick: Option<f64> = None;
     let mut estimates = Vec::new();
     let mut failure = None;
@@ -252,28 +253,10 @@ pub fn heading_report(
         estimates.clear();
         pipeline.feed(chunk, &mut |e| estimates.push(*e))?;
         for e in &estimates {
-            let i = e.sensor.index();
-            let Some(s) = e.sample.filter(|_| i < 9) else {
+            let Some((times, boards)) = ticks.push(e) else {
                 continue;
             };
-            let t = e.t_ns as f64 * 1e-9;
-            latest[i] = Some((
-                t,
-                BoardReading {
-                    orientation: e.board,
-                    gyro: s.gyro,
-                    accel: s.accel,
-                },
-            ));
-            fresh[i] = true;
-            if !fresh.iter().all(|f| *f) {
-                continue;
-            }
-            fresh = [false; 9];
-            let Some(all) = latest.iter().copied().collect::<Option<Vec<_>>>() else {
-                continue;
-            };
-            let t = all[0].0;
+            let t = times[0] as f64 * 1e-9;
             if t < START_S {
                 continue;
             }
@@ -282,9 +265,9 @@ pub fn heading_report(
             if !(dt > 0.0 && dt < 0.5) {
                 continue;
             }
-            let boards: [BoardReading; 9] = core::array::from_fn(|k| all[k].1);
-            let truth: [UnitQuaternion<f32>; 9] =
-                core::array::from_fn(|k| to_quaternion(&motion.body(k, all[k].0).rotation));
+            let truth: [UnitQuaternion<f32>; 9] = core::array::from_fn(|k| {
+                to_quaternion(&motion.body(k, times[k] as f64 * 1e-9).rotation)
+            });
             for (keeper, sum) in keepers.iter_mut().zip(sums.iter_mut()) {
                 match keeper.update(dt as f32, &boards) {
                     Ok(q) => {
