@@ -109,16 +109,28 @@ const NOISE: Noise = Noise {
     bias_b: V::new(-0.007, 0.009, 0.003),
 };
 
-/// Run the estimator over the scenario; RMS error angle (°) after `skip_s`.
+/// Run the estimator over the scenario; RMS error angle (°).
 fn run(motion: JointDof, dof: JointDof, known_levers: bool, seed: u64) -> (f64, JointEstimator) {
+    let zero = (V::zeros(), V::zeros());
+    run_with(motion, dof, known_levers, seed, JointConfig::DEFAULT, zero)
+}
+
+/// As [`run`] with `config`, the accelerometers reading `offsets` (a, b; own frames) too.
+fn run_with(
+    motion: JointDof,
+    dof: JointDof,
+    known_levers: bool,
+    seed: u64,
+    config: JointConfig,
+    offsets: (V, V),
+) -> (f64, JointEstimator) {
     let (r_a, r_b) = levers();
     let f = |v: &V| [v.x as f32, v.y as f32, v.z as f32];
     let given = LeverArms {
         a: f(&r_a),
         b: f(&r_b),
     };
-    let mut est =
-        JointEstimator::new(JointConfig::DEFAULT, dof, known_levers.then_some(given)).unwrap();
+    let mut est = JointEstimator::new(config, dof, known_levers.then_some(given)).unwrap();
     let mut g = Gauss::new(seed);
     let dt = 1.0 / RATE;
     let n = (SECONDS * RATE) as usize;
@@ -126,12 +138,13 @@ fn run(motion: JointDof, dof: JointDof, known_levers: bool, seed: u64) -> (f64, 
     for k in 0..n {
         let t = k as f64 * dt;
         let sample = |side_b: bool, r: &V, bias: &V, g: &mut Gauss| {
+            let offset = if side_b { offsets.1 } else { offsets.0 };
             let w = if k == 0 {
                 V::zeros()
             } else {
                 body_rate(motion, t, side_b)
             } + bias;
-            let a = specific_force(motion, t, side_b, r);
+            let a = specific_force(motion, t, side_b, r) + offset;
             let gn = g.vec3(NOISE.gyro);
             let an = g.vec3(NOISE.accel);
             SensorSample {
@@ -193,6 +206,27 @@ fn ball_joint_is_tracked_with_given_and_estimated_lever_arms() {
     let err_b = (Vector3::from(l.b).cast::<f64>() - r_b).norm();
     check("ball, estimated lever arm a error (cm)", err_a * 100.0, 7.0);
     check("ball, estimated lever arm b error (cm)", err_b * 100.0, 0.5);
+}
+
+// Accelerometer offsets of the ADXL345's datasheet size (40–60 mg 1σ, up to 0.6 m/s² here), lever
+// arms given. Measured: 114.7° with the offsets not estimated (DEFAULT), 2.42° with them
+// estimated (UNCALIBRATED_ACCEL; 2.86° without offsets); offsets found to 0.005 and 0.002 m/s².
+#[test]
+fn accelerometer_offsets_are_estimated_where_uncalibrated() {
+    let offsets = (V::new(0.4, -0.3, 0.5), V::new(-0.35, 0.45, -0.6));
+    let ball = |config| run_with(JointDof::Ball, JointDof::Ball, true, 3, config, offsets);
+    let (ignored, _) = ball(JointConfig::DEFAULT);
+    let (estimated, est) = ball(JointConfig::UNCALIBRATED_ACCEL);
+    println!(
+        "ball with accelerometer offsets: {ignored:.3}° not estimated, {estimated:.3}° estimated"
+    );
+    let (a, b) = est.accel_offsets();
+    let err_a = (Vector3::from(a).cast::<f64>() - offsets.0).norm();
+    let err_b = (Vector3::from(b).cast::<f64>() - offsets.1).norm();
+    check("ball, offsets estimated (°)", estimated, 3.6);
+    check("ball, estimated offset a error (m/s²)", err_a, 0.01);
+    check("ball, estimated offset b error (m/s²)", err_b, 0.004);
+    assert!(estimated < 0.1 * ignored, "{estimated} vs {ignored}");
 }
 
 #[test]

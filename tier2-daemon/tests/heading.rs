@@ -1,11 +1,12 @@
-//! Limb headings through the joints (issue 17) on the simulated walk, seed 3, perfect chips:
-//! the indoor field (`--magnetic indoor`) turns the compass-only limbs apart, the joint-kept
-//! ones stay with the torso. `cargo test -p tier2-daemon --release --test heading -- --nocapture`
-//! prints the tables. Measured: limbs' heading relative to the torso's, rms, indoors 6.59°
-//! (compass) against 1.97° (joints, and no compass); right thigh (the phone's) 12.87° against
-//! 3.05°; hip rotation 8.28° against 1.96°; in the clean field the compass gives the right thigh
-//! 7.28°.
-//! With the datasheet-calibrated or jig-calibrated chips the joints do *not* win (docs).
+//! Limb headings through the joints (issue 17) on the simulated walk, seed 3: the indoor field
+//! (`--magnetic indoor`) turns the compass-only limbs apart, the joint-kept ones stay with the
+//! torso, with perfect chips and with the garment's datasheet-calibrated ones.
+//! `cargo test -p tier2-daemon --release --test heading -- --nocapture` prints the tables.
+//! Measured, perfect chips: limbs' heading relative to the torso's, rms, indoors 6.59°
+//! (compass) against 1.93° (joints) and 2.00° (no compass); right thigh (the phone's) 12.87°
+//! against 3.03°; hip rotation 8.28° against 0.97°; in the clean field the compass gives the
+//! right thigh 7.28°. Datasheet chips, indoors: limbs 7.85° against 3.90°, hip rotation 10.11°
+//! against 3.05°.
 
 use tier2_daemon::commands::simulate::body::BodyOptions;
 use tier2_daemon::commands::simulate::heading::{heading_report, HeadingChoice, MagneticChoice};
@@ -50,10 +51,36 @@ fn joints_keep_the_limbs_together_indoors() {
     assert!(joints.limb_relative_heading_deg < 3.0, "{joints:?}");
     assert!(right_thigh(joints) < 4.6, "{joints:?}");
     assert!(joints.hip_rotation_deg < 0.5 * compass.hip_rotation_deg);
-    // Without a compass the limbs are placed the same (relative), only the figure's heading
-    // is the torso gyro's.
-    // is the torso gyro's (f32 rounding of the differently turned figure aside).
-    assert!((free.limb_relative_heading_deg - joints.limb_relative_heading_deg).abs() < 0.01);
-    assert!((free.hip_rotation_deg - joints.hip_rotation_deg).abs() < 0.01);
-    assert!((free.segment_heading_deg[0].1 - joints.segment_heading_deg[0].1).abs() > 0.5);
+    // Without any compass the limbs stay together too; the figure's heading is the torso
+    // gyro's (5.36° against 3.03°).
+    assert!(free.limb_relative_heading_deg < 3.0, "{free:?}");
+    assert!(free.segment_heading_deg[0].1 > joints.segment_heading_deg[0].1 + 0.5);
+}
+
+#[test]
+fn joints_keep_datasheet_chips_together_indoors() {
+    let seed = 3;
+    let garment = GarmentOptions {
+        indoor: MagneticChoice::Indoor.indoor(seed),
+        ..GarmentOptions::default()
+    };
+    let r = heading_report(
+        MotionChoice::Walk,
+        seed,
+        60.0,
+        &BodyOptions::default(),
+        &garment,
+        &SuitConfig::default(),
+        &[HeadingChoice::Compass, HeadingChoice::Joints],
+    )
+    .unwrap();
+    println!("{}", r.table());
+    let (compass, joints) = (&r.modes[0], &r.modes[1]);
+    // The accelerometers' offsets are estimated by the joint estimators (without that: 46–49°).
+    assert!(
+        joints.limb_relative_heading_deg < 0.75 * compass.limb_relative_heading_deg,
+        "{joints:?} vs {compass:?}"
+    );
+    assert!(joints.hip_rotation_deg < 0.45 * compass.hip_rotation_deg);
+    assert!(joints.knee_flexion_deg < 1.5 * compass.knee_flexion_deg);
 }

@@ -375,6 +375,38 @@ mod tests {
         assert!(q.angle_to(&target) < 1e-4, "{}", q.angle_to(&target));
     }
 
+    /// A still figure whose left thigh's compass creeps 5° off after the start and whose right
+    /// thigh's jumps 40° (a phone): joints mode follows the first (the compass agrees with the
+    /// chain) over the gate's 20-s time constant, and ignores the second.
+    #[test]
+    fn the_gate_follows_an_agreeing_compass_only() {
+        let mut k = HeadingKeeper::new(HeadingMode::Joints, KEEPER_JOINTS, 1.0, None).unwrap();
+        let level = BoardReading {
+            orientation: UnitQuaternion::identity(),
+            gyro: [0.0; 3],
+            accel: [0.0, 0.0, 9.81],
+        };
+        let turned = |deg: f32| BoardReading {
+            orientation: UnitQuaternion::from_axis_angle(&Vector3::z_axis(), deg.to_radians()),
+            ..level
+        };
+        let (lt, rt) = (Segment::LeftThigh.index(), Segment::RightThigh.index());
+        let dt = 0.02;
+        let mut out = [UnitQuaternion::identity(); 9];
+        for i in 0..3100 {
+            let mut boards = [level; 9];
+            if i > 100 {
+                boards[lt] = turned(5.0);
+                boards[rt] = turned(40.0);
+            }
+            out = k.update(dt, &boards).unwrap();
+        }
+        let heading = |q: &UnitQuaternion<f32>| heading_rad(q).to_degrees();
+        // 60 s at 20 s: 5° · (1 − e⁻³) = 4.75°.
+        assert!((heading(&out[lt]) - 4.75).abs() < 0.3, "{}", heading(&out[lt]));
+        assert!(heading(&out[rt]).abs() < 0.5, "{}", heading(&out[rt]));
+    }
+
     #[test]
     fn compass_mode_passes_the_filters_through() {
         let mut k =

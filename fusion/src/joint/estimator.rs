@@ -44,7 +44,7 @@ impl LeverArms {
     }
 }
 
-/// The estimator. Fixed size (no allocation), bounded work per sample pair: one 15-state
+/// The estimator. Fixed size (no allocation), bounded work per sample pair: one 9- to 21-state
 /// prediction and at most two small updates (3 and 3 or 1 components).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct JointEstimator {

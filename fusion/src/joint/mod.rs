@@ -15,7 +15,8 @@
 //!
 //! # Design (published ideas, our own code)
 //! - One error-state Kalman filter ([`filter`]) on the *relative* orientation (3 states), the
-//!   two lever arms (6 states, frozen when given) and both gyro biases (6). Prediction from
+//!   two lever arms (6 states, frozen when given), both gyro biases (6) and, for uncalibrated
+//!   accelerometers, both accelerometer offsets (6). Prediction from
 //!   both gyros (the rate of sample k over the step k−1 → k).
 //! - Joint-centre measurement ([`centre`]): both accelerometers, moved to the joint centre
 //!   through their lever arms, see the same specific force (Weygers & Kok 2020, MEKF-acc). It
