@@ -403,7 +403,11 @@ mod tests {
         }
         let heading = |q: &UnitQuaternion<f32>| heading_rad(q).to_degrees();
         // 60 s at 20 s: 5° · (1 − e⁻³) = 4.75°.
-        assert!((heading(&out[lt]) - 4.75).abs() < 0.3, "{}", heading(&out[lt]));
+        assert!(
+            (heading(&out[lt]) - 4.75).abs() < 0.3,
+            "{}",
+            heading(&out[lt])
+        );
         assert!(heading(&out[rt]).abs() < 0.5, "{}", heading(&out[rt]));
     }
 
