@@ -221,16 +221,9 @@ fn heading_rad(q: &UnitQuaternion<f32>) -> f32 {
     2.0 * libm::atan2f(t.k, t.w)
 }
 
+/// `a` wrapped into (−π, π].
 fn wrap(a: f32) -> f32 {
-    let tau = 2.0 * core::f32::consts::PI;
-    let a = a % tau;
-    if a > core::f32::consts::PI {
-        a - tau
-    } else if a <= -core::f32::consts::PI {
-        a + tau
-    } else {
-        a
-    }
+    libm::atan2f(libm::sinf(a), libm::cosf(a))
 }
 
 fn sample(b: &BoardReading, offset: &Vector3<f32>) -> SensorSample {
