@@ -1,7 +1,8 @@
 //! The conventions the simulated world (`sim-bus`) and the estimator (`fusion`) must agree on,
 //! written once so neither depends on the other: which segment is which, and how the HMC6343
 //! turns an accelerometer and a magnetometer reading into heading, pitch and roll words; and the
-//! board wiring the world and the firmware share (the gyro's analog lines). The
+//! board wiring the world and the firmware share (the gyro's analog lines); and the wearer's
+//! proportions from stature (Winter's table). The
 //! frames and rotation orders are in `docs/frames.md`.
 //!
 //! ```
@@ -21,6 +22,7 @@
 #![no_std]
 #![warn(missing_docs)]
 
+pub mod anthropometry;
 pub mod board;
 pub mod compass;
 pub mod segment;

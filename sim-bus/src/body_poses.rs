@@ -18,8 +18,8 @@
 //! | 25–33, 33–41 | left, then right leg: the hip swings and turns, the knee bends 0–57° (standing on the other) |
 //! | 41–45 | N-pose |
 
-use crate::skeleton::{Pose, Segment, Skeleton};
-use crate::truth::{Ang, BodyState, Motion, Mount};
+use crate::skeleton::{Pose, Skeleton};
+use crate::truth::Ang;
 use crate::wearer::Wearer;
 
 const DEG: f64 = core::f64::consts::PI / 180.0;
@@ -129,27 +129,12 @@ impl BodyCalibrationPoses {
     }
 }
 
-impl Motion for BodyCalibrationPoses {
-    fn body_count(&self) -> usize {
-        9
-    }
-    fn body(&self, body: usize, t: f64) -> BodyState {
-        let seg = Segment::from_index(body).unwrap_or(Segment::Torso);
-        self.skeleton
-            .segment(&self.pose(t.clamp(0.0, self.duration())), seg)
-    }
-    fn default_mount(&self, body: usize) -> Mount {
-        self.skeleton
-            .default_mount(Segment::from_index(body).unwrap_or(Segment::Torso))
-    }
-    fn duration(&self) -> f64 {
-        SETTLE_S + 45.0
-    }
-}
+crate::motions::skeletal_motion!(BodyCalibrationPoses, |_| SETTLE_S + 45.0);
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::truth::Motion;
 
     #[test]
     fn poses_are_still_where_the_windows_say() {

@@ -13,7 +13,7 @@
 
 use crate::math::Vec3;
 use crate::skeleton::{Pose, Segment, Skeleton};
-use crate::truth::{Ang, BodyState, Motion, Mount};
+use crate::truth::Ang;
 use crate::walk::{leg_ik, AngVec};
 use crate::wearer::Wearer;
 
@@ -173,27 +173,12 @@ impl Exercises {
     }
 }
 
-impl Motion for Exercises {
-    fn body_count(&self) -> usize {
-        9
-    }
-    fn body(&self, body: usize, t: f64) -> BodyState {
-        let seg = Segment::from_index(body).unwrap_or(Segment::Torso);
-        self.skeleton
-            .segment(&self.pose(t.clamp(0.0, self.duration())), seg)
-    }
-    fn default_mount(&self, body: usize) -> Mount {
-        self.skeleton
-            .default_mount(Segment::from_index(body).unwrap_or(Segment::Torso))
-    }
-    fn duration(&self) -> f64 {
-        47.0
-    }
-}
+crate::motions::skeletal_motion!(Exercises, |_| 47.0);
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::truth::Motion;
     use crate::walk::ankle_of;
 
     #[test]

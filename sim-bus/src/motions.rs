@@ -14,7 +14,7 @@
 //! nominal change (the thesis' table rows) and the exact heading/pitch/roll of each board then.
 
 use crate::math::{Hpr, Mat3, Vec3};
-use crate::skeleton::{LimbPose, Pose, Segment, Skeleton};
+use crate::skeleton::{LimbPose, Pose, Skeleton};
 use crate::truth::{Ang, BodyState, Motion, Mount};
 
 const DEG: f64 = core::f64::consts::PI / 180.0;
@@ -424,27 +424,37 @@ impl Motion for OverTheTop {
     }
 }
 
+/// `Motion` for a nine-segment motion of a [`Skeleton`] that has `skeleton` and `pose(t)`:
+/// segment `body` of the pose at `t` clamped to the motion, boards mounted as the skeleton's
+/// defaults. The duration is the `duration_s` field, or `|m| expression`.
 macro_rules! skeletal_motion {
     ($t:ty) => {
-        impl Motion for $t {
+        $crate::motions::skeletal_motion!($t, |m| m.duration_s);
+    };
+    ($t:ty, |$m:pat_param| $duration:expr) => {
+        impl $crate::truth::Motion for $t {
             fn body_count(&self) -> usize {
                 9
             }
-            fn body(&self, body: usize, t: f64) -> BodyState {
+            fn body(&self, body: usize, t: f64) -> $crate::truth::BodyState {
+                use $crate::skeleton::Segment;
                 let seg = Segment::from_index(body).unwrap_or(Segment::Torso);
-                let t = t.clamp(0.0, self.duration());
+                let t = t.clamp(0.0, $crate::truth::Motion::duration(self));
                 self.skeleton.segment(&self.pose(t), seg)
             }
-            fn default_mount(&self, body: usize) -> Mount {
+            fn default_mount(&self, body: usize) -> $crate::truth::Mount {
+                use $crate::skeleton::Segment;
                 self.skeleton
                     .default_mount(Segment::from_index(body).unwrap_or(Segment::Torso))
             }
             fn duration(&self) -> f64 {
-                self.duration_s
+                let $m = self;
+                $duration
             }
         }
     };
 }
+pub(crate) use skeletal_motion;
 
 /// Standing still: arms hanging slightly away from the body, elbows a little bent.
 #[derive(Debug, Clone, Copy, PartialEq)]

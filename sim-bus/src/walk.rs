@@ -12,7 +12,7 @@
 
 use crate::math::Vec3;
 use crate::skeleton::{LimbPose, Pose, Segment, Skeleton};
-use crate::truth::{Ang, BodyState, Motion, Mount};
+use crate::truth::{Ang, BodyState};
 use crate::wearer::Wearer;
 
 const DEG: f64 = core::f64::consts::PI / 180.0;
@@ -318,23 +318,10 @@ impl Walk {
     }
 }
 
-impl Motion for Walk {
-    fn body_count(&self) -> usize {
-        9
-    }
-    fn body(&self, body: usize, t: f64) -> BodyState {
-        let seg = Segment::from_index(body).unwrap_or(Segment::Torso);
-        let t = t.clamp(0.0, self.duration());
-        self.skeleton.segment(&self.pose(t), seg)
-    }
-    fn default_mount(&self, body: usize) -> Mount {
-        self.skeleton
-            .default_mount(Segment::from_index(body).unwrap_or(Segment::Torso))
-    }
-    fn duration(&self) -> f64 {
-        self.gait_end() + 0.3 * self.stride_s() + 0.8 + self.stand_s
-    }
-}
+crate::motions::skeletal_motion!(Walk, |m| m.gait_end()
+    + 0.3 * m.stride_s()
+    + 0.8
+    + m.stand_s);
 
 /// The ankle of a shin state (its distal end), for tests and scoring.
 pub fn ankle_of(sk: &Skeleton, shin: &BodyState) -> Vec3 {
@@ -344,6 +331,7 @@ pub fn ankle_of(sk: &Skeleton, shin: &BodyState) -> Vec3 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::truth::Motion;
 
     #[test]
     fn inverse_kinematics_puts_the_ankle_where_asked() {

@@ -31,6 +31,7 @@ pub mod isb;
 pub mod root;
 pub use isb::{JointAngles, ShoulderAngles, ZxyAngles};
 
+use frames::anthropometry::WINTER;
 pub use frames::segment::{Joint, Segment, JOINT_COUNT};
 
 /// Segment lengths and torso box, m.
@@ -77,39 +78,30 @@ impl Default for BodyDimensions {
     }
 }
 
-/// Segment lengths as fractions of stature: D. A. Winter, *Biomechanics and Motor Control of
-/// Human Movement*, table 4.1 (upper arm 0.186, forearm 0.146, thigh 0.245, shin 0.246, ankle
-/// height 0.039); torso and joint-centre widths as [`BodyDimensions::default`] at 1.75 m.
-const STATURE_FRACTIONS: BodyDimensions = BodyDimensions {
-    torso_length: 0.286,
-    torso_depth: 0.114,
-    shoulder_width: 0.229,
-    hip_width: 0.103,
-    upper_arm: 0.186,
-    forearm: 0.146,
-    thigh: 0.245,
-    shin: 0.246,
-};
+/// Torso box depth as a fraction of stature (for drawing only): 0.20 m at 1.75 m.
+const TORSO_DEPTH_FRACTION: f32 = 0.114;
 
 impl BodyDimensions {
-    /// A wearer of stature `height` m with Winter's mean proportions.
+    /// A wearer of stature `height` m with Winter's mean proportions (the table shared with
+    /// the simulated wearers, `frames::anthropometry::WINTER`).
     pub fn from_height(height: f32) -> BodyDimensions {
-        let f = STATURE_FRACTIONS;
+        let f = WINTER;
+        let of = |fraction: f64| fraction as f32 * height;
         BodyDimensions {
-            torso_length: f.torso_length * height,
-            torso_depth: f.torso_depth * height,
-            shoulder_width: f.shoulder_width * height,
-            hip_width: f.hip_width * height,
-            upper_arm: f.upper_arm * height,
-            forearm: f.forearm * height,
-            thigh: f.thigh * height,
-            shin: f.shin * height,
+            torso_length: of(f.torso),
+            torso_depth: TORSO_DEPTH_FRACTION * height,
+            shoulder_width: of(f.shoulder_width),
+            hip_width: of(f.hip_width),
+            upper_arm: of(f.upper_arm),
+            forearm: of(f.forearm),
+            thigh: of(f.thigh),
+            shin: of(f.shin),
         }
     }
 
     /// Ankle joint above the sole for stature `height` m (Winter: 0.039 H).
     pub fn ankle_height(height: f32) -> f32 {
-        0.039 * height
+        WINTER.ankle_height as f32 * height
     }
 
     /// Length of a limb segment (the torso: its box height).
