@@ -10,7 +10,8 @@ the same run, all scored by broad_eval.py's own functions (imported, not copied)
       --data ../shared/data/broad --tier2 target/release/tier2 [--offline] [--json F]
 
 The grid covers the magnetic mechanisms issue 18 suspects (field-norm and dip gates, the
-fallback time, the heading time constant) and the online hard-iron fit; every other parameter
+fallback time, the heading time constant), the online hard-iron fit and the accelerometer
+low-pass' stretch under linear acceleration (accel_trust_max 1: none); every other parameter
 keeps QuaternionConfig::DEFAULT. Those defaults (and the mechanisms themselves) were developed
 on these six trials, so the held-out figures are out of sample for the grid's parameters only.
 """
@@ -23,6 +24,7 @@ GRID = {
     "tau_mag": [5.0, 9.0, 15.0],
     "mag_max_rejection_time": [60.0, 120.0],
     "hard_iron": [True, False],
+    "accel_trust_max": [1.0, 4.0],
 }
 
 
@@ -108,7 +110,7 @@ def main():
           + " ".join(f"{f(mean([peers[n][a] for n in names])):>20s}" for a in algs))
     ins = mean([score[(insample, n)] for n in names])
     print(f"(in sample, for comparison only: best grid point on all six {f(ins)}, {configs[insample]};"
-          f" defaults {f(mean([score[(configs.index(dict(zip(GRID, [0.03, 5.0, 9.0, 120.0, True]))), n)] for n in names]))})")
+          f" defaults {f(mean([score[(configs.index(dict(zip(GRID, [0.03, 5.0, 15.0, 120.0, True, 4.0]))), n)] for n in names]))})")
     if args.json:
         json.dump({"mode": mode, "loo": rows, "peers": peers, "in_sample_best": configs[insample],
                    "grid": {f"{ci}": {"config": c, "scores": {n: score[(ci, n)] for n in names}}

@@ -2,7 +2,9 @@
 //! with a raw magnetometer, exact truth): slow rotation with small magnetometer calibration
 //! errors, magnets attached 3, 4 and 5 cm from the sensor for part of the trial, fast rotation
 //! with rest breaks, and translations. Each is run before (main's filter: no online hard-iron
-//! fit, `tau_mag` 9 s) and after (the default filter), online and offline.
+//! fit, `tau_mag` 9 s, no accelerometer stretch) and after (the default filter), online and
+//! offline, and with the default filter without the accelerometer stretch
+//! (`accel_trust_max` 1).
 //!
 //! `cargo test --release -p fusion --test broad_like -- --nocapture` prints the table.
 //!
@@ -11,7 +13,7 @@
 
 mod common;
 
-use common::Gauss;
+use common::{rms_inclination_error_deg, rms_orientation_error_deg, Gauss};
 use fusion::{ImuSample, OrientationEstimator, QuaternionConfig, QuaternionFilter};
 use nalgebra::{UnitQuaternion, Vector3};
 
@@ -159,6 +161,8 @@ fn simulate(tr: &Trial, seed: u64) -> (Vec<ImuSample>, Vec<UnitQuaternion<f32>>)
             let t = t0 + (k as f32 + 0.5) * dt / SUB as f32;
             let (w, _) = motion(tr, t);
             q *= UnitQuaternion::from_scaled_axis(w * (dt / SUB as f32));
+            // Products of unit quaternions drift off unit length in f32.
+            q.renormalize();
             wsum += w;
         }
         let t = t0 + dt;
@@ -185,16 +189,13 @@ fn simulate(tr: &Trial, seed: u64) -> (Vec<ImuSample>, Vec<UnitQuaternion<f32>>)
     (samples, truth)
 }
 
-/// Total RMS error (°) after the first 5 s.
-fn rms(est: &[UnitQuaternion<f32>], truth: &[UnitQuaternion<f32>]) -> f32 {
+/// Total and inclination RMS error (°) after the first 5 s.
+fn rms(est: &[UnitQuaternion<f32>], truth: &[UnitQuaternion<f32>]) -> [f32; 2] {
     let skip = (5.0 * RATE) as usize;
-    let (mut s, mut n) = (0.0f64, 0);
-    for (e, t) in est.iter().zip(truth).skip(skip) {
-        let a = (e * t.inverse()).angle() as f64;
-        s += a * a;
-        n += 1;
-    }
-    ((s / n as f64).sqrt() as f32).to_degrees()
+    [
+        rms_orientation_error_deg(est, truth, skip),
+        rms_inclination_error_deg(est, truth, skip),
+    ]
 }
 
 fn online(config: QuaternionConfig, samples: &[ImuSample]) -> Vec<UnitQuaternion<f32>> {
@@ -215,15 +216,21 @@ fn offline(config: QuaternionConfig, samples: &[ImuSample]) -> Vec<UnitQuaternio
     out
 }
 
-/// (before online, after online, after offline) per trial, seed 1.
-fn table() -> Vec<(&'static str, [f32; 3])> {
-    // Main's filter before issue 18: no hard-iron fit, tau_mag 9 s.
+/// (before online, after online, after offline, after without the accelerometer stretch) per
+/// trial, seed 1, each [total, inclination].
+fn table() -> Vec<(&'static str, [[f32; 2]; 4])> {
+    // Main's filter before issue 18: no hard-iron fit, tau_mag 9 s, no accelerometer stretch.
     let before = QuaternionConfig {
         hard_iron: false,
         tau_mag: 9.0,
+        accel_trust_max: 1.0,
         ..QuaternionConfig::DEFAULT
     };
     let after = QuaternionConfig::DEFAULT;
+    let no_stretch = QuaternionConfig {
+        accel_trust_max: 1.0,
+        ..after
+    };
     let rows: Vec<_> = trials()
         .iter()
         .map(|tr| {
@@ -232,16 +239,25 @@ fn table() -> Vec<(&'static str, [f32; 3])> {
                 rms(&online(before, &s), &truth),
                 rms(&online(after, &s), &truth),
                 rms(&offline(after, &s), &truth),
+                rms(&online(no_stretch, &s), &truth),
             ];
             (tr.name, r)
         })
         .collect();
+    println!("total / inclination RMS error after 5 s, °");
     println!(
-        "{:32} {:>8} {:>8} {:>8}",
-        "trial (seed 1)", "before", "after", "offline"
+        "{:32} {:>13} {:>13} {:>13} {:>13}",
+        "trial (seed 1)", "before", "after", "offline", "no stretch"
     );
     for (n, r) in &rows {
-        println!("{n:32} {:8.2} {:8.2} {:8.2}", r[0], r[1], r[2]);
+        let f = |e: [f32; 2]| format!("{:5.2} / {:5.2}", e[0], e[1]);
+        println!(
+            "{n:32} {:>13} {:>13} {:>13} {:>13}",
+            f(r[0]),
+            f(r[1]),
+            f(r[2]),
+            f(r[3])
+        );
     }
     rows
 }
@@ -249,10 +265,15 @@ fn table() -> Vec<(&'static str, [f32; 3])> {
 #[test]
 fn failure_classes_before_and_after() {
     let rows = table();
-    let get = |name: &str| rows.iter().find(|(n, _)| *n == name).unwrap().1;
+    // Total errors: before, after, offline, after without the stretch.
+    let get = |name: &str| {
+        let r = rows.iter().find(|(n, _)| *n == name).unwrap().1;
+        [r[0][0], r[1][0], r[2][0], r[3][0]]
+    };
     for (n, r) in &rows {
+        let r = [r[0][0], r[1][0], r[2][0], r[3][0]];
         assert!(r.iter().all(|v| v.is_finite()), "{n}: {r:?}");
-        // Offline is never much worse than online (3 cm: 0.57 vs 0.47; elsewhere better).
+        // Offline is never much worse than online (fast translation: 1.13 vs 0.90; 3 cm about level).
         assert!(
             r[2] < 1.5 * r[1],
             "{n}: offline {} vs online {}",
@@ -274,4 +295,16 @@ fn failure_classes_before_and_after() {
     assert!(calibrated[1] < 0.3, "calibrated: {calibrated:?}");
     let rests = get("fast rotation, rest breaks");
     assert!(rests[1] < 0.6, "rest breaks: {rests:?}");
+    // Translations: the low-pass passes ≈ 1/(ωτ)² of a back-and-forth; stretching τ while the
+    // body is being accelerated keeps it out (fast 7.85° → 0.90°, slow 1.65° → 0.83°).
+    let fast = get("fast translation");
+    assert!(
+        fast[1] < 1.4 && fast[1] < 0.3 * fast[3],
+        "fast translation: {fast:?}"
+    );
+    let slow = get("slow translation");
+    assert!(
+        slow[1] < 1.25 && slow[1] < 0.7 * slow[3],
+        "slow translation: {slow:?}"
+    );
 }

@@ -4,19 +4,9 @@
 
 mod common;
 
-use common::{simulate, yardstick, Errors};
+use common::{rms_orientation_error_deg, simulate, yardstick, Errors};
 use fusion::{ImuSample, OrientationEstimator, QuaternionFilter};
 use nalgebra::UnitQuaternion;
-
-fn rms_deg(est: &[UnitQuaternion<f32>], truth: &[UnitQuaternion<f32>], skip: usize) -> f32 {
-    let (mut s, mut n) = (0.0f64, 0);
-    for (e, t) in est.iter().zip(truth).skip(skip) {
-        let a = (e * t.inverse()).angle() as f64;
-        s += a * a;
-        n += 1;
-    }
-    ((s / n as f64).sqrt() as f32).to_degrees()
-}
 
 #[test]
 fn smoothing_compass_words_beats_the_causal_filter() {
@@ -42,8 +32,8 @@ fn smoothing_compass_words_beats_the_causal_filter() {
         fusion::quaternion::smooth(&mut f, &samples, &mut offline);
         // Skip the online filter's first 2 s of convergence for a fair comparison.
         let (on, off) = (
-            rms_deg(&online, &run.truth, 120),
-            rms_deg(&offline, &run.truth, 120),
+            rms_orientation_error_deg(&online, &run.truth, 120),
+            rms_orientation_error_deg(&offline, &run.truth, 120),
         );
         println!("seed {seed}: online {on:.2}°, offline {off:.2}°");
         rows.push((on, off));

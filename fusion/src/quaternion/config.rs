@@ -2,6 +2,10 @@
 
 use super::DEG;
 
+/// Time constant of the linear-acceleration activity that stretches the accelerometer low-pass
+/// ([`QuaternionConfig::accel_trust_ref`]), s: about one back-and-forth of a limb or a body.
+pub(super) const ACCEL_ACTIVITY_TAU: f32 = 1.0;
+
 /// Parameters of [`QuaternionFilter`]. Defaults are one set, developed on the six BROAD trials
 /// and used for every sensor; docs/filter.md gives their leave-one-trial-out figures.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -12,6 +16,16 @@ pub struct QuaternionConfig {
     /// (each of the two first-order stages has half of it). Longer rejects more linear
     /// acceleration; shorter corrects gyro drift faster. Default 4 s.
     pub tau_acc: f32,
+    /// Linear acceleration that has doubled the accelerometer low-pass' time constant, m/s²
+    /// (RMS, over about 1 s, of the specific force's deviation from the filtered
+    /// gravity in I): `tau = tau_acc · (1 + rms / accel_trust_ref)`, at most
+    /// `accel_trust_max · tau_acc`. The low-pass passes about 1/(ωτ)² of a back-and-forth
+    /// translation at ω, so a longer time constant while the body is being accelerated keeps
+    /// translations out of the inclination; at rest and in slow motion `tau_acc` keeps the gyro
+    /// drift corrected. Default 2.
+    pub accel_trust_ref: f32,
+    /// Largest stretch of the accelerometer time constant (≥ 1; 1: none). Default 4.
+    pub accel_trust_max: f32,
     /// Time constant of the heading correction from the magnetometer, s. Default 15 s (the
     /// choice of the leave-one-out procedure on all six BROAD trials, docs/filter.md).
     pub tau_mag: f32,
@@ -142,6 +156,8 @@ impl QuaternionConfig {
     /// The defaults, as a constant.
     pub const DEFAULT: QuaternionConfig = QuaternionConfig {
         tau_acc: 4.0,
+        accel_trust_ref: 2.0,
+        accel_trust_max: 4.0,
         tau_mag: 15.0,
         tau_compass: 5.0,
         tau_compass_own_tilt: 0.5,
@@ -182,11 +198,12 @@ impl QuaternionConfig {
     };
 
     /// Whether every parameter is usable: time constants, thresholds and standard deviations
-    /// finite and positive (the rejection factor ≥ 1).
+    /// finite and positive (the rejection factor and `accel_trust_max` ≥ 1).
     pub fn is_valid(&self) -> bool {
         let pos = |v: f32| v.is_finite() && v > 0.0;
         [
             self.tau_acc,
+            self.accel_trust_ref,
             self.tau_mag,
             self.tau_compass,
             self.tau_compass_own_tilt,
@@ -223,6 +240,8 @@ impl QuaternionConfig {
             && self.compass_dip_deg.abs() < 85.0
             && self.mag_rejection_factor.is_finite()
             && self.mag_rejection_factor >= 1.0
+            && self.accel_trust_max.is_finite()
+            && self.accel_trust_max >= 1.0
     }
 }
 
@@ -240,7 +259,7 @@ impl core::fmt::Display for InvalidQuaternionConfig {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         f.write_str(
             "quaternion filter: time constants, thresholds and sigmas must be finite and > 0, \
-             the rejection factor >= 1",
+             the rejection factor and accel_trust_max >= 1",
         )
     }
 }
@@ -255,6 +274,7 @@ pub(super) struct Gains {
     pub(super) acc: f32,
     pub(super) acc_compass: f32,
     pub(super) rest: f32,
+    pub(super) accel_activity: f32,
     pub(super) mag: f32,
     pub(super) mag_detect: f32,
     pub(super) mag_ref: f32,
@@ -270,6 +290,7 @@ impl Gains {
             acc: k(0.5 * c.tau_acc),
             acc_compass: k(0.5 * c.tau_acc_compass),
             rest: k(c.rest_tau),
+            accel_activity: k(ACCEL_ACTIVITY_TAU),
             mag: k(c.tau_mag),
             mag_detect: k(c.mag_tau_detect),
             mag_ref: k(c.mag_tau_ref),

@@ -18,9 +18,11 @@ impl QuaternionFilter {
         self.q_gyr = qnormalise(qmul(self.q_gyr, d));
     }
 
-    /// Low-pass the specific force in I and turn `q_inc` so that it points up. Returns the
+    /// Low-pass the specific force in I and turn `q_inc` so that it points up. `k` is the gain
+    /// at the configured time constant; the gain used (the time constant stretched by up to
+    /// `max_stretch` while the body is being accelerated) is left in `acc_gain`. Returns the
     /// correction as a rotation vector in E' (x, y), rad.
-    pub(super) fn accel_step(&mut self, accel: Vec3, k: f32) -> Option<[f32; 2]> {
+    pub(super) fn accel_step(&mut self, accel: Vec3, k: f32, max_stretch: f32) -> Option<[f32; 2]> {
         if dot(accel, accel) < 1e-6 {
             return None;
         }
@@ -29,7 +31,19 @@ impl QuaternionFilter {
         if first {
             self.acc_lp = [a_i, a_i];
             self.initialised = true;
+            self.acc_gain = k;
         } else {
+            // Linear acceleration: what the specific force has beyond the filtered gravity.
+            let d = [
+                a_i[0] - self.acc_lp[1][0],
+                a_i[1] - self.acc_lp[1][1],
+                a_i[2] - self.acc_lp[1][2],
+            ];
+            self.lin_acc_ms += self.gains.accel_activity * (dot(d, d) - self.lin_acc_ms);
+            let stretch =
+                (1.0 + libm::sqrtf(self.lin_acc_ms) / self.config.accel_trust_ref).min(max_stretch);
+            let k = k / stretch;
+            self.acc_gain = k;
             for j in 0..3 {
                 self.acc_lp[0][j] += k * (a_i[j] - self.acc_lp[0][j]);
                 self.acc_lp[1][j] += k * (self.acc_lp[0][j] - self.acc_lp[1][j]);

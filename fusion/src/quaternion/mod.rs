@@ -121,6 +121,10 @@ pub struct QuaternionFilter {
     q_out: Quat,
     /// The two low-pass stages of the specific force in I.
     acc_lp: [Vec3; 2],
+    /// Mean square of the linear acceleration (specific force minus filtered gravity), (m/s²)².
+    lin_acc_ms: f32,
+    /// The low-pass gain of the latest accelerometer step (stretched by `lin_acc_ms`).
+    acc_gain: f32,
     initialised: bool,
     /// Gyro bias estimate (board axes, rad/s) and its covariance ((rad/s)²).
     bias: Vec3,
@@ -197,6 +201,8 @@ impl QuaternionFilter {
             q_delta: IDENTITY,
             q_out: IDENTITY,
             acc_lp: [[0.0; 3]; 2],
+            lin_acc_ms: 0.0,
+            acc_gain: 0.0,
             initialised: false,
             bias: [0.0; 3],
             bias_p: [[var0, 0.0, 0.0], [0.0, var0, 0.0], [0.0, 0.0, var0]],
@@ -353,12 +359,21 @@ impl OrientationEstimator for QuaternionFilter {
         } else {
             None
         };
-        let corr = reference.and_then(|(a, k, span)| self.accel_step(a, k).map(|r| (r, span)));
+        // The stretch under linear acceleration is not used with the garment's learnt-offset
+        // accelerometer: its activity measure there also sees the tilt lag the datasheet gyros
+        // leave (docs/filter.md: natural motion, torso 1.56 → 1.80°).
+        let max_stretch = if self.config.compass_inclination && self.compass_seen {
+            1.0
+        } else {
+            self.config.accel_trust_max
+        };
+        let corr = reference
+            .and_then(|(a, k, span)| self.accel_step(a, k, max_stretch).map(|r| (r, span)));
         // Board → E', shared by the bias model and the heading steps.
         let q6 = qmul(self.q_inc, self.q_gyr);
-        if let (true, Some((_, k, _))) = (self.config.motion_bias, reference) {
+        if let (true, Some(_)) = (self.config.motion_bias, reference) {
             // The bias model's low-pass runs with the inclination filter it describes.
-            self.model_step(q6, k);
+            self.model_step(q6, self.acc_gain);
         }
         self.bias_collect(corr, sample.gyro, dt);
         if sample.mag.is_some() {

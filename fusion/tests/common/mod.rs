@@ -119,6 +119,39 @@ pub fn simulate(
     Run { truth, samples }
 }
 
+/// RMS angle between estimated and true orientations (board → ENU), degrees, skipping the first
+/// `skip` samples.
+pub fn rms_orientation_error_deg(
+    est: &[UnitQuaternion<f32>],
+    truth: &[UnitQuaternion<f32>],
+    skip: usize,
+) -> f32 {
+    let (mut s, mut n) = (0.0f64, 0);
+    for (e, t) in est.iter().zip(truth).skip(skip) {
+        let a = (e * t.inverse()).angle() as f64;
+        s += a * a;
+        n += 1;
+    }
+    ((s / n as f64).sqrt() as f32).to_degrees()
+}
+
+/// RMS inclination error (angle between the estimated and true up directions in board axes),
+/// degrees, skipping the first `skip` samples: the part of the error a heading error leaves out.
+pub fn rms_inclination_error_deg(
+    est: &[UnitQuaternion<f32>],
+    truth: &[UnitQuaternion<f32>],
+    skip: usize,
+) -> f32 {
+    let (mut s, mut n) = (0.0f64, 0);
+    for (e, t) in est.iter().zip(truth).skip(skip) {
+        let (ue, ut) = (e.inverse() * Vector3::z(), t.inverse() * Vector3::z());
+        let a = ue.normalize().angle(&ut.normalize()) as f64;
+        s += a * a;
+        n += 1;
+    }
+    ((s / n as f64).sqrt() as f32).to_degrees()
+}
+
 /// RMS of the thesis' error angle between estimated and true limb vectors, degrees, skipping
 /// the first `skip` samples.
 pub fn rms_limb_error_deg(est: &mut dyn OrientationEstimator, run: &Run, skip: usize) -> f64 {
