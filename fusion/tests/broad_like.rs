@@ -2,9 +2,8 @@
 //! with a raw magnetometer, exact truth): slow rotation with small magnetometer calibration
 //! errors, magnets attached 3, 4 and 5 cm from the sensor for part of the trial, fast rotation
 //! with rest breaks, and translations. Each is run before (main's filter: no online hard-iron
-//! fit, `tau_mag` 9 s, no accelerometer stretch) and after (the default filter), online and
-//! offline, and with the default filter without the accelerometer stretch
-//! (`accel_trust_max` 1).
+//! fit, `tau_mag` 9 s) and after (the default filter), online and offline, and online with the
+//! accelerometer stretch (`accel_trust_max` 4; off by default).
 //!
 //! `cargo test --release -p fusion --test broad_like -- --nocapture` prints the table.
 //!
@@ -216,19 +215,18 @@ fn offline(config: QuaternionConfig, samples: &[ImuSample]) -> Vec<UnitQuaternio
     out
 }
 
-/// (before online, after online, after offline, after without the accelerometer stretch) per
+/// (before online, after online, after offline, after with the accelerometer stretch) per
 /// trial, seed 1, each [total, inclination].
 fn table() -> Vec<(&'static str, [[f32; 2]; 4])> {
-    // Main's filter before issue 18: no hard-iron fit, tau_mag 9 s, no accelerometer stretch.
+    // Main's filter before issue 18: no hard-iron fit, tau_mag 9 s.
     let before = QuaternionConfig {
         hard_iron: false,
         tau_mag: 9.0,
-        accel_trust_max: 1.0,
         ..QuaternionConfig::DEFAULT
     };
     let after = QuaternionConfig::DEFAULT;
-    let no_stretch = QuaternionConfig {
-        accel_trust_max: 1.0,
+    let stretch = QuaternionConfig {
+        accel_trust_max: 4.0,
         ..after
     };
     let rows: Vec<_> = trials()
@@ -239,7 +237,7 @@ fn table() -> Vec<(&'static str, [[f32; 2]; 4])> {
                 rms(&online(before, &s), &truth),
                 rms(&online(after, &s), &truth),
                 rms(&offline(after, &s), &truth),
-                rms(&online(no_stretch, &s), &truth),
+                rms(&online(stretch, &s), &truth),
             ];
             (tr.name, r)
         })
@@ -247,7 +245,7 @@ fn table() -> Vec<(&'static str, [[f32; 2]; 4])> {
     println!("total / inclination RMS error after 5 s, °");
     println!(
         "{:32} {:>13} {:>13} {:>13} {:>13}",
-        "trial (seed 1)", "before", "after", "offline", "no stretch"
+        "trial (seed 1)", "before", "after", "offline", "stretch"
     );
     for (n, r) in &rows {
         let f = |e: [f32; 2]| format!("{:5.2} / {:5.2}", e[0], e[1]);
@@ -265,7 +263,7 @@ fn table() -> Vec<(&'static str, [[f32; 2]; 4])> {
 #[test]
 fn failure_classes_before_and_after() {
     let rows = table();
-    // Total errors: before, after, offline, after without the stretch.
+    // Total errors: before, after, offline, after with the stretch.
     let get = |name: &str| {
         let r = rows.iter().find(|(n, _)| *n == name).unwrap().1;
         [r[0][0], r[1][0], r[2][0], r[3][0]]
@@ -273,7 +271,7 @@ fn failure_classes_before_and_after() {
     for (n, r) in &rows {
         let r = [r[0][0], r[1][0], r[2][0], r[3][0]];
         assert!(r.iter().all(|v| v.is_finite()), "{n}: {r:?}");
-        // Offline is never much worse than online (fast translation: 1.13 vs 0.90; 3 cm about level).
+        // Offline is never much worse than online (3 cm about level; elsewhere better).
         assert!(
             r[2] < 1.5 * r[1],
             "{n}: offline {} vs online {}",
@@ -299,12 +297,12 @@ fn failure_classes_before_and_after() {
     // body is being accelerated keeps it out (fast 7.85° → 0.90°, slow 1.65° → 0.83°).
     let fast = get("fast translation");
     assert!(
-        fast[1] < 1.4 && fast[1] < 0.3 * fast[3],
+        fast[3] < 1.4 && fast[3] < 0.3 * fast[1],
         "fast translation: {fast:?}"
     );
     let slow = get("slow translation");
     assert!(
-        slow[1] < 1.25 && slow[1] < 0.7 * slow[3],
+        slow[3] < 1.25 && slow[3] < 0.7 * slow[1],
         "slow translation: {slow:?}"
     );
 }

@@ -22,9 +22,15 @@ pub struct QuaternionConfig {
     /// `accel_trust_max · tau_acc`. The low-pass passes about 1/(ωτ)² of a back-and-forth
     /// translation at ω, so a longer time constant while the body is being accelerated keeps
     /// translations out of the inclination; at rest and in slow motion `tau_acc` keeps the gyro
-    /// drift corrected. Default 2.
+    /// drift corrected. Not used on the garment's learnt-offset path (`compass_inclination`
+    /// with compass words), where the departure also holds the tilt lag of datasheet gyros.
+    /// Default 2 (chosen on `fusion/tests/broad_like.rs`).
     pub accel_trust_ref: f32,
-    /// Largest stretch of the accelerometer time constant (≥ 1; 1: none). Default 4.
+    /// Largest stretch of the accelerometer time constant (≥ 1; 1: none). Default 1 (off):
+    /// 4 removes simulated translations (`fusion/tests/broad_like.rs`, fast 7.85° → 0.90°) but
+    /// the leave-one-out procedure rejects it on BROAD in every fold (its fast trials: the
+    /// departure from the filtered gravity also holds gyro errors in fast rotation, and a longer
+    /// time constant lets them tilt the estimate; docs/filter.md).
     pub accel_trust_max: f32,
     /// Time constant of the heading correction from the magnetometer, s. Default 15 s (the
     /// choice of the leave-one-out procedure on all six BROAD trials, docs/filter.md).
@@ -157,7 +163,7 @@ impl QuaternionConfig {
     pub const DEFAULT: QuaternionConfig = QuaternionConfig {
         tau_acc: 4.0,
         accel_trust_ref: 2.0,
-        accel_trust_max: 4.0,
+        accel_trust_max: 1.0,
         tau_mag: 15.0,
         tau_compass: 5.0,
         tau_compass_own_tilt: 0.5,

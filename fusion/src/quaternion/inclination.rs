@@ -33,16 +33,19 @@ impl QuaternionFilter {
             self.initialised = true;
             self.acc_gain = k;
         } else {
-            // Linear acceleration: what the specific force has beyond the filtered gravity.
-            let d = [
-                a_i[0] - self.acc_lp[1][0],
-                a_i[1] - self.acc_lp[1][1],
-                a_i[2] - self.acc_lp[1][2],
-            ];
-            self.lin_acc_ms += self.gains.accel_activity * (dot(d, d) - self.lin_acc_ms);
-            let stretch =
-                (1.0 + libm::sqrtf(self.lin_acc_ms) / self.config.accel_trust_ref).min(max_stretch);
-            let k = k / stretch;
+            let k = if max_stretch > 1.0 {
+                // Linear acceleration: what the specific force has beyond the filtered gravity.
+                let d = [
+                    a_i[0] - self.acc_lp[1][0],
+                    a_i[1] - self.acc_lp[1][1],
+                    a_i[2] - self.acc_lp[1][2],
+                ];
+                self.lin_acc_ms += self.gains.accel_activity * (dot(d, d) - self.lin_acc_ms);
+                let rms = libm::sqrtf(self.lin_acc_ms);
+                k / (1.0 + rms / self.config.accel_trust_ref).min(max_stretch)
+            } else {
+                k
+            };
             self.acc_gain = k;
             for j in 0..3 {
                 self.acc_lp[0][j] += k * (a_i[j] - self.acc_lp[0][j]);

@@ -29,7 +29,9 @@
 //!   while gravity does not: the filter rejects strong linear acceleration without thresholds
 //!   (Laidig & Seel, "VQF: Highly accurate IMU orientation estimation with bias estimation and
 //!   magnetic disturbance rejection", Information Fusion 91, 2023, 187–204 — the idea, not the
-//!   code).
+//!   code). What the two stages still pass of a back-and-forth at ω, ≈ 1/(ωτ)², can be cut by
+//!   stretching τ with the RMS linear acceleration seen in I
+//!   ([`QuaternionConfig::accel_trust_ref`]; off by default, docs/filter.md says why).
 //! - `q_δ`, a rotation about the vertical: the heading offset, a first-order complementary filter
 //!   (Mahony et al., IEEE TAC 53(5), 2008) towards the horizontal magnetic field seen in E', so a
 //!   magnetic error can only ever move heading, never inclination (the decoupling of the VQF
