@@ -5,7 +5,8 @@
 #     (@mcap/core), and Python's `mcap` indexed reader (make_reader(f).iter_messages()) with
 #     each channel's messages validated against its embedded schema (jsonschema);
 #  2. the live server: every advertised channel through Foxglove's WebSocket client and
-#     parseChannel, and bad requests answered with error statuses;
+#     parseChannel, and bad requests answered with error statuses; its `npose` service called
+#     through the same client;
 #  3. a SIGKILLed recording: refused by the indexed reader, then `tier2 recover` and read by
 #     the Python and Foxglove indexed readers;
 #  4. `tier2 export bvh` of a walk through PyPI's `bvh` parser: hierarchy, channels, frame
@@ -21,8 +22,9 @@ trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$work"' EXIT
 python3 -m pip install --quiet mcap==1.6.0 zstandard jsonschema bvh==0.3
 
 port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])'; }
+# Up to 60 s: `tier2 simulate` calibrates the garment on its wearer before it listens.
 wait_port() {
-  for _ in $(seq 1 100); do
+  for _ in $(seq 1 600); do
     (exec 3<>"/dev/tcp/127.0.0.1/$1") 2>/dev/null && return 0
     sleep 0.1
   done
@@ -39,6 +41,13 @@ p=$(port)
 (cd "$work" && exec "$tier2" simulate --live "127.0.0.1:$p" --duration 14 --out live.mcap > /dev/null 2>&1) &
 wait_port "$p"
 node "$here/live.mjs" "ws://127.0.0.1:$p" 6 30
+wait
+
+echo "-- live service npose"
+p=$(port)
+(cd "$work" && exec "$tier2" simulate --motion still --live "127.0.0.1:$p" --duration 8 --out npose.mcap > /dev/null 2>&1) &
+wait_port "$p"
+node "$here/npose_service.mjs" "ws://127.0.0.1:$p" 4
 wait
 
 echo "-- killed recording"

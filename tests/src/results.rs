@@ -37,6 +37,10 @@ fn simulate_section(scratch: &Path, args: &str) -> Result<String> {
     ))
 }
 
+/// The thesis' garment: boards sewn square, the figure not calibrated on its wearer.
+const THESIS_GARMENT: &str =
+    "--seed 1 --motion natural --duration 60 --mounting nominal --uncalibrated";
+
 /// Every generated section of `docs/results.md`, in file order.
 pub fn sections() -> Vec<Section> {
     vec![
@@ -45,16 +49,16 @@ pub fn sections() -> Vec<Section> {
             produce: |d| simulate_section(d, "--seed 1 --motion natural --duration 60"),
         },
         Section {
+            name: "simulate-square",
+            produce: |d| simulate_section(d, THESIS_GARMENT),
+        },
+        Section {
             name: "simulate-thesis",
-            produce: |d| {
-                simulate_section(d, "--seed 1 --motion natural --duration 60 --filter thesis")
-            },
+            produce: |d| simulate_section(d, &format!("{THESIS_GARMENT} --filter thesis")),
         },
         Section {
             name: "simulate-calibrated",
-            produce: |d| {
-                simulate_section(d, "--seed 1 --motion natural --duration 60 --calibrated")
-            },
+            produce: |d| simulate_section(d, &format!("{THESIS_GARMENT} --calibrated")),
         },
         Section {
             name: "simulate-over-the-top",

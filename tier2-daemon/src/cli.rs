@@ -305,9 +305,14 @@ pub struct SimulateArgs {
     /// Print the summary as one JSON object on stdout instead of a table.
     #[arg(long)]
     pub json: bool,
-    /// How the boards sit on their segments.
-    #[arg(long, value_enum, default_value_t = crate::commands::simulate::body::MountingChoice::Nominal)]
-    pub mounting: crate::commands::simulate::body::MountingChoice,
+    /// How the boards sit on their segments (default: `random` on the worn whole-body motions,
+    /// as a garment sits; `nominal` on the jigs and single boards).
+    #[arg(long, value_enum)]
+    pub mounting: Option<crate::commands::simulate::body::MountingChoice>,
+    /// Do not calibrate the garment on its wearer first: the figure assumes every board sits
+    /// as sewn (square). With `--mounting nominal`: the thesis' garment and stick figure.
+    #[arg(long)]
+    pub uncalibrated: bool,
     /// A wearer of this stature, m, with segment proportions drawn from the seed (default: the
     /// motions' 1.75 m skeleton).
     #[arg(long, value_name = "M")]

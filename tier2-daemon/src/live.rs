@@ -11,7 +11,9 @@
 //! subprotocol `foxglove.websocket.v1`; the server sends `serverInfo` and `advertise` as JSON
 //! text; the client sends `subscribe` / `unsubscribe`; messages go out as binary frames
 //! `0x01 | subscription id (u32 LE) | receive time ns (u64 LE) | payload`. A bad request is
-//! answered with a `status` message of level error ([`requests`]).
+//! answered with a `status` message of level error ([`requests`]). With
+//! [`LiveServer::offer_npose`] the server also offers the service `npose` (capability
+//! `services`, [`service`]): a client re-takes the N-pose as stdin `npose` or SIGUSR1 do.
 //!
 //! Limits by design, so no client can harm the recording or the daemon: at most
 //! [`MAX_CONNECTIONS`] connections (handshaking or served; more are closed at once), a
@@ -20,13 +22,14 @@
 //! a client request holds for longer than swapping one pointer.
 
 mod requests;
+pub mod service;
 pub use requests::{handle as handle_request_text, Outcome, Subscriptions, STATUS_ERROR};
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::io::ErrorKind;
 use std::net::{SocketAddr, TcpListener, TcpStream};
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
-use std::sync::mpsc::{sync_channel, Receiver, SyncSender, TrySendError};
+use std::sync::mpsc::{channel, sync_channel, Receiver, Sender, SyncSender, TrySendError};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -121,6 +124,53 @@ struct Shared {
     counters: LiveCounters,
     /// Rate limit of the warnings about refused or failed connections.
     last_refusal_log: Mutex<Option<Instant>>,
+    /// Where `npose` calls go, once offered.
+    npose: Mutex<Option<Sender<NposeCall>>>,
+}
+
+/// A client's call of the `npose` service, for the pipeline's thread to make and answer.
+pub struct NposeCall {
+    shared: Arc<Shared>,
+    client: Arc<Client>,
+    service_id: u32,
+    call_id: u32,
+}
+
+impl NposeCall {
+    /// Answer the caller: the re-take's report, or why it was refused.
+    pub fn answer(self, result: std::result::Result<String, String>) {
+        let answer = match result {
+            Ok(message) => service::NposeAnswer {
+                retaken: true,
+                message,
+            },
+            Err(message) => service::NposeAnswer {
+                retaken: false,
+                message,
+            },
+        };
+        let frame = service::response(self.service_id, self.call_id, &answer);
+        offer(&self.shared, &self.client, Out::Binary(frame));
+    }
+}
+
+/// The calls of the `npose` service ([`LiveServer::offer_npose`]), taken on the pipeline's
+/// thread.
+pub struct NposeService {
+    calls: Receiver<NposeCall>,
+}
+
+impl NposeService {
+    /// The calls made since the last look.
+    pub fn calls(&self) -> impl Iterator<Item = NposeCall> + '_ {
+        self.calls.try_iter()
+    }
+}
+
+impl std::fmt::Debug for NposeService {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("NposeService")
+    }
 }
 
 /// A running live server.
@@ -157,6 +207,7 @@ impl LiveServer {
             stop: AtomicBool::new(false),
             counters: LiveCounters::default(),
             last_refusal_log: Mutex::new(None),
+            npose: Mutex::new(None),
         });
         let s = shared.clone();
         let accept = std::thread::Builder::new()
@@ -196,6 +247,21 @@ impl LiveServer {
         Box::new(LiveTap {
             shared: self.shared.clone(),
         })
+    }
+
+    /// Offer the service `npose` to clients (advertised to those connected and to every one
+    /// that connects); its calls arrive on the returned [`NposeService`].
+    pub fn offer_npose(&self) -> NposeService {
+        let (tx, calls) = channel();
+        if let Ok(mut n) = self.shared.npose.lock() {
+            *n = Some(tx);
+        }
+        if let Ok(clients) = self.shared.clients.lock() {
+            for c in clients.iter() {
+                offer(&self.shared, c, Out::Text(service::advertise()));
+            }
+        }
+        NposeService { calls }
     }
 
     /// Its counters.
@@ -347,7 +413,7 @@ fn log_refusal(shared: &Shared, peer: &SocketAddr, why: &str) {
     );
 }
 
-fn serve(stream: TcpStream, peer: SocketAddr, shared: &Shared) {
+fn serve(stream: TcpStream, peer: SocketAddr, shared: &Arc<Shared>) {
     // The handshake runs blocking, within HANDSHAKE_TIMEOUT; afterwards reads poll so queued
     // messages go out promptly.
     let _ = stream.set_nonblocking(false);
@@ -408,11 +474,12 @@ fn serve(stream: TcpStream, peer: SocketAddr, shared: &Shared) {
         let Ok(mut clients) = shared.clients.lock() else {
             return;
         };
+        let services = shared.npose.lock().is_ok_and(|n| n.is_some());
         let info = json!({
             "op": "serverInfo",
             "name": concat!("tier2 ", env!("CARGO_PKG_VERSION")),
-            "capabilities": [],
-            "supportedEncodings": [],
+            "capabilities": if services { vec!["services"] } else { vec![] },
+            "supportedEncodings": if services { vec![service::ENCODING] } else { vec![] },
             "metadata": {},
             "sessionId": format!("{}", std::process::id()),
         });
@@ -425,6 +492,9 @@ fn serve(stream: TcpStream, peer: SocketAddr, shared: &Shared) {
         let _ = client.tx.try_send(Out::Text(
             json!({"op": "advertise", "channels": adverts}).to_string(),
         ));
+        if services {
+            let _ = client.tx.try_send(Out::Text(service::advertise()));
+        }
         clients.push(client.clone());
         shared.client_count.store(clients.len(), Ordering::Relaxed);
     }
@@ -444,9 +514,9 @@ fn serve(stream: TcpStream, peer: SocketAddr, shared: &Shared) {
 
 fn client_loop(
     ws: &mut WebSocket<TcpStream>,
-    client: &Client,
+    client: &Arc<Client>,
     rx: &Receiver<Out>,
-    shared: &Shared,
+    shared: &Arc<Shared>,
 ) {
     let mut subscriptions = Subscriptions::default();
     while client.alive.load(Ordering::Relaxed) && !shared.stop.load(Ordering::Relaxed) {
@@ -463,11 +533,7 @@ fn client_loop(
             Ok(Message::Text(text)) => {
                 request(client, shared, &mut subscriptions, text.as_str());
             }
-            Ok(Message::Binary(_)) => {
-                let text = json!({"op": "status", "level": STATUS_ERROR,
-                    "message": "binary client messages need the clientPublish capability, not offered"});
-                offer(shared, client, Out::Text(text.to_string()));
-            }
+            Ok(Message::Binary(frame)) => call(client, shared, &frame),
             Ok(Message::Close(_)) => return,
             Ok(_) => {}
             Err(tungstenite::Error::Io(e))
@@ -475,6 +541,36 @@ fn client_loop(
             Err(_) => return,
         }
     }
+}
+
+/// One binary request: a service call, passed to the pipeline's thread, or its failure.
+fn call(client: &Arc<Client>, shared: &Arc<Shared>, frame: &[u8]) {
+    let sender = shared.npose.lock().ok().and_then(|n| n.clone());
+    let refusal = match (service::parse_call(frame), sender) {
+        (Ok(c), Some(tx)) => {
+            let call = NposeCall {
+                shared: shared.clone(),
+                client: client.clone(),
+                service_id: c.service_id,
+                call_id: c.call_id,
+            };
+            match tx.send(call) {
+                Ok(()) => return,
+                Err(_) => service::failure(c.service_id, c.call_id, "the daemon is stopping"),
+            }
+        }
+        (Ok(c), None) => service::failure(
+            c.service_id,
+            c.call_id,
+            "this server offers no services (capability services not offered)",
+        ),
+        (Err(e), _) => match e.ids {
+            Some((service, call)) => service::failure(service, call, &e.message),
+            None => json!({"op": "status", "level": STATUS_ERROR, "message": e.message})
+                .to_string(),
+        },
+    };
+    offer(shared, client, Out::Text(refusal));
 }
 
 /// One text request: apply it to the client's own subscriptions (no shared lock held), then

@@ -149,21 +149,21 @@ fn isb_angles_of_the_true_walk_are_the_skeletons_own() {
 /// ankles 0.5, 0.7 cm rms off the floor; pelvis 2.7, 5.0 cm off at the end.
 #[test]
 fn exercises_joint_angles_after_calibration() {
-    use tier2_daemon::commands::simulate::body::body_report;
+    use tier2_daemon::commands::simulate::body::{body_report, BodyRun};
     use tier2_daemon::commands::simulate::MotionChoice;
     for seed in [1u64, 2] {
         let body = BodyOptions {
             mounting: MountingChoice::Random,
             wearer_height_m: None,
         };
-        let r = body_report(
+        let r = body_report(&BodyRun::new(
             MotionChoice::Exercises,
             seed,
             47.0,
-            &body,
-            &GarmentOptions::default(),
-            &SuitConfig::default(),
-        )
+            body,
+            GarmentOptions::default(),
+            SuitConfig::default(),
+        ))
         .unwrap();
         print!("seed {seed}\n{}", r.table());
         let f = r.stages.iter().find(|s| s.stage == "+ functional").unwrap();
@@ -181,21 +181,21 @@ fn exercises_joint_angles_after_calibration() {
 /// share of the joint-angle error grows (the truth stays the segments, not the slipped boards).
 #[test]
 fn slipping_boards_spoil_the_calibration_and_are_scored_against_the_segments() {
-    use tier2_daemon::commands::simulate::body::body_report;
+    use tier2_daemon::commands::simulate::body::{body_report, BodyRun};
     use tier2_daemon::commands::simulate::MotionChoice;
     let report = |mounting| {
         let body = BodyOptions {
             mounting,
             wearer_height_m: None,
         };
-        let r = body_report(
+        let r = body_report(&BodyRun::new(
             MotionChoice::Exercises,
             1,
             47.0,
-            &body,
-            &GarmentOptions::default(),
-            &SuitConfig::default(),
-        )
+            body,
+            GarmentOptions::default(),
+            SuitConfig::default(),
+        ))
         .unwrap();
         r.stages
             .into_iter()

@@ -8,7 +8,7 @@
 //! right thigh 7.28°. Datasheet chips, indoors: limbs 7.85° against 3.90°, hip rotation 10.11°
 //! against 3.05°.
 
-use tier2_daemon::commands::simulate::body::BodyOptions;
+use tier2_daemon::commands::simulate::body::{BodyOptions, BodyRun};
 use tier2_daemon::commands::simulate::heading::{heading_report, HeadingChoice, MagneticChoice};
 use tier2_daemon::commands::simulate::{GarmentOptions, MotionChoice};
 use tier2_daemon::config::SuitConfig;
@@ -23,12 +23,14 @@ fn joints_keep_the_limbs_together_indoors() {
             ..GarmentOptions::default()
         };
         let r = heading_report(
-            MotionChoice::Walk,
-            seed,
-            60.0,
-            &BodyOptions::default(),
-            &garment,
-            &SuitConfig::default(),
+            &BodyRun::new(
+                MotionChoice::Walk,
+                seed,
+                60.0,
+                BodyOptions::default(),
+                garment,
+                SuitConfig::default(),
+            ),
             modes,
         )
         .unwrap();

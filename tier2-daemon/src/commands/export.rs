@@ -6,7 +6,12 @@
 //! messages of the sensor that drives the figure (the torso's, or without one the lowest id),
 //! and at each frame every segment takes its latest estimate at or before that time (segments
 //! the recording lacks stay in the rest pose). A segment's orientation is its sensor's board
-//! orientation with the configured mounting removed (`--config`, as the daemon does).
+//! orientation with its alignment to the segment removed, as the daemon removed it: the
+//! alignments the recording carries on `/body/calibration` — the one in force at the start,
+//! and each N-pose re-take from its time on —; `--config`'s mountings (or its calibration's
+//! body alignment) for a recording without them. A `--config` whose calibration carries a body
+//! alignment (`tier2 calibrate body`, e.g. made afterwards from this very recording) replaces
+//! the start's; re-takes recorded later still apply from their time on.
 //!
 //! # BVH
 //! HIERARCHY: `Pelvis` (ROOT, the torso's rotation, 6 channels) with children `Neck` (end of
@@ -130,10 +135,37 @@ pub fn times_from_start(rec: &mut Recording) {
     for s in tracks.flat_map(|t| t.samples.iter_mut()) {
         s.t_ns = s.t_ns.saturating_sub(first);
     }
+    for c in &mut rec.calibration {
+        c.t_ns = c.t_ns.saturating_sub(first);
+    }
     for f in rec.scene.iter_mut().chain(rec.truth_scene.iter_mut()) {
         f.t_ns = f.t_ns.saturating_sub(first);
     }
 }
+
+/// Sensor `id`'s alignments over the recording (module docs), each as (from ns, segment ←
+/// board inverse), in time order, the first from 0.
+fn unmounts(rec: &Recording, config: &SuitConfig, id: u8) -> Vec<(u64, UnitQuaternion<f32>)> {
+    let configured = protocol::SensorId::new(id)
+        .and_then(|sid| config.placement(sid))
+        .map(|p| p.board_to_segment)
+        .unwrap_or_else(UnitQuaternion::identity);
+    let mut out = vec![(0, configured.inverse())];
+    for (k, c) in rec.calibration.iter().enumerate() {
+        let start = k == 0 && c.source == START_SOURCE;
+        if start && config.body_aligned() {
+            continue;
+        }
+        if let Some(q) = c.sensors.get(&id) {
+            // The start's alignment was in force from the first estimate on.
+            out.push((if start { 0 } else { c.t_ns }, q.inverse()));
+        }
+    }
+    out
+}
+
+/// `source` of the alignment a recording starts with (`/body/calibration`).
+pub const START_SOURCE: &str = "configuration";
 
 /// Resample a recording's estimates into body frames (see the module docs).
 pub fn frames(rec: &Recording, config: &SuitConfig) -> Result<Frames> {
@@ -156,11 +188,7 @@ pub fn frames(rec: &Recording, config: &SuitConfig) -> Result<Frames> {
         if track.samples.is_empty() {
             continue;
         }
-        let mount = protocol::SensorId::new(id)
-            .and_then(|sid| config.placement(sid))
-            .map(|p| p.board_to_segment)
-            .unwrap_or_else(UnitQuaternion::identity);
-        tracks.push((id, seg, mount.inverse(), &track.samples));
+        tracks.push((id, seg, unmounts(rec, config, id), &track.samples));
     }
     let driver = tracks
         .iter()
@@ -206,7 +234,10 @@ pub fn frames(rec: &Recording, config: &SuitConfig) -> Result<Frames> {
                 next[j] += 1;
             }
             if next[j] > 0 {
-                f[seg.index()] = Some((samples[next[j] - 1].board * unmount, *id));
+                let sample = samples[next[j] - 1];
+                // The alignment in force when the estimate was made.
+                let k = unmount.partition_point(|u| u.0 <= sample.t_ns).max(1);
+                f[seg.index()] = Some((sample.board * unmount[k - 1].1, *id));
             }
         }
         out.push(f);
@@ -580,6 +611,8 @@ pub fn export(
         Want {
             orientation: !truth,
             truth,
+            // The truth's boards sit as configured; the recorded alignments are the estimates'.
+            calibration: !truth,
             ..Want::default()
         },
     )?;

@@ -3,7 +3,8 @@
 //! stop the readers, the queue is drained, the recording finished, and the exit is clean.
 //!
 //! Re-taking the N-pose without a restart (the garment slipped, or was put on again): the line
-//! `npose` on stdin, or SIGUSR1 (`systemctl kill -s USR1 tier2`), makes the pipeline take the
+//! `npose` on stdin, SIGUSR1 (`systemctl kill -s USR1 tier2`), or a call of the live view's
+//! service `npose` (`--live`, [`crate::live::service`]) makes the pipeline take the
 //! last two seconds as an N-pose ([`Pipeline::retake_npose`]); the recording marks it on
 //! `/body/calibration`, and a refusal (someone moved) is logged with the reason.
 
@@ -69,6 +70,7 @@ pub fn run(args: &RunArgs, shutdown: Arc<AtomicBool>) -> Result<RunSummary> {
         args.live_allow_remote,
         &mut recorder,
     )?;
+    let npose_service = live.as_ref().map(crate::live::LiveServer::offer_npose);
     let zenoh = crate::network::publish::attach(&args.zenoh, &config, &mut recorder)?;
     info!(out = %recorder.path().display(), ports = args.ports.len(), "recording");
     let vmc = crate::network::vmc::open(args.vmc.as_deref(), &config.network)?;
@@ -111,11 +113,9 @@ pub fn run(args: &RunArgs, shutdown: Arc<AtomicBool>) -> Result<RunSummary> {
             break;
         }
         for source in requests.take() {
-            match pipeline.retake_npose(source) {
-                Ok(done) => info!(source, "{done}"),
-                Err(why) => tracing::warn!(source, "N-pose not re-taken: {why}"),
-            }
+            let _logged = retake_npose(&mut pipeline, source);
         }
+        answer_npose_calls(npose_service.as_ref(), &mut pipeline);
         match rx.recv_timeout(Duration::from_millis(100)) {
             Ok(SourceEvent::Data(chunk)) => pipeline.feed(&chunk, &mut on_estimate)?,
             Ok(SourceEvent::Ended { .. }) => {}
@@ -184,6 +184,26 @@ pub fn run(args: &RunArgs, shutdown: Arc<AtomicBool>) -> Result<RunSummary> {
         opens,
     })
 }
+
+/// Re-take the N-pose for `source`, logging what came of it.
+pub fn retake_npose(pipeline: &mut Pipeline, source: &str) -> std::result::Result<String, String> {
+    let result = pipeline.retake_npose(source);
+    match &result {
+        Ok(done) => info!(source, "{done}"),
+        Err(why) => tracing::warn!(source, "N-pose not re-taken: {why}"),
+    }
+    result
+}
+
+/// Make the live view's `npose` calls made since the last look, and answer each.
+pub fn answer_npose_calls(service: Option<&crate::live::NposeService>, pipeline: &mut Pipeline) {
+    for call in service.into_iter().flat_map(|s| s.calls()) {
+        call.answer(retake_npose(pipeline, NPOSE_LIVE_SOURCE));
+    }
+}
+
+/// What `/body/calibration` names as the source of a re-take asked for in the live view.
+pub const NPOSE_LIVE_SOURCE: &str = "live view";
 
 /// Requests to re-take the N-pose: SIGUSR1, and `npose` lines on stdin.
 pub struct NposeRequests {

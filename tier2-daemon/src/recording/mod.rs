@@ -52,6 +52,8 @@ pub struct Want {
     pub raw: bool,
     /// `/body/scene` and `/truth/body/scene`.
     pub scene: bool,
+    /// `/body/calibration`.
+    pub calibration: bool,
 }
 
 /// What was skipped while reading.
@@ -148,6 +150,20 @@ pub struct SceneFrame {
     pub torso_size: [f32; 3],
 }
 
+/// A change of the boards' alignment to their segments (`/body/calibration`: the one in force
+/// at the start, and each N-pose re-take; the repeats between are dropped).
+#[derive(Debug, Clone, PartialEq)]
+pub struct AlignmentChange {
+    /// When it took effect (`taken_at`), ns.
+    pub t_ns: u64,
+    /// Who asked: `configuration`, or the re-take's requester (`stdin`, `SIGUSR1`, …).
+    pub source: String,
+    /// The stages it came from.
+    pub stage: String,
+    /// `board_to_segment` per sensor id.
+    pub sensors: BTreeMap<u8, UnitQuaternion<f32>>,
+}
+
 /// What was read.
 #[derive(Debug, Clone, Default)]
 pub struct Recording {
@@ -165,6 +181,8 @@ pub struct Recording {
     pub scene: Vec<SceneFrame>,
     /// True figures.
     pub truth_scene: Vec<SceneFrame>,
+    /// The boards' alignments, in time order, one per change.
+    pub calibration: Vec<AlignmentChange>,
     /// What was skipped.
     pub damage: Damage,
 }
@@ -267,6 +285,8 @@ pub fn read_bytes(path: &Path, bytes: &[u8], want: Want) -> Result<Recording, Re
     }
     rec.scene.sort_by_key(|s| s.t_ns);
     rec.truth_scene.sort_by_key(|s| s.t_ns);
+    rec.calibration.sort_by_key(|c| c.t_ns);
+    rec.calibration.dedup_by_key(|c| c.t_ns);
     Ok(rec)
 }
 
@@ -317,6 +337,13 @@ fn take(rec: &mut Recording, want: Want, msg: container::RawMessage<'_>) -> bool
             source,
             bytes,
         });
+        return true;
+    }
+    if want.calibration && topic == topics::BODY_CALIBRATION {
+        let Some(change) = payload::body_calibration(msg.data) else {
+            return false;
+        };
+        rec.calibration.push(change);
         return true;
     }
     if want.scene && (topic == topics::BODY_SCENE || topic == topics::TRUTH_SCENE) {

@@ -9,7 +9,7 @@ use protocol::{
 };
 use serde::Deserialize;
 
-use super::{OrientationSample, SceneFrame};
+use super::{AlignmentChange, OrientationSample, SceneFrame};
 
 #[derive(Deserialize)]
 struct QuatJson {
@@ -34,6 +34,48 @@ fn quat(q: &QuatJson) -> Option<UnitQuaternion<f32>> {
 
 fn v3(v: &Vec3Json) -> [f32; 3] {
     [v.x, v.y, v.z]
+}
+
+#[derive(Deserialize)]
+struct TimeJson {
+    sec: u32,
+    nsec: u32,
+}
+
+#[derive(Deserialize)]
+struct SegmentAlignmentJson {
+    sensor: u8,
+    board_to_segment: QuatJson,
+}
+
+#[derive(Deserialize)]
+struct BodyCalibrationJson {
+    taken_at: TimeJson,
+    source: String,
+    stage: String,
+    sensors: Vec<SegmentAlignmentJson>,
+}
+
+/// An `etextile.BodyCalibration`; `None` if it is not one (a quaternion zero or not finite, a
+/// sensor id past 15 or named twice, `nsec` not below 10⁹).
+pub fn body_calibration(data: &[u8]) -> Option<AlignmentChange> {
+    let c: BodyCalibrationJson = serde_json::from_slice(data).ok()?;
+    if c.taken_at.nsec >= 1_000_000_000 {
+        return None;
+    }
+    let mut sensors = std::collections::BTreeMap::new();
+    for s in &c.sensors {
+        SensorId::new(s.sensor)?;
+        if sensors.insert(s.sensor, quat(&s.board_to_segment)?).is_some() {
+            return None;
+        }
+    }
+    Some(AlignmentChange {
+        t_ns: u64::from(c.taken_at.sec) * 1_000_000_000 + u64::from(c.taken_at.nsec),
+        source: c.source,
+        stage: c.stage,
+        sensors,
+    })
 }
 
 #[derive(Deserialize)]

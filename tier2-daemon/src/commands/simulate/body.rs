@@ -28,8 +28,9 @@ use crate::pipeline::Pipeline;
 /// How boards sit on their segments (`--mounting`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum MountingChoice {
-    /// Square on the segment, as sewn by the book (the default).
+    /// Square on the segment, as sewn by the book (the thesis' garment; also `square`).
     #[default]
+    #[value(alias = "square")]
     Nominal,
     /// Turned by up to 30° about a random axis and shifted by up to 4 cm, drawn from the seed.
     Random,
@@ -370,14 +371,15 @@ pub struct BodyReport {
     pub root: Option<RootScore>,
 }
 
+/// Squared joint-angle errors: knee, hip, elbow flexion, shoulder elevation, torso inclination.
 #[derive(Default, Clone, Copy)]
-struct Sums {
+pub(super) struct Sums {
     sq: [f64; 5],
     n: u64,
 }
 
 impl Sums {
-    fn add(&mut self, est: &JointAngles, truth: &JointAngles) {
+    pub(super) fn add(&mut self, est: &JointAngles, truth: &JointAngles) {
         let d = |a: f32, b: f32| f64::from((a - b).to_degrees()).powi(2);
         for k in 0..2 {
             self.sq[0] += d(est.knees[k].flexion, truth.knees[k].flexion) / 2.0;
@@ -388,7 +390,7 @@ impl Sums {
         self.sq[4] += d(est.torso_inclination, truth.torso_inclination);
         self.n += 1;
     }
-    fn rms(&self, k: usize) -> f64 {
+    pub(super) fn rms(&self, k: usize) -> f64 {
         (self.sq[k] / self.n.max(1) as f64).sqrt()
     }
 }
@@ -396,24 +398,87 @@ impl Sums {
 /// Joint angles are scored from this motion time on (the filters settle in the first second).
 pub const BODY_SCORE_FROM_S: f64 = 2.0;
 
-/// Calibrate the garment of `seed` on its wearer, run `choice` on it, score the body.
-pub fn body_report(
-    choice: MotionChoice,
-    seed: u64,
-    duration_s: f64,
-    body: &BodyOptions,
-    garment: &GarmentOptions,
-    config: &SuitConfig,
-) -> Result<BodyReport> {
-    let wearer = body.wearer(seed).unwrap_or_else(|| Wearer::mean(1.75));
-    let (a, true_mounts) = calibrate_on_wearer(seed, body, garment, config)?;
-    let motion = body
-        .motion(choice, seed)
-        .context("`list` is not a motion")?;
-    let segments_truth = body.truth(choice, seed).context("`list` is not a motion")?;
-    if motion.body_count() < 9 {
-        anyhow::bail!("--body needs a whole-body motion (nine segments)");
+/// A body run: the motion, the garment and its wearer, and the garment's calibration on its
+/// wearer, found once ([`BodyRun::calibration`]) for everything that scores the run.
+pub struct BodyRun {
+    /// The motion.
+    pub choice: MotionChoice,
+    /// Seed of the garment, the wearer and the mounts.
+    pub seed: u64,
+    /// Simulated seconds.
+    pub duration_s: f64,
+    /// The wearer and the mounts.
+    pub body: BodyOptions,
+    /// How the garment is built.
+    pub garment: GarmentOptions,
+    /// The suit configuration (filter, sensor calibrations).
+    pub config: SuitConfig,
+    calibrated: std::cell::OnceCell<(Alignments, [UnitQuaternion<f32>; 9])>,
+}
+
+impl BodyRun {
+    /// A run of `choice` on the garment of `seed`.
+    pub fn new(
+        choice: MotionChoice,
+        seed: u64,
+        duration_s: f64,
+        body: BodyOptions,
+        garment: GarmentOptions,
+        config: SuitConfig,
+    ) -> BodyRun {
+        BodyRun {
+            choice,
+            seed,
+            duration_s,
+            body,
+            garment,
+            config,
+            calibrated: std::cell::OnceCell::new(),
+        }
     }
+
+    /// [`calibrate_on_wearer`] for this garment, run once.
+    pub fn calibration(&self) -> Result<&(Alignments, [UnitQuaternion<f32>; 9])> {
+        if let Some(c) = self.calibrated.get() {
+            return Ok(c);
+        }
+        let c = calibrate_on_wearer(self.seed, &self.body, &self.garment, &self.config)?;
+        Ok(self.calibrated.get_or_init(|| c))
+    }
+
+    /// The calibration and the motion, which `what` needs whole-body (nine segments).
+    pub fn calibrated_motion(
+        &self,
+        what: &str,
+    ) -> Result<(&(Alignments, [UnitQuaternion<f32>; 9]), Box<dyn Motion>)> {
+        let calibration = self.calibration()?;
+        let motion = self
+            .body
+            .motion(self.choice, self.seed)
+            .context("`list` is not a motion")?;
+        if motion.body_count() < 9 {
+            anyhow::bail!("{what} needs a whole-body motion (nine segments)");
+        }
+        Ok((calibration, motion))
+    }
+}
+
+/// Calibrate the garment of `run` on its wearer, run its motion on it, score the body.
+pub fn body_report(run: &BodyRun) -> Result<BodyReport> {
+    let BodyRun {
+        choice,
+        seed,
+        duration_s,
+        body,
+        garment,
+        config,
+        ..
+    } = run;
+    let (choice, seed, duration_s) = (*choice, *seed, *duration_s);
+    let wearer = body.wearer(seed).unwrap_or_else(|| Wearer::mean(1.75));
+    let ((a, true_mounts), motion) = run.calibrated_motion("--body")?;
+    let (a, true_mounts) = (a.clone(), *true_mounts);
+    let segments_truth = body.truth(choice, seed).context("`list` is not a motion")?;
     let stages: [(&'static str, [UnitQuaternion<f32>; 9]); 4] = [
         ("uncalibrated", [UnitQuaternion::identity(); 9]),
         ("N-pose", a.npose),

@@ -1,13 +1,36 @@
 //! `tier2 simulate` from the command line.
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::ValueEnum;
+use fusion::calibration::SegmentAlignment;
+use fusion::body::Segment;
+use nalgebra::UnitQuaternion;
+use sim_bus::{Garment, GarmentConfig};
 
-use super::{calibrate_garment, simulate, MotionChoice, SimOptions, SimSummary};
+use super::body::{BodyOptions, BodyRun, MountingChoice};
+use super::{calibrate_garment, placements, simulate, MotionChoice, SimOptions, SimSummary};
 use crate::cli::SimulateArgs;
-use crate::config::SuitConfig;
+use crate::config::{segment_name, SuitConfig};
 use crate::record::Recorder;
 use sim_garment::stream::GarmentOptions;
+
+/// The stages of the calibration on the wearer `tier2 simulate` does first (on a worn motion,
+/// without `--uncalibrated`): the body-calibration script's N-pose, T-pose and functional step.
+pub const ON_WEARER_STAGE: &str = "N-pose + T-pose + functional";
+
+/// Put `board_to_segment` (by segment) into `config`'s calibration as a body alignment of
+/// `stage`, for the simulated garment's sensor `i` on segment `i`.
+fn set_alignment(config: &mut SuitConfig, board_to_segment: &[UnitQuaternion<f32>; 9], stage: &str) {
+    for (i, s) in Segment::ALL.iter().enumerate() {
+        let q = board_to_segment[i];
+        config.calibration.insert_alignment(SegmentAlignment {
+            id: protocol::SensorId::from_nibble(i as u8),
+            name: segment_name(*s).to_string(),
+            stage: stage.to_string(),
+            board_to_segment: [q.w, q.i, q.j, q.k],
+        });
+    }
+}
 
 /// A finished `tier2 simulate` run.
 #[derive(Debug, Clone, PartialEq)]
@@ -90,12 +113,59 @@ pub fn run(args: &SimulateArgs) -> Result<Simulated> {
         config = Some(c);
     }
     let filter = args.filter.map(|k| k.with_defaults());
+    let garment = GarmentOptions {
+        ideal_sensors: args.ideal_sensors,
+        compass_eeproms,
+        indoor: args.magnetic.indoor(args.seed),
+        ..GarmentOptions::default()
+    };
+    let worn = args.motion.worn();
+    let body = BodyOptions {
+        mounting: args.mounting.unwrap_or(if worn {
+            MountingChoice::Random
+        } else {
+            MountingChoice::Nominal
+        }),
+        wearer_height_m: args.wearer_height,
+    };
+    let body_run = BodyRun::new(
+        args.motion,
+        args.seed,
+        args.duration,
+        body,
+        garment,
+        config.clone().unwrap_or_default(),
+    );
+    // The garment calibrated on its wearer, as a user's is (`tier2 calibrate body`): unless
+    // asked not to, or the configuration's calibration already aligns the boards.
+    if worn && !config.as_ref().is_some_and(SuitConfig::body_aligned) {
+        let c = config.get_or_insert_with(SuitConfig::default);
+        if args.uncalibrated {
+            if body.mounting != MountingChoice::Nominal {
+                let sewn = BodyOptions {
+                    mounting: MountingChoice::Nominal,
+                    ..body
+                };
+                let motion = sewn.motion(args.motion, args.seed).context("the motion")?;
+                let probe = Garment::new(&*motion, GarmentConfig::<9>::new(args.seed));
+                let sewn = placements(&probe, 9);
+                let mounts = core::array::from_fn(|i| sewn[i].board_to_segment);
+                set_alignment(c, &mounts, "mountings as sewn (uncalibrated)");
+            }
+        } else {
+            let (a, _) = body_run.calibration()?;
+            set_alignment(c, &a.functional, ON_WEARER_STAGE);
+        }
+    }
     let mut recorder = Recorder::create(&args.out)?;
     let live = crate::live::LiveServer::serve_recording(
         args.live.as_deref(),
         args.live_allow_remote,
         &mut recorder,
     )?;
+    let npose = live
+        .as_ref()
+        .map(|l| std::sync::Arc::new(l.offer_npose()));
     let zenoh = crate::network::publish::attach(
         &args.zenoh,
         config.as_ref().unwrap_or(&SuitConfig::default()),
@@ -112,20 +182,10 @@ pub fn run(args: &SimulateArgs) -> Result<Simulated> {
         filter,
         real_time: live.is_some() || vmc.is_some() || zenoh.is_some(),
         vmc,
-        garment: GarmentOptions {
-            ideal_sensors: args.ideal_sensors,
-            compass_eeproms,
-            indoor: args.magnetic.indoor(args.seed),
-            ..GarmentOptions::default()
-        },
-        body: super::body::BodyOptions {
-            mounting: args.mounting,
-            wearer_height_m: args.wearer_height,
-        },
+        garment,
+        body,
+        npose,
     };
-    let body_options = options.body;
-    let garment_options = options.garment;
-    let body_config = options.config.clone().unwrap_or_default();
     let summary = simulate(
         args.motion,
         args.seed,
@@ -135,27 +195,12 @@ pub fn run(args: &SimulateArgs) -> Result<Simulated> {
     )?;
     crate::network::publish::finish(zenoh);
     let body = if args.body {
-        Some(super::body::body_report(
-            args.motion,
-            args.seed,
-            args.duration,
-            &body_options,
-            &garment_options,
-            &body_config,
-        )?)
+        Some(super::body::body_report(&body_run)?)
     } else {
         None
     };
     let heading = if args.body && !args.heading.is_empty() {
-        Some(super::heading::heading_report(
-            args.motion,
-            args.seed,
-            args.duration,
-            &body_options,
-            &garment_options,
-            &body_config,
-            &args.heading,
-        )?)
+        Some(super::heading::heading_report(&body_run, &args.heading)?)
     } else {
         None
     };

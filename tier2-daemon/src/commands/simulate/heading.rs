@@ -4,7 +4,7 @@
 //! (`fusion::body::heading`): each board's own compass, the torso's compass with the limbs
 //! carried through their joints, and no compass at all. All modes see the same simulated run
 //! (same boards, same filters); each is scored against truth after the garment's calibration on
-//! its wearer (`body::calibrate_on_wearer`, its functional stage).
+//! its wearer (`body::BodyRun::calibration`, its functional stage).
 
 use anyhow::{Context, Result};
 use fusion::body::heading::{
@@ -16,9 +16,9 @@ use serde::Serialize;
 use sim_bus::indoor_field::IndoorField;
 use sim_bus::wearer::Wearer;
 
-use super::body::{calibrate_on_wearer, BodyOptions, BODY_SCORE_FROM_S};
-use super::{run_garment, to_quaternion, GarmentOptions, MotionChoice};
-use crate::config::{segment_name, SuitConfig};
+use super::body::{BodyRun, BODY_SCORE_FROM_S};
+use super::{run_garment, to_quaternion};
+use crate::config::segment_name;
 use crate::headings::TickAssembler;
 use crate::pipeline::Pipeline;
 
@@ -204,25 +204,20 @@ const START_S: f64 = 0.5;
 /// Then the wearer stands still this long (the motions start standing): the gyro offsets.
 const STILL_START_S: f64 = 1.5;
 
-/// Calibrate the garment of `seed` on its wearer, run `choice` on it in `garment`'s field, and
-/// score the figure's headings in each of `modes`.
-pub fn heading_report(
-    choice: MotionChoice,
-    seed: u64,
-    duration_s: f64,
-    body: &BodyOptions,
-    garment: &GarmentOptions,
-    config: &SuitConfig,
-    modes: &[HeadingChoice],
-) -> Result<HeadingReport> {
-    let (a, _) = calibrate_on_wearer(seed, body, garment, config)?;
+/// Calibrate the garment of `run` on its wearer, run its motion on it in its garment's field,
+/// and score the figure's headings in each of `modes`.
+pub fn heading_report(run: &BodyRun, modes: &[HeadingChoice]) -> Result<HeadingReport> {
+    let BodyRun {
+        seed,
+        duration_s,
+        body,
+        garment,
+        config,
+        ..
+    } = run;
+    let (seed, duration_s) = (*seed, *duration_s);
+    let ((a, _), motion) = run.calibrated_motion("--heading")?;
     let b2s = a.functional;
-    let motion = body
-        .motion(choice, seed)
-        .context("`list` is not a motion")?;
-    if motion.body_count() < 9 {
-        anyhow::bail!("--heading needs a whole-body motion (nine segments)");
-    }
     // Lever arms from the figure of the wearer's stature and where the garment's boards are
     // sewn (sim-bus `Skeleton::default_mount`: the torso board at 3/4 of the torso, limb boards
     // mid-segment, on the surface), through the calibration's alignment.

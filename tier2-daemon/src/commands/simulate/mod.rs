@@ -8,11 +8,13 @@
 //! - [`garment`]: the simulated garment as the daemon's byte source;
 //! - [`summary`]: what a run reports, and its table;
 //! - [`body`]: `--body`, `--mounting`, `--wearer-height`: the calibrated body scored;
+//! - [`body_score`]: the recorded body of every worn motion scored;
 //! - [`heading`]: `--magnetic indoor`, `--heading`: limb headings through the joints;
 //! - [`calibrated`]: `--calibrated`, the thesis' calibrations on simulated jigs first;
 //! - [`command`]: the command line.
 
 pub mod body;
+pub mod body_score;
 pub mod calibrated;
 pub mod command;
 pub mod garment;
@@ -54,6 +56,8 @@ pub struct SimOptions {
     pub garment: GarmentOptions,
     /// The wearer and how the boards sit on them.
     pub body: body::BodyOptions,
+    /// The live view's `npose` service (`--live`): its calls re-take the N-pose.
+    pub npose: Option<std::sync::Arc<crate::live::NposeService>>,
 }
 
 /// Run a simulation through the pipeline into `recorder`.
@@ -93,6 +97,23 @@ pub fn simulate(
         .map(|r| r.path().display().to_string())
         .unwrap_or_default();
     let body = Body::new(config.body);
+    // The worn motions: the figure the pipeline records, scored against the truth's.
+    let mut body_score = (choice.worn() && bodies == 9).then(|| {
+        let errors: Vec<f64> = truth_placed
+            .iter()
+            .filter_map(|t| {
+                let used = config.placement(t.id)?;
+                Some(f64::from(
+                    used.board_to_segment.angle_to(&t.board_to_segment).to_degrees(),
+                ))
+            })
+            .collect();
+        let alignment = match config.calibration.segment.first() {
+            Some(a) if config.body_aligned() => a.stage.clone(),
+            _ => "mountings as sewn".to_string(),
+        };
+        (body_score::BodyScorer::new(config.body), alignment, errors)
+    });
     let placed = truth_placed;
     let vmc = crate::network::vmc::open(options.vmc.as_deref(), &config.network)?;
     let mut pipeline = Pipeline::new(config, 1, recorder);
@@ -119,6 +140,7 @@ pub fn simulate(
                     std::thread::sleep(wait);
                 }
             }
+            crate::commands::run::answer_npose_calls(options.npose.as_deref(), &mut pipeline);
             estimates.clear();
             pipeline.feed(chunk, &mut |e| estimates.push(*e))?;
             for e in &estimates {
@@ -143,6 +165,10 @@ pub fn simulate(
                     }
                 }
                 let p = g.motion().body(0, e.t_ns as f64 * 1e-9).position;
+                if let Some((scorer, _, _)) = body_score.as_mut() {
+                    let true_pelvis = Vector3::new(p.x, p.y, p.z);
+                    scorer.add(e.segment, e.t_ns, (e.segment_orientation, q), true_pelvis);
+                }
                 let pelvis = Vector3::new(p.x as f32, p.y as f32, p.z as f32);
                 record_truth(
                     &mut pipeline,
@@ -189,6 +215,10 @@ pub fn simulate(
         calibrated_sensors,
         ideal_sensors: options.garment.ideal_sensors,
         segments,
+        body: body_score.map(|(scorer, alignment, errors)| {
+            let feet_on_floor = matches!(choice, MotionChoice::Walk | MotionChoice::Exercises);
+            scorer.finish(alignment, &errors, feet_on_floor)
+        }),
         packets: SimPackets {
             bytes: run.bytes,
             frames_accepted: stats.frames_accepted,

@@ -74,6 +74,20 @@ impl MotionChoice {
             MotionChoice::List => return None,
         })
     }
+
+    /// True for the motions of a wearer in the whole garment (nine boards on a body, not on a
+    /// jig or alone): the ones `tier2 simulate` sews on crooked and calibrates on the wearer.
+    pub fn worn(self) -> bool {
+        matches!(
+            self,
+            MotionChoice::Natural
+                | MotionChoice::Fast
+                | MotionChoice::Still
+                | MotionChoice::Walk
+                | MotionChoice::BodyCalibration
+                | MotionChoice::Exercises
+        )
+    }
 }
 
 #[cfg(test)]

@@ -98,6 +98,8 @@ pub struct SimSummary {
     pub ideal_sensors: bool,
     /// Per segment.
     pub segments: Vec<SegmentAccuracy>,
+    /// The worn whole-body motions: the recorded body scored (`null` on jigs and single boards).
+    pub body: Option<super::body_score::BodySummary>,
     /// Counters.
     pub packets: SimPackets,
     /// The recording.
@@ -185,6 +187,9 @@ impl SimSummary {
             p.lost,
             p.bridge_overflow_bytes
         ).ok();
+        if let Some(b) = &self.body {
+            t.push_str(&b.table());
+        }
         t
     }
 }
