@@ -54,7 +54,8 @@ pub fn calibration(bytes: &[u8]) {
 }
 
 /// The live server's client-message handling, applied twice to one client's state: replies
-/// are error statuses, at most 9 per request, subscriptions only on advertised channels.
+/// are error statuses, at most 9 per request, subscriptions only on advertised channels; and
+/// the same bytes as a binary service call.
 pub fn live(bytes: &[u8]) {
     use tier2_daemon::live::{handle_request_text, Subscriptions, STATUS_ERROR};
     let channels: BTreeSet<u32> = (1..=40).collect();
@@ -72,6 +73,11 @@ pub fn live(bytes: &[u8]) {
     for (channel, ids) in subs.by_channel() {
         assert!(channels.contains(&channel) && !ids.is_empty());
     }
+    // The same bytes as a binary client message: a service call, or a reason.
+    match tier2_daemon::live::service::parse_call(bytes) {
+        Ok(c) => assert_eq!(c.service_id, tier2_daemon::live::service::NPOSE_SERVICE_ID),
+        Err(e) => assert!(!e.message.is_empty()),
+    }
 }
 
 /// The recording reader, every channel wanted (`export`, `plot`, `replay`, `calibrate`), and
@@ -84,6 +90,7 @@ pub fn recording(bytes: &[u8]) {
         packets: true,
         raw: true,
         scene: true,
+        calibration: true,
     };
     let _ = read_bytes(Path::new("fuzz.mcap"), bytes, want);
     let mut out = Cursor::new(Vec::new());

@@ -566,8 +566,9 @@ fn call(client: &Arc<Client>, shared: &Arc<Shared>, frame: &[u8]) {
         ),
         (Err(e), _) => match e.ids {
             Some((service, call)) => service::failure(service, call, &e.message),
-            None => json!({"op": "status", "level": STATUS_ERROR, "message": e.message})
-                .to_string(),
+            None => {
+                json!({"op": "status", "level": STATUS_ERROR, "message": e.message}).to_string()
+            }
         },
     };
     offer(shared, client, Out::Text(refusal));

@@ -17,7 +17,11 @@ fn export_uses_the_re_taken_alignment_from_its_time_on() {
     // Square boards on a wearer standing with the arms 8° out and the elbows 10° bent (sim-bus
     // `StillPose`): the re-taken N-pose turns the arms' alignment by 8–13°.
     let reads = tests::garment_reads(MotionChoice::Still, 5, 7.0).unwrap();
-    let mut pipeline = Pipeline::new(SuitConfig::default(), 1, Some(Recorder::create(&mcap).unwrap()));
+    let mut pipeline = Pipeline::new(
+        SuitConfig::default(),
+        1,
+        Some(Recorder::create(&mcap).unwrap()),
+    );
     let mut retaken = None;
     for chunk in &reads {
         pipeline.feed(chunk, &mut |_| {}).unwrap();
@@ -71,7 +75,10 @@ fn export_uses_the_re_taken_alignment_from_its_time_on() {
             .filter(|s| s.t_ns.abs_diff(t_ns) < 40_000_000)
             .map(|s| limb.angle(&Vector3::from(s.limb)).to_degrees())
             .fold(f32::INFINITY, f32::min);
-        assert!(off < 0.2, "sensor {sensor} at {t_ns}: {off}° from the recorded limb");
+        assert!(
+            off < 0.2,
+            "sensor {sensor} at {t_ns}: {off}° from the recorded limb"
+        );
         if t_ns > retake_ns {
             after += 1;
         } else {

@@ -97,7 +97,10 @@ fn npose_is_re_taken_through_the_live_views_service() {
     }
     let service = service.unwrap();
     assert_eq!(capabilities.unwrap(), serde_json::json!(["services"]));
-    assert_eq!((service["id"].as_u64(), service["name"].as_str()), (Some(1), Some("npose")));
+    assert_eq!(
+        (service["id"].as_u64(), service["name"].as_str()),
+        (Some(1), Some("npose"))
+    );
 
     // At once: the simulation has just started, the wearer has not stood for 2 s yet.
     call(&mut ws, 1, 10);

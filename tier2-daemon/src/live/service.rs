@@ -95,12 +95,17 @@ pub fn parse_call(frame: &[u8]) -> Result<ServiceCall, CallError> {
         ));
     }
     let Ok(encoding) = std::str::from_utf8(&frame[13..13 + len]) else {
-        return Err(err(ids, "service call request's encoding is not UTF-8".into()));
+        return Err(err(
+            ids,
+            "service call request's encoding is not UTF-8".into(),
+        ));
     };
     if service_id != NPOSE_SERVICE_ID {
         return Err(err(
             ids,
-            format!("no service with id {service_id} (offered: {NPOSE_SERVICE_ID}, {NPOSE_SERVICE})"),
+            format!(
+                "no service with id {service_id} (offered: {NPOSE_SERVICE_ID}, {NPOSE_SERVICE})"
+            ),
         ));
     }
     if encoding != ENCODING {
@@ -128,9 +133,7 @@ pub fn parse_call(frame: &[u8]) -> Result<ServiceCall, CallError> {
 
 /// The `advertiseServices` message.
 pub fn advertise() -> String {
-    let definition = |name: &str, schema: &str| {
-        json!({"encoding": ENCODING, "schemaName": name, "schemaEncoding": "jsonschema", "schema": schema})
-    };
+    let definition = |name: &str, schema: &str| json!({"encoding": ENCODING, "schemaName": name, "schemaEncoding": "jsonschema", "schema": schema});
     json!({
         "op": "advertiseServices",
         "services": [{
@@ -192,9 +195,19 @@ mod tests {
     #[test]
     fn a_call_parses_and_its_answer_echoes_its_ids() {
         let c = parse_call(&frame(2, 1, 77, "json", b"{}")).unwrap();
-        assert_eq!((c.service_id, c.call_id, c.encoding.as_str()), (1, 77, "json"));
+        assert_eq!(
+            (c.service_id, c.call_id, c.encoding.as_str()),
+            (1, 77, "json")
+        );
         assert!(parse_call(&frame(2, 1, 78, "json", b"")).is_ok());
-        let r = response(1, 77, &NposeAnswer { retaken: false, message: "moved".into() });
+        let r = response(
+            1,
+            77,
+            &NposeAnswer {
+                retaken: false,
+                message: "moved".into(),
+            },
+        );
         assert_eq!(r[0], 3);
         assert_eq!(u32_at(&r, 5), Some(77));
         assert_eq!(&r[13..17], b"json");
@@ -208,8 +221,16 @@ mod tests {
             (vec![], None, "empty"),
             (vec![1, 0, 0], None, "opcode 0x01"),
             (vec![2, 1, 0, 0, 0], None, "shorter than"),
-            (frame(2, 9, 3, "json", b"{}"), Some((9, 3)), "no service with id 9"),
-            (frame(2, 1, 4, "cdr", b"{}"), Some((1, 4)), "encoding \"cdr\""),
+            (
+                frame(2, 9, 3, "json", b"{}"),
+                Some((9, 3)),
+                "no service with id 9",
+            ),
+            (
+                frame(2, 1, 4, "cdr", b"{}"),
+                Some((1, 4)),
+                "encoding \"cdr\"",
+            ),
             (frame(2, 1, 5, "json", b"[1]"), Some((1, 5)), "JSON object"),
             (
                 {

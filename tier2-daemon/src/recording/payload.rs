@@ -66,7 +66,10 @@ pub fn body_calibration(data: &[u8]) -> Option<AlignmentChange> {
     let mut sensors = std::collections::BTreeMap::new();
     for s in &c.sensors {
         SensorId::new(s.sensor)?;
-        if sensors.insert(s.sensor, quat(&s.board_to_segment)?).is_some() {
+        if sensors
+            .insert(s.sensor, quat(&s.board_to_segment)?)
+            .is_some()
+        {
             return None;
         }
     }

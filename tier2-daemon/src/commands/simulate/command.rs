@@ -2,8 +2,8 @@
 
 use anyhow::{Context, Result};
 use clap::ValueEnum;
-use fusion::calibration::SegmentAlignment;
 use fusion::body::Segment;
+use fusion::calibration::SegmentAlignment;
 use nalgebra::UnitQuaternion;
 use sim_bus::{Garment, GarmentConfig};
 
@@ -20,7 +20,11 @@ pub const ON_WEARER_STAGE: &str = "N-pose + T-pose + functional";
 
 /// Put `board_to_segment` (by segment) into `config`'s calibration as a body alignment of
 /// `stage`, for the simulated garment's sensor `i` on segment `i`.
-fn set_alignment(config: &mut SuitConfig, board_to_segment: &[UnitQuaternion<f32>; 9], stage: &str) {
+fn set_alignment(
+    config: &mut SuitConfig,
+    board_to_segment: &[UnitQuaternion<f32>; 9],
+    stage: &str,
+) {
     for (i, s) in Segment::ALL.iter().enumerate() {
         let q = board_to_segment[i];
         config.calibration.insert_alignment(SegmentAlignment {
@@ -163,9 +167,7 @@ pub fn run(args: &SimulateArgs) -> Result<Simulated> {
         args.live_allow_remote,
         &mut recorder,
     )?;
-    let npose = live
-        .as_ref()
-        .map(|l| std::sync::Arc::new(l.offer_npose()));
+    let npose = live.as_ref().map(|l| std::sync::Arc::new(l.offer_npose()));
     let zenoh = crate::network::publish::attach(
         &args.zenoh,
         config.as_ref().unwrap_or(&SuitConfig::default()),

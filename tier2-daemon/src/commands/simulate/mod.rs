@@ -104,7 +104,9 @@ pub fn simulate(
             .filter_map(|t| {
                 let used = config.placement(t.id)?;
                 Some(f64::from(
-                    used.board_to_segment.angle_to(&t.board_to_segment).to_degrees(),
+                    used.board_to_segment
+                        .angle_to(&t.board_to_segment)
+                        .to_degrees(),
                 ))
             })
             .collect();
