@@ -70,6 +70,7 @@ const ALL: Want = Want {
     packets: true,
     raw: true,
     scene: true,
+    calibration: true,
 };
 
 /// `read_bytes` of `bytes`, and the heap it used at its peak beyond what was live before.

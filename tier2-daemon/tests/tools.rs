@@ -97,7 +97,8 @@ fn calibration_recording() -> &'static Path {
     })
 }
 
-/// 5 s of natural motion, simulated once.
+/// 5 s of natural motion, simulated once. The boards square (the garment still calibrated on
+/// its wearer): `export --truth` takes the truth's boards as the configuration sews them.
 fn natural_recording() -> &'static Path {
     static P: OnceLock<PathBuf> = OnceLock::new();
     P.get_or_init(|| {
@@ -105,6 +106,8 @@ fn natural_recording() -> &'static Path {
         let seed = NATURAL_SEED.to_string();
         ok(&[
             "simulate",
+            "--mounting",
+            "nominal",
             "--duration",
             "5",
             "--seed",

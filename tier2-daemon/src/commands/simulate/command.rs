@@ -1,4 +1,9 @@
-//! `tier2 simulate` from the command line.
+//! `tier2 simulate` from the command line. On the worn whole-body motions it does what a
+//! user's garment needs: the boards sewn on crooked (`--mounting random` unless told), the
+//! garment calibrated on its wearer first ([`BodyRun::calibration`]: the body-calibration
+//! script on the same garment, its alignment put into the configuration as `tier2 calibrate
+//! body` would), so the recorded body is the calibrated one. `--uncalibrated` assumes the boards
+//! sit as sewn; a configuration whose calibration already aligns the boards is used as it is.
 
 use anyhow::{Context, Result};
 use clap::ValueEnum;
