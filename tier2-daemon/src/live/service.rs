@@ -217,7 +217,8 @@ mod tests {
 
     #[test]
     fn bad_calls_say_what_was_wrong() {
-        let cases: [(Vec<u8>, Option<(u32, u32)>, &str); 7] = [
+        type Case = (Vec<u8>, Option<(u32, u32)>, &'static str);
+        let cases: [Case; 7] = [
             (vec![], None, "empty"),
             (vec![1, 0, 0], None, "opcode 0x01"),
             (vec![2, 1, 0, 0, 0], None, "shorter than"),

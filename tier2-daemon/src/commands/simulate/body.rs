@@ -413,8 +413,11 @@ pub struct BodyRun {
     pub garment: GarmentOptions,
     /// The suit configuration (filter, sensor calibrations).
     pub config: SuitConfig,
-    calibrated: std::cell::OnceCell<(Alignments, [UnitQuaternion<f32>; 9])>,
+    calibrated: std::cell::OnceCell<Calibrated>,
 }
+
+/// A garment calibrated on its wearer: each stage's alignment and the true mounts, by segment.
+pub type Calibrated = (Alignments, [UnitQuaternion<f32>; 9]);
 
 impl BodyRun {
     /// A run of `choice` on the garment of `seed`.
@@ -438,7 +441,7 @@ impl BodyRun {
     }
 
     /// [`calibrate_on_wearer`] for this garment, run once.
-    pub fn calibration(&self) -> Result<&(Alignments, [UnitQuaternion<f32>; 9])> {
+    pub fn calibration(&self) -> Result<&Calibrated> {
         if let Some(c) = self.calibrated.get() {
             return Ok(c);
         }
@@ -447,10 +450,7 @@ impl BodyRun {
     }
 
     /// The calibration and the motion, which `what` needs whole-body (nine segments).
-    pub fn calibrated_motion(
-        &self,
-        what: &str,
-    ) -> Result<(&(Alignments, [UnitQuaternion<f32>; 9]), Box<dyn Motion>)> {
+    pub fn calibrated_motion(&self, what: &str) -> Result<(&Calibrated, Box<dyn Motion>)> {
         let calibration = self.calibration()?;
         let motion = self
             .body

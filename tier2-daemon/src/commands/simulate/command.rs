@@ -172,7 +172,7 @@ pub fn run(args: &SimulateArgs) -> Result<Simulated> {
         args.live_allow_remote,
         &mut recorder,
     )?;
-    let npose = live.as_ref().map(|l| std::sync::Arc::new(l.offer_npose()));
+    let npose = live.as_ref().map(|l| std::rc::Rc::new(l.offer_npose()));
     let zenoh = crate::network::publish::attach(
         &args.zenoh,
         config.as_ref().unwrap_or(&SuitConfig::default()),

@@ -57,7 +57,7 @@ pub struct SimOptions {
     /// The wearer and how the boards sit on them.
     pub body: body::BodyOptions,
     /// The live view's `npose` service (`--live`): its calls re-take the N-pose.
-    pub npose: Option<std::sync::Arc<crate::live::NposeService>>,
+    pub npose: Option<std::rc::Rc<crate::live::NposeService>>,
 }
 
 /// Run a simulation through the pipeline into `recorder`.
