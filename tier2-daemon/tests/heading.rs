@@ -67,12 +67,14 @@ fn joints_keep_datasheet_chips_together_indoors() {
         ..GarmentOptions::default()
     };
     let r = heading_report(
-        MotionChoice::Walk,
-        seed,
-        60.0,
-        &BodyOptions::default(),
-        &garment,
-        &SuitConfig::default(),
+        &BodyRun::new(
+            MotionChoice::Walk,
+            seed,
+            60.0,
+            BodyOptions::default(),
+            garment,
+            SuitConfig::default(),
+        ),
         &[HeadingChoice::Compass, HeadingChoice::Joints],
     )
     .unwrap();
