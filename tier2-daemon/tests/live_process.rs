@@ -9,6 +9,9 @@ use std::time::{Duration, Instant};
 use tungstenite::client::IntoClientRequest;
 use tungstenite::Message;
 
+mod common;
+use common::logged_live_address;
+
 #[test]
 fn simulate_live_serves_the_stick_figure() {
     let out = std::env::temp_dir().join(format!("tier2-live-proc-{}.mcap", std::process::id()));
@@ -29,17 +32,7 @@ fn simulate_live_serves_the_stick_figure() {
         .unwrap();
     // The daemon logs the address it bound (port 0: the system's choice).
     let mut stderr = BufReader::new(child.stderr.take().unwrap());
-    let mut addr = None;
-    let mut line = String::new();
-    while addr.is_none() && stderr.read_line(&mut line).unwrap() > 0 {
-        if let Some(i) = line.find("127.0.0.1:") {
-            let rest = &line[i..];
-            let end = rest.find(|c: char| !(c.is_ascii_digit() || c == '.' || c == ':'));
-            addr = Some(rest[..end.unwrap_or(rest.len())].to_string());
-        }
-        line.clear();
-    }
-    let addr = addr.expect("the daemon logs its listening address");
+    let addr = logged_live_address(&mut stderr);
     std::thread::spawn(move || for _ in stderr.lines() {});
 
     let mut req = format!("ws://{addr}/").into_client_request().unwrap();

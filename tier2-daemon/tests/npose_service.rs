@@ -12,6 +12,9 @@ use std::time::{Duration, Instant};
 use tungstenite::client::IntoClientRequest;
 use tungstenite::Message;
 
+mod common;
+use common::logged_live_address;
+
 type Ws = tungstenite::WebSocket<TcpStream>;
 
 fn call(ws: &mut Ws, service: u32, call: u32) {
@@ -61,18 +64,8 @@ fn npose_is_re_taken_through_the_live_views_service() {
         .spawn()
         .unwrap();
     let mut stderr = BufReader::new(child.stderr.take().unwrap());
-    let mut addr = None;
-    let mut line = String::new();
-    while addr.is_none() && stderr.read_line(&mut line).unwrap() > 0 {
-        if let Some(i) = line.find("127.0.0.1:") {
-            let rest = &line[i..];
-            let end = rest.find(|c: char| !(c.is_ascii_digit() || c == '.' || c == ':'));
-            addr = Some(rest[..end.unwrap_or(rest.len())].to_string());
-        }
-        line.clear();
-    }
+    let addr = logged_live_address(&mut stderr);
     let connected = Instant::now();
-    let addr = addr.expect("the daemon logs its listening address");
     let log = std::thread::spawn(move || stderr.lines().map_while(Result::ok).collect::<Vec<_>>());
 
     let mut req = format!("ws://{addr}/").into_client_request().unwrap();

@@ -71,3 +71,19 @@ pub fn python_peer(module: &str, package: &str) -> bool {
     eprintln!("skipped: {why}");
     false
 }
+
+/// The address a daemon started with `--live 127.0.0.1:0` logs that it bound (the system's
+/// choice of port), read from its stderr; the lines after it stay in `stderr`.
+pub fn logged_live_address(stderr: &mut std::io::BufReader<std::process::ChildStderr>) -> String {
+    use std::io::BufRead;
+    let mut line = String::new();
+    while stderr.read_line(&mut line).unwrap() > 0 {
+        if let Some(i) = line.find("127.0.0.1:") {
+            let rest = &line[i..];
+            let end = rest.find(|c: char| !(c.is_ascii_digit() || c == '.' || c == ':'));
+            return rest[..end.unwrap_or(rest.len())].to_string();
+        }
+        line.clear();
+    }
+    panic!("the daemon exited without logging its listening address");
+}
