@@ -167,6 +167,7 @@ fn exercises_joint_angles_after_calibration() {
         .unwrap();
         print!("seed {seed}\n{}", r.table());
         let f = r.stages.iter().find(|s| s.stage == "+ functional").unwrap();
+        let f = &f.joints;
         assert!(f.knee_flexion_deg < 1.8, "{f:?}");
         assert!(f.hip_flexion_deg < 2.3, "{f:?}");
         assert!(f.elbow_flexion_deg < 5.3, "{f:?}");
@@ -208,12 +209,13 @@ fn slipping_boards_spoil_the_calibration_and_are_scored_against_the_segments() {
     );
     println!("calibration only, fixed: {fixed:?}\nslipping: {slipping:?}");
     let sum = |s: &tier2_daemon::commands::simulate::body::StageScore| {
-        s.knee_flexion_deg + s.hip_flexion_deg + s.elbow_flexion_deg + s.shoulder_elevation_deg
+        let j = &s.joints;
+        j.knee_flexion_deg + j.hip_flexion_deg + j.elbow_flexion_deg + j.shoulder_elevation_deg
     };
     assert!(
         sum(&slipping) > sum(&fixed) + 0.5,
         "{slipping:?} vs {fixed:?}"
     );
     // A few degrees over 47 s at most: the slip is slow.
-    assert!(slipping.knee_flexion_deg < fixed.knee_flexion_deg + 4.0);
+    assert!(slipping.joints.knee_flexion_deg < fixed.joints.knee_flexion_deg + 4.0);
 }

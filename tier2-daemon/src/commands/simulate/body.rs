@@ -20,6 +20,7 @@ use sim_bus::walk::Walk;
 use sim_bus::wearer::Wearer;
 use sim_bus::{Garment, GarmentConfig};
 
+use super::joint_errors::{JointAngleErrors, Sums};
 use super::{run_garment, to_quaternion, GarmentOptions, MotionChoice};
 use crate::commands::calibrate::body::{rate_at, rates, Track};
 use crate::config::{SensorPlacement, SuitConfig};
@@ -299,16 +300,9 @@ pub struct StageScore {
     pub mount_error_deg: f64,
     /// Largest of those, °.
     pub mount_error_max_deg: f64,
-    /// Knee flexion, both knees.
-    pub knee_flexion_deg: f64,
-    /// Hip flexion.
-    pub hip_flexion_deg: f64,
-    /// Elbow flexion.
-    pub elbow_flexion_deg: f64,
-    /// Shoulder elevation.
-    pub shoulder_elevation_deg: f64,
-    /// Torso inclination.
-    pub torso_inclination_deg: f64,
+    /// The stage's joint angles against truth.
+    #[serde(flatten)]
+    pub joints: JointAngleErrors,
 }
 
 /// Where the body went (the walk and the exercises: motions with feet on the floor).
@@ -369,30 +363,6 @@ pub struct BodyReport {
     pub stages: Vec<StageScore>,
     /// The pelvis from the legs with the functional alignment and proportions from stature.
     pub root: Option<RootScore>,
-}
-
-/// Squared joint-angle errors: knee, hip, elbow flexion, shoulder elevation, torso inclination.
-#[derive(Default, Clone, Copy)]
-pub(super) struct Sums {
-    sq: [f64; 5],
-    n: u64,
-}
-
-impl Sums {
-    pub(super) fn add(&mut self, est: &JointAngles, truth: &JointAngles) {
-        let d = |a: f32, b: f32| f64::from((a - b).to_degrees()).powi(2);
-        for k in 0..2 {
-            self.sq[0] += d(est.knees[k].flexion, truth.knees[k].flexion) / 2.0;
-            self.sq[1] += d(est.hips[k].flexion, truth.hips[k].flexion) / 2.0;
-            self.sq[2] += d(est.elbows[k].flexion, truth.elbows[k].flexion) / 2.0;
-            self.sq[3] += d(est.shoulders[k].elevation, truth.shoulders[k].elevation) / 2.0;
-        }
-        self.sq[4] += d(est.torso_inclination, truth.torso_inclination);
-        self.n += 1;
-    }
-    pub(super) fn rms(&self, k: usize) -> f64 {
-        (self.sq[k] / self.n.max(1) as f64).sqrt()
-    }
 }
 
 /// Joint angles are scored from this motion time on (the filters settle in the first second).
@@ -592,11 +562,7 @@ pub fn body_report(run: &BodyRun) -> Result<BodyReport> {
                 stage: name,
                 mount_error_deg: rms,
                 mount_error_max_deg: max,
-                knee_flexion_deg: s.rms(0),
-                hip_flexion_deg: s.rms(1),
-                elbow_flexion_deg: s.rms(2),
-                shoulder_elevation_deg: s.rms(3),
-                torso_inclination_deg: s.rms(4),
+                joints: s.errors(),
             }
         })
         .collect();
@@ -640,17 +606,18 @@ impl BodyReport {
         )
         .ok();
         for s in &self.stages {
+            let j = &s.joints;
             writeln!(
                 t,
                 "{:<16} {:>10.2} {:>8.2} {:>6.2} {:>6.2} {:>6.2} {:>9.2} {:>7.2}",
                 s.stage,
                 s.mount_error_deg,
                 s.mount_error_max_deg,
-                s.knee_flexion_deg,
-                s.hip_flexion_deg,
-                s.elbow_flexion_deg,
-                s.shoulder_elevation_deg,
-                s.torso_inclination_deg
+                j.knee_flexion_deg,
+                j.hip_flexion_deg,
+                j.elbow_flexion_deg,
+                j.shoulder_elevation_deg,
+                j.torso_inclination_deg
             )
             .ok();
         }

@@ -9,7 +9,8 @@ use fusion::body::{BodyDimensions, JointAngles, Segment};
 use nalgebra::{UnitQuaternion, Vector3};
 use serde::Serialize;
 
-use super::body::{Sums, BODY_SCORE_FROM_S};
+use super::body::BODY_SCORE_FROM_S;
+use super::joint_errors::{JointAngleErrors, Sums};
 use crate::figure::Figure;
 
 /// What `tier2 simulate` reports of the body (`body` in `--json`).
@@ -23,16 +24,9 @@ pub struct BodySummary {
     pub mount_error_rms_deg: f64,
     /// Largest of those, °.
     pub mount_error_max_deg: f64,
-    /// Joint-angle rms errors against truth (from 2 s on), °: knee flexion (both knees).
-    pub knee_flexion_deg: f64,
-    /// Hip flexion.
-    pub hip_flexion_deg: f64,
-    /// Elbow flexion.
-    pub elbow_flexion_deg: f64,
-    /// Shoulder elevation.
-    pub shoulder_elevation_deg: f64,
-    /// Torso inclination.
-    pub torso_inclination_deg: f64,
+    /// The figure's joint angles against truth (from [`BODY_SCORE_FROM_S`] on).
+    #[serde(flatten)]
+    pub joints: JointAngleErrors,
     /// The motions whose feet stand on the floor (`walk`, `exercises`; the others' truth
     /// slides its feet): the pelvis placed from the legs against the true one.
     pub pelvis: Option<PelvisScore>,
@@ -134,11 +128,7 @@ impl BodyScorer {
             alignment,
             mount_error_rms_deg: (mount_errors_deg.iter().map(|e| e * e).sum::<f64>() / n).sqrt(),
             mount_error_max_deg: mount_errors_deg.iter().copied().fold(0.0, f64::max),
-            knee_flexion_deg: self.sums.rms(0),
-            hip_flexion_deg: self.sums.rms(1),
-            elbow_flexion_deg: self.sums.rms(2),
-            shoulder_elevation_deg: self.sums.rms(3),
-            torso_inclination_deg: self.sums.rms(4),
+            joints: self.sums.errors(),
             pelvis: feet_on_floor.then(|| PelvisScore {
                 travel_m: self.travel,
                 final_error_m: self.final_error,
@@ -159,15 +149,16 @@ impl BodySummary {
             self.alignment, self.mount_error_rms_deg, self.mount_error_max_deg
         )
         .ok();
+        let j = &self.joints;
         writeln!(
             t,
             "joint angles, rms against truth (ISB): knee {:.2}°, hip {:.2}°, elbow {:.2}° flexion, \
              shoulder elevation {:.2}°, torso inclination {:.2}°",
-            self.knee_flexion_deg,
-            self.hip_flexion_deg,
-            self.elbow_flexion_deg,
-            self.shoulder_elevation_deg,
-            self.torso_inclination_deg
+            j.knee_flexion_deg,
+            j.hip_flexion_deg,
+            j.elbow_flexion_deg,
+            j.shoulder_elevation_deg,
+            j.torso_inclination_deg
         )
         .ok();
         if let Some(p) = &self.pelvis {

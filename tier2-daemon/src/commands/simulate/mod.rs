@@ -9,6 +9,7 @@
 //! - [`summary`]: what a run reports, and its table;
 //! - [`body`]: `--body`, `--mounting`, `--wearer-height`: the calibrated body scored;
 //! - [`body_score`]: the recorded body of every worn motion scored;
+//! - [`joint_errors`]: the joint-angle errors both body scores report;
 //! - [`heading`]: `--magnetic indoor`, `--heading`: limb headings through the joints;
 //! - [`calibrated`]: `--calibrated`, the thesis' calibrations on simulated jigs first;
 //! - [`command`]: the command line.
@@ -19,6 +20,7 @@ pub mod calibrated;
 pub mod command;
 pub mod garment;
 pub mod heading;
+pub mod joint_errors;
 pub mod motion;
 pub mod summary;
 
