@@ -6,9 +6,7 @@ use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
 use super::centre::{lever_matrix, Kinematics, SensorHistory};
 use super::config::{JointConfig, JointDof};
 use super::error::{InvalidJointConfig, JointSampleError, Side};
-use super::filter::{
-    ProcessNoise, RelativeFilter, ACCEL_A, ACCEL_B, BIAS_A, BIAS_B, LEVER_A, LEVER_B, N,
-};
+use super::filter::{Block, Jacobian, ProcessNoise, RelativeFilter};
 use super::hinge::{hinge_measurement, AxisEstimate};
 use super::universal::UniversalAxes;
 use crate::estimator::{MAX_DT, MAX_RATE};
@@ -213,17 +211,17 @@ impl JointEstimator {
         );
         let lever_a = lever_matrix(&ka.rate, &ka.rate_dot);
         let lever_b = lever_matrix(&kb.rate, &kb.rate_dot);
-        let centre_a = ka.centre_accel(&f.r_a);
-        let u = rot * kb.centre_accel(&f.r_b);
-        let mut h = SMatrix::<f64, 3, N>::zeros();
-        h.fixed_view_mut::<3, 3>(0, 0).copy_from(&u.cross_matrix());
-        h.fixed_view_mut::<3, 3>(0, LEVER_A).copy_from(&(-lever_a));
-        h.fixed_view_mut::<3, 3>(0, LEVER_B)
-            .copy_from(&(rot * lever_b));
-        if f.offsets_estimated {
-            h.fixed_view_mut::<3, 3>(0, ACCEL_A)
-                .copy_from(&(-Matrix3::identity()));
-            h.fixed_view_mut::<3, 3>(0, ACCEL_B).copy_from(&rot);
+        let centre_a = ka.accel - lever_a * f.r_a;
+        let u = rot * (kb.accel - lever_b * f.r_b);
+        let mut h = Jacobian::<3>::default();
+        h.set(Block::Theta, u.cross_matrix());
+        if f.estimates(Block::LeverA) {
+            h.set(Block::LeverA, -lever_a);
+            h.set(Block::LeverB, rot * lever_b);
+        }
+        if f.estimates(Block::AccelA) {
+            h.set(Block::AccelA, -Matrix3::identity());
+            h.set(Block::AccelB, rot);
         }
         // The mismatch grows with the lever terms: a centimetre of lever-arm error (or skin
         // motion) costs `|K| · 1 cm`.
@@ -234,24 +232,28 @@ impl JointEstimator {
         self.filter.update(&h, &(u - centre_a), &var);
     }
 
-    /// The relative rate `w = q ω_b − ω_a` (a frame, biases removed) and `u = q ω_b`.
-    fn relative_rate(&self, ka: &Kinematics, kb: &Kinematics) -> (Vector3<f64>, Vector3<f64>) {
+    /// The relative rate `w = q ω_b − ω_a` (a frame, biases removed) and `u = q ω_b`, with
+    /// `rot` = q as a rotation matrix.
+    fn relative_rate(
+        &self,
+        ka: &Kinematics,
+        kb: &Kinematics,
+        rot: &Matrix3<f64>,
+    ) -> (Vector3<f64>, Vector3<f64>) {
         let f = &self.filter;
-        let u = f.q * (kb.rate - f.bias_b);
+        let u = rot * (kb.rate - f.bias_b);
         (u - (ka.rate - f.bias_a), u)
     }
 
     /// The bias columns of a rate measurement `projection · w`: with `ω_true = ω − b̂ − δb`,
     /// `w` changes by `δb_a − q δb_b`.
     fn add_bias_columns<const M: usize>(
-        &self,
-        h: &mut SMatrix<f64, M, N>,
+        h: &mut Jacobian<M>,
         projection: &SMatrix<f64, M, 3>,
+        rot: &Matrix3<f64>,
     ) {
-        let rot: Matrix3<f64> = self.filter.q.to_rotation_matrix().into_inner();
-        h.fixed_view_mut::<M, 3>(0, BIAS_A).copy_from(projection);
-        h.fixed_view_mut::<M, 3>(0, BIAS_B)
-            .copy_from(&(-projection * rot));
+        h.set(Block::BiasA, *projection);
+        h.set(Block::BiasB, -projection * rot);
     }
 
     fn rate_var(&self, w: &Vector3<f64>) -> f64 {
@@ -260,7 +262,8 @@ impl JointEstimator {
     }
 
     fn correct_hinge(&mut self, ka: &Kinematics, kb: &Kinematics, dt: f64) {
-        let (w, u) = self.relative_rate(ka, kb);
+        let rot = self.filter.q.to_rotation_matrix().into_inner();
+        let (w, u) = self.relative_rate(ka, kb, &rot);
         self.hinge.update(&w, dt / self.config.axis_tau_s);
         let (energy, share) = self.hinge.confidence();
         if energy < self.config.axis_min_energy || share < self.config.axis_confidence {
@@ -268,22 +271,23 @@ impl JointEstimator {
         }
         let axis = self.hinge.axis();
         let (mut h, y, var, et) = hinge_measurement(&axis, &w, &u, self.rate_var(&w));
-        self.add_bias_columns(&mut h, &et);
+        Self::add_bias_columns(&mut h, &et, &rot);
         self.filter.update(&h, &y, &var);
     }
 
     fn correct_universal(&mut self, ka: &Kinematics, kb: &Kinematics, dt: f64) {
-        let (w, u) = self.relative_rate(ka, kb);
+        let rot = self.filter.q.to_rotation_matrix().into_inner();
+        let (w, u) = self.relative_rate(ka, kb, &rot);
         let k = dt / self.config.axis_tau_s;
-        self.universal.update(&w, &self.filter.q, k);
+        self.universal.update(&w, &rot, k);
         if !self
             .universal
             .is_confident(self.config.axis_min_energy, self.config.axis_confidence)
         {
             return;
         }
-        if let Some((mut h, y, normal)) = self.universal.measurement(&w, &u, &self.filter.q) {
-            self.add_bias_columns(&mut h, &normal.transpose());
+        if let Some((mut h, y, normal)) = self.universal.measurement(&w, &u, &rot) {
+            Self::add_bias_columns(&mut h, &normal.transpose(), &rot);
             let var = SVector::<f64, 1>::repeat(self.rate_var(&w));
             self.filter.update(&h, &y, &var);
         }

@@ -1,32 +1,124 @@
 //! The error-state (multiplicative) Kalman filter behind the joint estimator: the relative
-//! orientation `q` (b's frame → a's frame), the two lever arms, the two gyro biases and, when
-//! asked for, the two accelerometers' board-fixed offsets: up to 21 error states
-//! `[δθ (a frame), δr_a, δr_b, δb_a, δb_b, δo_a, δo_b]` with `q_true = Exp(δθ) ⊗ q` (Markley
-//! 2003; Solà 2017, sec. 7). Keeping only the *relative* orientation drops the two absolute
-//! headings that MEKF-acc (Weygers & Kok 2020) carries but no measurement reaches, so the
-//! filter has nothing unobservable to drift in. Fixed sizes, no allocation.
+//! orientation `q` (b's frame → a's frame), the two gyro biases and, when asked for, the two
+//! lever arms and the two accelerometers' board-fixed offsets: 9 to 21 error states, blocks of
+//! three `[δθ (a frame), δb_a, δb_b, (δr_a, δr_b), (δo_a, δo_b)]` with `q_true = Exp(δθ) ⊗ q`
+//! (Markley 2003; Solà 2017, sec. 7). Keeping only the *relative* orientation drops the two
+//! absolute headings that MEKF-acc (Weygers & Kok 2020) carries but no measurement reaches, so
+//! the filter has nothing unobservable to drift in.
+//!
+//! The covariance holds only the states estimated (given lever arms and calibrated
+//! accelerometers have none), and its size is known at compile time: a 9-, 15- or 21-state
+//! matrix, so every product is a fixed-size one. Fixed sizes, no allocation.
 
 use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
 
-/// Number of error states.
-pub const N: usize = 21;
-/// Covariance.
-pub type Cov = SMatrix<f64, N, N>;
+use super::exp_map::exp;
 
-/// Offsets of the error-state blocks.
-pub const THETA: usize = 0;
-/// Lever arm a.
-pub const LEVER_A: usize = 3;
-/// Lever arm b.
-pub const LEVER_B: usize = 6;
-/// Gyro bias a.
-pub const BIAS_A: usize = 9;
-/// Gyro bias b.
-pub const BIAS_B: usize = 12;
-/// Accelerometer offset a (a frame).
-pub const ACCEL_A: usize = 15;
-/// Accelerometer offset b (b frame).
-pub const ACCEL_B: usize = 18;
+/// The error-state blocks, three components each.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Block {
+    /// Relative orientation (a frame).
+    Theta,
+    /// Gyro bias of sensor a.
+    BiasA,
+    /// Gyro bias of sensor b.
+    BiasB,
+    /// Lever arm of sensor a (a frame).
+    LeverA,
+    /// Lever arm of sensor b (b frame).
+    LeverB,
+    /// Accelerometer offset of sensor a (a frame).
+    AccelA,
+    /// Accelerometer offset of sensor b (b frame).
+    AccelB,
+}
+
+impl Block {
+    /// Every block, in state order.
+    pub const ALL: [Block; 7] = [
+        Block::Theta,
+        Block::BiasA,
+        Block::BiasB,
+        Block::LeverA,
+        Block::LeverB,
+        Block::AccelA,
+        Block::AccelB,
+    ];
+}
+
+/// A measurement's Jacobian `H`, `M` rows, by block: the blocks not set are zero, and the
+/// blocks of states the filter does not estimate are ignored.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Jacobian<const M: usize> {
+    blocks: [Option<SMatrix<f64, M, 3>>; 7],
+}
+
+impl<const M: usize> Default for Jacobian<M> {
+    fn default() -> Jacobian<M> {
+        Jacobian { blocks: [None; 7] }
+    }
+}
+
+impl<const M: usize> Jacobian<M> {
+    /// The block, if set.
+    pub fn get(&self, block: Block) -> Option<&SMatrix<f64, M, 3>> {
+        self.blocks[block as usize].as_ref()
+    }
+
+    /// Set the block.
+    pub fn set(&mut self, block: Block, value: SMatrix<f64, M, 3>) {
+        self.blocks[block as usize] = Some(value);
+    }
+}
+
+/// Which block of the covariance each state block is (`None`: not estimated).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Layout {
+    at: [Option<usize>; 7],
+}
+
+impl Layout {
+    /// θ and the biases first (fixed places: the prediction's F touches only them), then the
+    /// lever arms and the accelerometer offsets when they are estimated.
+    fn new(levers: bool, offsets: bool) -> Layout {
+        let mut at = [Some(0), Some(1), Some(2), None, None, None, None];
+        let mut next = 3;
+        for (estimated, pair) in [(levers, [3, 4]), (offsets, [5, 6])] {
+            if estimated {
+                for b in pair {
+                    at[b] = Some(next);
+                    next += 1;
+                }
+            }
+        }
+        Layout { at }
+    }
+
+    fn of(&self, block: Block) -> Option<usize> {
+        self.at[block as usize]
+    }
+}
+
+/// The covariance of the estimated states, by size.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Covariance {
+    /// θ and the biases.
+    Nine(Cov<3>),
+    /// Those and either the lever arms or the accelerometer offsets.
+    Fifteen(Cov<5>),
+    /// Everything.
+    TwentyOne(Cov<7>),
+}
+
+/// A symmetric covariance of `B` × `B` blocks of 3 × 3: every product is one of whole 3 × 3
+/// (or M × 3) blocks, unrolled and kept in registers, and no block of a state that is not
+/// estimated is stored or multiplied. Only the upper blocks are computed; the lower are their
+/// transposes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Cov<const B: usize> {
+    /// `p[r][c]`: block row r, block column c.
+    p: [[Matrix3<f64>; B]; B],
+}
 
 /// Process noise per step: variances added to each block.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -39,6 +131,17 @@ pub struct ProcessNoise {
     pub bias: f64,
     /// Each accelerometer-offset component, (m/s²)² (ignored when offsets are not estimated).
     pub accel_offset: f64,
+}
+
+impl ProcessNoise {
+    fn of(&self, block: Block) -> f64 {
+        match block {
+            Block::Theta => self.orientation,
+            Block::BiasA | Block::BiasB => self.bias,
+            Block::LeverA | Block::LeverB => self.lever,
+            Block::AccelA | Block::AccelB => self.accel_offset,
+        }
+    }
 }
 
 /// State and covariance.
@@ -58,12 +161,8 @@ pub struct RelativeFilter {
     pub offset_a: Vector3<f64>,
     /// Accelerometer offset of sensor b (b frame), m/s².
     pub offset_b: Vector3<f64>,
-    /// Error covariance.
-    pub p: Cov,
-    /// The lever arms are given: their states have no variance and stay as they are.
-    pub levers_known: bool,
-    /// The accelerometer offsets are estimated (else their states stay at zero, no variance).
-    pub offsets_estimated: bool,
+    layout: Layout,
+    p: Covariance,
 }
 
 impl RelativeFilter {
@@ -79,16 +178,19 @@ impl RelativeFilter {
         sigma_bias: f64,
         sigma_offset: f64,
     ) -> RelativeFilter {
-        let mut p = Cov::zeros();
-        for i in 0..3 {
-            p[(THETA + i, THETA + i)] = sigma_rad * sigma_rad;
-            p[(LEVER_A + i, LEVER_A + i)] = sigma_lever * sigma_lever;
-            p[(LEVER_B + i, LEVER_B + i)] = sigma_lever * sigma_lever;
-            p[(BIAS_A + i, BIAS_A + i)] = sigma_bias * sigma_bias;
-            p[(BIAS_B + i, BIAS_B + i)] = sigma_bias * sigma_bias;
-            p[(ACCEL_A + i, ACCEL_A + i)] = sigma_offset * sigma_offset;
-            p[(ACCEL_B + i, ACCEL_B + i)] = sigma_offset * sigma_offset;
-        }
+        let (levers, offsets) = (sigma_lever > 0.0, sigma_offset > 0.0);
+        let layout = Layout::new(levers, offsets);
+        let sigma = |block: Block| match block {
+            Block::Theta => sigma_rad,
+            Block::BiasA | Block::BiasB => sigma_bias,
+            Block::LeverA | Block::LeverB => sigma_lever,
+            Block::AccelA | Block::AccelB => sigma_offset,
+        };
+        let p = match (levers, offsets) {
+            (false, false) => Covariance::Nine(Cov::diagonal(&layout, sigma)),
+            (true, true) => Covariance::TwentyOne(Cov::diagonal(&layout, sigma)),
+            _ => Covariance::Fifteen(Cov::diagonal(&layout, sigma)),
+        };
         RelativeFilter {
             q,
             r_a,
@@ -97,21 +199,25 @@ impl RelativeFilter {
             bias_b: Vector3::zeros(),
             offset_a: Vector3::zeros(),
             offset_b: Vector3::zeros(),
+            layout,
             p,
-            levers_known: sigma_lever == 0.0,
-            offsets_estimated: sigma_offset > 0.0,
         }
     }
 
-    /// The 3-state blocks that carry variance: known lever arms (zero variance, never
-    /// changed) drop out, which makes the filter a 9-state one when they are given; so do
-    /// accelerometer offsets that are not estimated.
-    fn blocks(&self) -> &'static [usize] {
-        match (self.levers_known, self.offsets_estimated) {
-            (true, false) => &[THETA, BIAS_A, BIAS_B],
-            (false, false) => &[THETA, LEVER_A, LEVER_B, BIAS_A, BIAS_B],
-            (true, true) => &[THETA, BIAS_A, BIAS_B, ACCEL_A, ACCEL_B],
-            (false, true) => &[THETA, LEVER_A, LEVER_B, BIAS_A, BIAS_B, ACCEL_A, ACCEL_B],
+    /// Whether the block's states are estimated (else they stay as they are).
+    pub fn estimates(&self, block: Block) -> bool {
+        self.layout.of(block).is_some()
+    }
+
+    /// The block's variances (zero when it is not estimated).
+    pub fn variance(&self, block: Block) -> Vector3<f64> {
+        let Some(i) = self.layout.of(block) else {
+            return Vector3::zeros();
+        };
+        match &self.p {
+            Covariance::Nine(c) => c.p[i][i].diagonal(),
+            Covariance::Fifteen(c) => c.p[i][i].diagonal(),
+            Covariance::TwentyOne(c) => c.p[i][i].diagonal(),
         }
     }
 
@@ -125,125 +231,169 @@ impl RelativeFilter {
         dt: f64,
         noise: &ProcessNoise,
     ) {
-        let step_a = UnitQuaternion::from_scaled_axis((rate_a - self.bias_a) * dt);
-        let step_b = UnitQuaternion::from_scaled_axis((rate_b - self.bias_b) * dt);
+        let step_a = exp(&((rate_a - self.bias_a) * dt));
+        let step_b = exp(&((rate_b - self.bias_b) * dt));
         let rot: Matrix3<f64> = self.q.to_rotation_matrix().into_inner();
         self.q = step_a.inverse() * self.q * step_b;
         let at: Matrix3<f64> = step_a.to_rotation_matrix().into_inner().transpose();
-        // P ← F P Fᵀ where F is the identity but for the δθ rows `[Aᵀ, 0, 0, dt I, −dt q]`:
-        // only the δθ rows and columns change, and only in the blocks that carry variance.
-        // P is column-major, so each column's three δθ (or bias) rows are contiguous.
-        let blocks = self.blocks();
-        let mut t = SMatrix::<f64, 3, N>::zeros();
-        for &b in blocks {
-            for c in b..b + 3 {
-                let col = |r: usize| self.p.fixed_view::<3, 1>(r, c).into_owned();
-                let v = at * col(THETA) + (col(BIAS_A) - rot * col(BIAS_B)) * dt;
-                t.set_column(c, &v);
-            }
-        }
-        let cols = |i: usize| t.fixed_view::<3, 3>(0, i).into_owned();
-        let corner =
-            cols(THETA) * at.transpose() + (cols(BIAS_A) - cols(BIAS_B) * rot.transpose()) * dt;
-        for &b in blocks {
-            let tb = t.fixed_view::<3, 3>(0, b).into_owned();
-            self.p.fixed_view_mut::<3, 3>(THETA, b).copy_from(&tb);
-            self.p
-                .fixed_view_mut::<3, 3>(b, THETA)
-                .copy_from(&tb.transpose());
-        }
-        self.p
-            .fixed_view_mut::<3, 3>(THETA, THETA)
-            .copy_from(&corner);
-        for i in 0..3 {
-            self.p[(THETA + i, THETA + i)] += noise.orientation;
-            self.p[(BIAS_A + i, BIAS_A + i)] += noise.bias;
-            self.p[(BIAS_B + i, BIAS_B + i)] += noise.bias;
-        }
-        if noise.lever > 0.0 && !self.levers_known {
-            for i in LEVER_A..BIAS_A {
-                self.p[(i, i)] += noise.lever;
-            }
-        }
-        if self.offsets_estimated {
-            for i in ACCEL_A..N {
-                self.p[(i, i)] += noise.accel_offset;
-            }
+        let layout = &self.layout;
+        match &mut self.p {
+            Covariance::Nine(c) => c.propagate(layout, &at, &rot, dt, noise),
+            Covariance::Fifteen(c) => c.propagate(layout, &at, &rot, dt, noise),
+            Covariance::TwentyOne(c) => c.propagate(layout, &at, &rot, dt, noise),
         }
     }
 
     /// A measurement `y = H δx + v`, `v ~ N(0, diag(var))`, of `M` components; `innovation` is
-    /// the measured minus the predicted value. `P ← P − K (H P)`, symmetrised (f64 keeps it
-    /// positive; the Joseph form would cost four times the multiplications). Returns false
-    /// (state unchanged) if the innovation covariance is singular.
+    /// the measured minus the predicted value. Returns false (state unchanged) if the
+    /// innovation covariance is singular or the correction not finite.
     pub fn update<const M: usize>(
         &mut self,
-        h: &SMatrix<f64, M, N>,
+        h: &Jacobian<M>,
         innovation: &SVector<f64, M>,
         var: &SVector<f64, M>,
     ) -> bool {
-        let blocks = self.blocks();
-        // P Hᵀ and H P Hᵀ over the blocks with variance and H's non-zero blocks only.
-        let mut ph = SMatrix::<f64, N, M>::zeros();
-        for &hb in blocks {
-            let hbt = h.fixed_view::<M, 3>(0, hb).transpose();
-            if hbt.iter().all(|v| *v == 0.0) {
-                continue;
-            }
-            for &rb in blocks {
-                let add = self.p.fixed_view::<3, 3>(rb, hb) * hbt;
-                let mut dst = ph.fixed_view_mut::<3, M>(rb, 0);
-                dst += add;
-            }
-        }
-        let mut s = SMatrix::<f64, M, M>::zeros();
-        for &b in blocks {
-            s += h.fixed_view::<M, 3>(0, b) * ph.fixed_view::<3, M>(b, 0);
-        }
-        for i in 0..M {
-            s[(i, i)] += var[i];
-        }
-        let Some(s_inv) = s.try_inverse() else {
-            return false;
+        let layout = self.layout;
+        let mut dx = [Vector3::zeros(); 7];
+        let mut take = |d: &[Vector3<f64>]| dx[..d.len()].copy_from_slice(d);
+        let corrected = match &mut self.p {
+            Covariance::Nine(c) => c.correct(&layout, h, innovation, var).map(|d| take(&d)),
+            Covariance::Fifteen(c) => c.correct(&layout, h, innovation, var).map(|d| take(&d)),
+            Covariance::TwentyOne(c) => c.correct(&layout, h, innovation, var).map(|d| take(&d)),
         };
-        let k = ph * s_inv;
-        let dx = k * innovation;
-        if !dx.iter().all(|v| v.is_finite()) {
-            return false;
+        if corrected.is_some() {
+            self.apply(&dx);
         }
-        // P ← P − K (P Hᵀ)ᵀ block by block over the blocks with variance: the upper blocks
-        // computed, the lower mirrored (symmetric by construction, half the work).
-        for (bj, &cb) in blocks.iter().enumerate() {
-            let phc = ph.fixed_view::<3, M>(cb, 0).transpose();
-            for &rb in &blocks[..=bj] {
-                let d = k.fixed_view::<3, M>(rb, 0) * phc;
-                let mut upper = self.p.fixed_view_mut::<3, 3>(rb, cb);
-                upper -= d;
-                if rb != cb {
-                    let u = self.p.fixed_view::<3, 3>(rb, cb).transpose();
-                    self.p.fixed_view_mut::<3, 3>(cb, rb).copy_from(&u);
+        corrected.is_some()
+    }
+
+    /// Add a correction `δx` (the estimated blocks, in layout order) to the state.
+    fn apply(&mut self, dx: &[Vector3<f64>; 7]) {
+        let layout = self.layout;
+        let block = |b: Block| layout.of(b).map_or(Vector3::zeros(), |i| dx[i]);
+        self.q = exp(&block(Block::Theta)) * self.q;
+        self.bias_a += block(Block::BiasA);
+        self.bias_b += block(Block::BiasB);
+        if layout.of(Block::LeverA).is_some() {
+            self.r_a += block(Block::LeverA);
+            self.r_b += block(Block::LeverB);
+        }
+        if layout.of(Block::AccelA).is_some() {
+            self.offset_a += block(Block::AccelA);
+            self.offset_b += block(Block::AccelB);
+        }
+    }
+}
+
+impl<const B: usize> Cov<B> {
+    /// A diagonal covariance of each estimated block's `sigma`.
+    fn diagonal(layout: &Layout, sigma: impl Fn(Block) -> f64) -> Cov<B> {
+        let mut p = [[Matrix3::zeros(); B]; B];
+        for block in Block::ALL {
+            if let Some(i) = layout.of(block) {
+                let s = sigma(block);
+                p[i][i] = Matrix3::identity() * (s * s);
+            }
+        }
+        Cov { p }
+    }
+
+    /// `P ← F P Fᵀ + Q` where F is the identity but for the δθ block row
+    /// `[Aᵀ, dt I, −dt q, 0 …]` (θ, b_a, b_b the first three blocks; `at` = Aᵀ, `rot` = q):
+    /// only the δθ block row and column change.
+    fn propagate(
+        &mut self,
+        layout: &Layout,
+        at: &Matrix3<f64>,
+        rot: &Matrix3<f64>,
+        dt: f64,
+        noise: &ProcessNoise,
+    ) {
+        let p = &mut self.p;
+        // T = F_θ P, block by block.
+        let mut t = [Matrix3::zeros(); B];
+        for (c, tc) in t.iter_mut().enumerate() {
+            *tc = at * p[0][c] + (p[1][c] - rot * p[2][c]) * dt;
+        }
+        let corner = t[0] * at.transpose() + (t[1] - t[2] * rot.transpose()) * dt;
+        for (c, tc) in t.iter().enumerate() {
+            p[0][c] = *tc;
+            p[c][0] = tc.transpose();
+        }
+        p[0][0] = (corner + corner.transpose()) * 0.5;
+        for block in Block::ALL {
+            if let Some(i) = layout.of(block) {
+                let v = noise.of(block);
+                for j in 0..3 {
+                    p[i][i][(j, j)] += v;
                 }
             }
         }
-        let block = |i: usize| Vector3::new(dx[i], dx[i + 1], dx[i + 2]);
-        self.q = UnitQuaternion::from_scaled_axis(block(THETA)) * self.q;
-        if !self.levers_known {
-            self.r_a += block(LEVER_A);
-            self.r_b += block(LEVER_B);
+    }
+
+    /// The Kalman correction `δx = K y`, `K = P Hᵀ S⁻¹`, `S = H P Hᵀ + R`, and
+    /// `P ← P − K (H P)`, block by block: `(H P)_c = Σ_b H_b P_bc` over H's non-zero blocks of
+    /// estimated states, `K_cᵀ = S⁻¹ (H P)_c`, and only the upper blocks of P computed (f64
+    /// keeps P positive; the Joseph form would cost four times the multiplications). `None`
+    /// (nothing changed) if S is singular or the correction not finite.
+    fn correct<const M: usize>(
+        &mut self,
+        layout: &Layout,
+        h: &Jacobian<M>,
+        innovation: &SVector<f64, M>,
+        var: &SVector<f64, M>,
+    ) -> Option<[Vector3<f64>; B]> {
+        let p = &mut self.p;
+        let mut hp = [SMatrix::<f64, M, 3>::zeros(); B];
+        let mut s = SMatrix::<f64, M, M>::from_diagonal(var);
+        for block in Block::ALL {
+            let (Some(hb), Some(b)) = (h.get(block), layout.of(block)) else {
+                continue;
+            };
+            for (c, out) in hp.iter_mut().enumerate() {
+                *out += hb * p[b][c];
+            }
         }
-        self.bias_a += block(BIAS_A);
-        self.bias_b += block(BIAS_B);
-        if self.offsets_estimated {
-            self.offset_a += block(ACCEL_A);
-            self.offset_b += block(ACCEL_B);
+        for block in Block::ALL {
+            if let (Some(hb), Some(b)) = (h.get(block), layout.of(block)) {
+                s += hp[b] * hb.transpose();
+            }
         }
-        true
+        let s_inv = s.try_inverse()?;
+        let mut gain = [SMatrix::<f64, M, 3>::zeros(); B];
+        let mut dx = [Vector3::zeros(); B];
+        for c in 0..B {
+            gain[c] = s_inv * hp[c];
+            dx[c] = gain[c].transpose() * innovation;
+        }
+        if !dx.iter().all(|d| d.iter().all(|v| v.is_finite())) {
+            return None;
+        }
+        for r in 0..B {
+            for c in r..B {
+                p[r][c] -= hp[r].transpose() * gain[c];
+            }
+            p[r][r] = (p[r][r] + p[r][r].transpose()) * 0.5;
+            for c in r + 1..B {
+                p[c][r] = p[r][c].transpose();
+            }
+        }
+        Some(dx)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn none() -> ProcessNoise {
+        ProcessNoise {
+            orientation: 0.0,
+            lever: 0.0,
+            bias: 0.0,
+            accel_offset: 0.0,
+        }
+    }
 
     #[test]
     fn predict_composes_both_rates() {
@@ -256,20 +406,72 @@ mod tests {
             0.0,
             0.0,
         );
-        let none = ProcessNoise {
-            orientation: 0.0,
-            lever: 0.0,
-            bias: 0.0,
-            accel_offset: 0.0,
-        };
         // Both sensors turning together about the same axis: the relative orientation stays.
         let w = Vector3::new(0.0, 0.0, 1.0);
         for _ in 0..100 {
-            f.predict(&w, &w, 0.01, &none);
+            f.predict(&w, &w, 0.01, &none());
         }
         assert!(f.q.angle() < 1e-5);
         // Only b turning: b's frame turns in a's by the same angle.
-        f.predict(&Vector3::zeros(), &(w * 50.0), 0.01, &none);
+        f.predict(&Vector3::zeros(), &(w * 50.0), 0.01, &none());
         assert!((f.q.angle() - 0.5).abs() < 1e-5);
+    }
+
+    #[test]
+    fn layout_holds_only_the_estimated_blocks() {
+        let f = |lever: f64, offset: f64| {
+            RelativeFilter::new(
+                UnitQuaternion::identity(),
+                Vector3::zeros(),
+                Vector3::zeros(),
+                0.1,
+                lever,
+                0.01,
+                offset,
+            )
+        };
+        let given = f(0.0, 0.0);
+        assert!(matches!(given.p, Covariance::Nine(_)));
+        assert!(!given.estimates(Block::LeverA) && !given.estimates(Block::AccelB));
+        assert_eq!(given.variance(Block::BiasB), Vector3::repeat(1e-4));
+        let offsets = f(0.0, 0.5);
+        assert!(matches!(offsets.p, Covariance::Fifteen(_)));
+        assert_eq!(offsets.variance(Block::AccelB), Vector3::repeat(0.25));
+        assert_eq!(offsets.variance(Block::LeverA), Vector3::zeros());
+        let all = f(0.2, 0.5);
+        assert!(matches!(all.p, Covariance::TwentyOne(_)));
+        assert_eq!(all.layout.of(Block::AccelB), Some(6));
+        assert!((all.variance(Block::LeverB) - Vector3::repeat(0.04)).norm() < 1e-15);
+    }
+
+    #[test]
+    fn a_direct_measurement_of_one_block_moves_only_it_and_shrinks_its_variance() {
+        let mut f = RelativeFilter::new(
+            UnitQuaternion::identity(),
+            Vector3::zeros(),
+            Vector3::zeros(),
+            0.1,
+            0.2,
+            0.01,
+            0.0,
+        );
+        // Lever arm a measured directly as (0.1, 0, 0) with a 1-cm sigma.
+        let mut h = Jacobian::<3>::default();
+        h.set(Block::LeverA, Matrix3::identity());
+        let y = Vector3::new(0.1, 0.0, 0.0);
+        assert!(f.update(&h, &y, &SVector::<f64, 3>::repeat(1e-4)));
+        // Gain 0.04 / (0.04 + 1e-4) on an uncorrelated block; nothing else moves.
+        assert!((f.r_a.x - 0.1 * 0.04 / 0.0401).abs() < 1e-12);
+        assert_eq!(f.r_b, Vector3::zeros());
+        assert_eq!(f.q, UnitQuaternion::identity());
+        let v = f.variance(Block::LeverA);
+        assert!((v.x - 0.04 * 1e-4 / 0.0401).abs() < 1e-12);
+        // An update of a block that is not estimated is ignored and changes nothing.
+        let mut h = Jacobian::<3>::default();
+        h.set(Block::AccelA, Matrix3::identity());
+        let before = f;
+        f.update(&h, &y, &SVector::<f64, 3>::repeat(1e-4));
+        assert_eq!(f.q, before.q);
+        assert_eq!(f.r_a, before.r_a);
     }
 }

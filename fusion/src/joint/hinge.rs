@@ -9,7 +9,7 @@
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
-use super::filter::N;
+use super::filter::{Block, Jacobian};
 
 /// Online estimate of a direction fixed in a's frame: the principal eigenvector of the
 /// exponentially weighted second moment of the relative rate (one power-iteration step per
@@ -71,7 +71,7 @@ impl AxisEstimate {
 /// The hinge measurement at one sample: `P⊥ (q̂ ω_b − ω_a) = 0`, `P⊥ = I − j jᵀ`, taken as its
 /// two components along a basis `E = [e₁ e₂]` of the plane perpendicular to `j` (the third,
 /// along `j`, is `0 = 0` and carries nothing). With `q = Exp(δθ) q̂` the relative rate is
-/// `ŵ − [u]× δθ` (`u = q̂ ω_b`), so `H = [−Eᵀ [u]×, 0]`. Returns H, the innovation, the
+/// `ŵ − [u]× δθ` (`u = q̂ ω_b`), so `H_θ = −Eᵀ [u]×`. Returns H, the innovation, the
 /// variances and `Eᵀ` (for the bias columns).
 pub fn hinge_measurement(
     axis: &Vector3<f64>,
@@ -79,7 +79,7 @@ pub fn hinge_measurement(
     u: &Vector3<f64>,
     var: f64,
 ) -> (
-    SMatrix<f64, 2, N>,
+    Jacobian<2>,
     SVector<f64, 2>,
     SVector<f64, 2>,
     SMatrix<f64, 2, 3>,
@@ -96,9 +96,8 @@ pub fn hinge_measurement(
     let e1 = axis.cross(&seed).normalize();
     let e2 = axis.cross(&e1);
     let et = SMatrix::<f64, 2, 3>::from_rows(&[e1.transpose(), e2.transpose()]);
-    let mut h = SMatrix::<f64, 2, N>::zeros();
-    h.fixed_view_mut::<2, 3>(0, 0)
-        .copy_from(&(-et * u.cross_matrix()));
+    let mut h = Jacobian::default();
+    h.set(Block::Theta, -et * u.cross_matrix());
     (h, -(et * w), SVector::<f64, 2>::repeat(var), et)
 }
 

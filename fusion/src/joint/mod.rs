@@ -34,6 +34,7 @@ pub mod centre;
 pub mod config;
 pub mod error;
 pub mod estimator;
+pub mod exp_map;
 pub mod filter;
 pub mod hinge;
 pub mod universal;

@@ -9,9 +9,9 @@
 //! in a's frame (and, seen in b's frame, to j₂). Each axis is the least-excited direction of
 //! the moment of those cross products (one inverse power-iteration step per sample).
 
-use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, SVector, Vector3};
 
-use super::filter::N;
+use super::filter::{Block, Jacobian};
 
 /// Samples between the two rates whose cross product gives a plane normal.
 const LAG: usize = 5;
@@ -58,16 +58,17 @@ fn towards_null(moment: &Matrix3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
     let next = shifted * v;
     let n = next.norm();
     if n > 1e-12 && n.is_finite() {
-        next / n
+        next * (1.0 / n)
     } else {
         *v
     }
 }
 
 impl UniversalAxes {
-    /// Take the relative rate `w` (a frame) under the current estimate `q`, forgetting gain `k`.
-    pub fn update(&mut self, w: &Vector3<f64>, q: &UnitQuaternion<f64>, k: f64) {
-        let w_b = q.inverse() * w;
+    /// Take the relative rate `w` (a frame) under the current estimate `rot` (q as a rotation
+    /// matrix), forgetting gain `k`.
+    pub fn update(&mut self, w: &Vector3<f64>, rot: &Matrix3<f64>, k: f64) {
+        let w_b = rot.tr_mul(w);
         if self.filled == LAG {
             let c_a = w.cross(&self.recent_a[self.next]);
             let c_b = w_b.cross(&self.recent_b[self.next]);
@@ -80,7 +81,7 @@ impl UniversalAxes {
         self.recent_b[self.next] = w_b;
         self.next = (self.next + 1) % LAG;
         self.filled = (self.filled + 1).min(LAG);
-        if let Some(n) = self.normal(q) {
+        if let Some(n) = self.normal(rot) {
             let along = n.dot(w);
             self.energy += (w.norm_squared() - self.energy) * k;
             self.residual += (along * along - self.residual) * k;
@@ -88,10 +89,10 @@ impl UniversalAxes {
     }
 
     /// The unit normal `j₁ × q j₂`, if the axes are not (nearly) parallel.
-    fn normal(&self, q: &UnitQuaternion<f64>) -> Option<Vector3<f64>> {
-        let n = self.j1.cross(&(q * self.j2));
+    fn normal(&self, rot: &Matrix3<f64>) -> Option<Vector3<f64>> {
+        let n = self.j1.cross(&(rot * self.j2));
         let len = n.norm();
-        (len > 0.2).then(|| n / len)
+        (len > 0.2).then(|| n * (1.0 / len))
     }
 
     /// Enough relative motion, and at least `share` of it in the plane of the axes.
@@ -112,21 +113,20 @@ impl UniversalAxes {
         &self,
         w: &Vector3<f64>,
         u: &Vector3<f64>,
-        q: &UnitQuaternion<f64>,
-    ) -> Option<(SMatrix<f64, 1, N>, SVector<f64, 1>, Vector3<f64>)> {
-        let m = q * self.j2;
+        rot: &Matrix3<f64>,
+    ) -> Option<(Jacobian<1>, SVector<f64, 1>, Vector3<f64>)> {
+        let m = rot * self.j2;
         let c = self.j1.cross(&m);
         let len = c.norm();
         if len <= 0.2 {
             return None;
         }
-        let n = c / len;
+        let inv = 1.0 / len;
+        let n = c * inv;
         let w_perp = w - n * n.dot(w);
-        let grad = u.cross(&n) + m.cross(&w_perp.cross(&self.j1)) / len;
-        let mut h = SMatrix::<f64, 1, N>::zeros();
-        h[(0, 0)] = grad.x;
-        h[(0, 1)] = grad.y;
-        h[(0, 2)] = grad.z;
+        let grad = u.cross(&n) + m.cross(&w_perp.cross(&self.j1)) * inv;
+        let mut h = Jacobian::default();
+        h.set(Block::Theta, grad.transpose());
         Some((h, SVector::<f64, 1>::new(-n.dot(w)), n))
     }
 }
@@ -134,6 +134,7 @@ impl UniversalAxes {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::UnitQuaternion;
 
     #[test]
     fn measurement_jacobian_matches_finite_differences() {
@@ -151,7 +152,9 @@ mod tests {
             c.dot(&w) / c.norm()
         };
         let u = q * rate_b;
-        let (h, y, _) = axes.measurement(&(u - rate_a), &u, &q).unwrap();
+        let rot = q.to_rotation_matrix().into_inner();
+        let (h, y, _) = axes.measurement(&(u - rate_a), &u, &rot).unwrap();
+        let h = h.get(Block::Theta).unwrap();
         assert!((y[0] + value(&q)).abs() < 1e-5);
         for i in 0..3 {
             let mut d = Vector3::zeros();
@@ -159,11 +162,7 @@ mod tests {
             let plus = value(&(UnitQuaternion::from_scaled_axis(d) * q));
             let minus = value(&(UnitQuaternion::from_scaled_axis(-d) * q));
             let numeric = (plus - minus) / 2e-3;
-            assert!(
-                (numeric - h[(0, i)]).abs() < 2e-2,
-                "{i}: {numeric} vs {}",
-                h[(0, i)]
-            );
+            assert!((numeric - h[i]).abs() < 2e-2, "{i}: {numeric} vs {}", h[i]);
         }
     }
 }
