@@ -7,10 +7,15 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-/// `K(ω, ω̇) = [ω]×² + [ω̇]×`, so that `K r = ω×(ω×r) + ω̇×r` (linear in the lever arm).
+/// `K(ω, ω̇) = [ω]×² + [ω̇]×`, so that `K r = ω×(ω×r) + ω̇×r` (linear in the lever arm);
+/// `[ω]×² = ω ωᵀ − |ω|² I` (a third of the multiplications of the matrix product).
 pub fn lever_matrix(rate: &Vector3<f64>, rate_dot: &Vector3<f64>) -> Matrix3<f64> {
-    let w = rate.cross_matrix();
-    w * w + rate_dot.cross_matrix()
+    let mut k = rate * rate.transpose() + rate_dot.cross_matrix();
+    let spin = rate.norm_squared();
+    for i in 0..3 {
+        k[(i, i)] -= spin;
+    }
+    k
 }
 
 /// One sensor's three most recent gyro and accelerometer samples: the estimator works one

@@ -74,7 +74,7 @@ impl<const M: usize> Jacobian<M> {
 /// Which block of the covariance each state block is (`None`: not estimated).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 struct Layout {
-    at: [Option<usize>; 7],
+    at: [Option<u8>; 7],
 }
 
 impl Layout {
@@ -95,7 +95,7 @@ impl Layout {
     }
 
     fn of(&self, block: Block) -> Option<usize> {
-        self.at[block as usize]
+        self.at[block as usize].map(usize::from)
     }
 }
 
@@ -351,7 +351,7 @@ impl<const B: usize> Cov<B> {
                 continue;
             };
             for (c, out) in hp.iter_mut().enumerate() {
-                *out += hb * p[b][c];
+                add_product(out, hb, &p[b][c]);
             }
         }
         for block in Block::ALL {
@@ -370,15 +370,65 @@ impl<const B: usize> Cov<B> {
             return None;
         }
         for r in 0..B {
-            for c in r..B {
-                p[r][c] -= hp[r].transpose() * gain[c];
-            }
-            p[r][r] = (p[r][r] + p[r][r].transpose()) * 0.5;
+            sub_symmetric_product(&mut p[r][r], &hp[r], &gain[r]);
             for c in r + 1..B {
+                sub_transposed_product(&mut p[r][c], &hp[r], &gain[c]);
                 p[c][r] = p[r][c].transpose();
             }
         }
         Some(dx)
+    }
+}
+
+/// `out += a b`, written out: nalgebra's generic product of small fixed blocks is not unrolled.
+#[inline(always)]
+fn add_product<const M: usize>(
+    out: &mut SMatrix<f64, M, 3>,
+    a: &SMatrix<f64, M, 3>,
+    b: &Matrix3<f64>,
+) {
+    for c in 0..3 {
+        for m in 0..M {
+            out[(m, c)] += a[(m, 0)] * b[(0, c)] + a[(m, 1)] * b[(1, c)] + a[(m, 2)] * b[(2, c)];
+        }
+    }
+}
+
+/// `out −= aᵀ b` for a diagonal block, whose product is symmetric: the upper triangle
+/// computed, the lower mirrored (P stays exactly symmetric).
+#[inline(always)]
+fn sub_symmetric_product<const M: usize>(
+    out: &mut Matrix3<f64>,
+    a: &SMatrix<f64, M, 3>,
+    b: &SMatrix<f64, M, 3>,
+) {
+    for c in 0..3 {
+        for r in 0..=c {
+            let mut d = 0.0;
+            for m in 0..M {
+                d += a[(m, r)] * b[(m, c)];
+            }
+            out[(r, c)] -= d;
+            out[(c, r)] = out[(r, c)];
+        }
+    }
+}
+
+/// `out −= aᵀ b` for two M × 3 blocks, written out.
+#[inline(always)]
+fn sub_transposed_product<const M: usize>(
+    out: &mut Matrix3<f64>,
+    a: &SMatrix<f64, M, 3>,
+    b: &SMatrix<f64, M, 3>,
+) {
+    for c in 0..3 {
+        for r in 0..3 {
+            let mut d = 0.0;
+            for m in 0..M {
+                d += a[(m, r)] * b[(m, c)];
+            }
+            out[(r, c)] -= d;
+        }
     }
 }
 
