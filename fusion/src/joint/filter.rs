@@ -269,18 +269,17 @@ impl RelativeFilter {
 
     /// Add a correction `δx` (the estimated blocks, in layout order) to the state.
     fn apply(&mut self, dx: &[Vector3<f64>; 7]) {
-        let layout = self.layout;
-        let block = |b: Block| layout.of(b).map_or(Vector3::zeros(), |i| dx[i]);
-        self.q = exp(&block(Block::Theta)) * self.q;
-        self.bias_a += block(Block::BiasA);
-        self.bias_b += block(Block::BiasB);
-        if layout.of(Block::LeverA).is_some() {
-            self.r_a += block(Block::LeverA);
-            self.r_b += block(Block::LeverB);
+        // θ and the biases are always the first three blocks.
+        self.q = exp(&dx[0]) * self.q;
+        self.bias_a += dx[1];
+        self.bias_b += dx[2];
+        if let (Some(a), Some(b)) = (self.layout.of(Block::LeverA), self.layout.of(Block::LeverB)) {
+            self.r_a += dx[a];
+            self.r_b += dx[b];
         }
-        if layout.of(Block::AccelA).is_some() {
-            self.offset_a += block(Block::AccelA);
-            self.offset_b += block(Block::AccelB);
+        if let (Some(a), Some(b)) = (self.layout.of(Block::AccelA), self.layout.of(Block::AccelB)) {
+            self.offset_a += dx[a];
+            self.offset_b += dx[b];
         }
     }
 }
@@ -344,20 +343,25 @@ impl<const B: usize> Cov<B> {
         var: &SVector<f64, M>,
     ) -> Option<[Vector3<f64>; B]> {
         let p = &mut self.p;
-        let mut hp = [SMatrix::<f64, M, 3>::zeros(); B];
-        let mut s = SMatrix::<f64, M, M>::from_diagonal(var);
-        for block in Block::ALL {
-            let (Some(hb), Some(b)) = (h.get(block), layout.of(block)) else {
-                continue;
-            };
-            for (c, out) in hp.iter_mut().enumerate() {
-                add_product(out, hb, &p[b][c]);
-            }
-        }
+        // H's non-zero blocks of estimated states: (block of P, H's block).
+        let mut used = [(0, SMatrix::<f64, M, 3>::zeros()); 7];
+        let mut n = 0;
         for block in Block::ALL {
             if let (Some(hb), Some(b)) = (h.get(block), layout.of(block)) {
-                s += hp[b] * hb.transpose();
+                used[n] = (b, *hb);
+                n += 1;
             }
+        }
+        let used = &used[..n];
+        let mut hp = [SMatrix::<f64, M, 3>::zeros(); B];
+        for (b, hb) in used {
+            for (c, out) in hp.iter_mut().enumerate() {
+                add_product(out, hb, &p[*b][c]);
+            }
+        }
+        let mut s = SMatrix::<f64, M, M>::from_diagonal(var);
+        for (b, hb) in used {
+            s += hp[*b] * hb.transpose();
         }
         let s_inv = s.try_inverse()?;
         let mut gain = [SMatrix::<f64, M, 3>::zeros(); B];
