@@ -99,8 +99,10 @@ impl Layout {
     }
 }
 
-/// The covariance of the estimated states, by size.
+/// The covariance of the estimated states, by size. Its size is the largest variant's (no
+/// allocation in the filter, so no boxing): 3.5 KiB, as the one 21 × 21 matrix was before.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[allow(clippy::large_enum_variant)]
 enum Covariance {
     /// θ and the biases.
     Nine(Cov<3>),
