@@ -272,6 +272,25 @@ impl HeadingKeeper {
         self
     }
 
+    /// Give the eight joints' lever arms anew ([`LINKS`] order), as after an N-pose re-take
+    /// ([`JointEstimator::set_lever_arms`]); all or none are taken.
+    pub fn set_lever_arms(
+        &mut self,
+        lever_arms: &[LeverArms; 8],
+    ) -> Result<(), InvalidJointConfig> {
+        let mut joints = self.joints;
+        for (j, l) in joints.iter_mut().zip(lever_arms) {
+            j.set_lever_arms(*l)?;
+        }
+        self.joints = joints;
+        Ok(())
+    }
+
+    /// The eight joints' lever arms in use ([`LINKS`] order).
+    pub fn lever_arms(&self) -> [LeverArms; 8] {
+        self.joints.map(|j| j.lever_arms())
+    }
+
     /// The mode.
     pub fn mode(&self) -> HeadingMode {
         self.mode

@@ -130,6 +130,22 @@ impl JointEstimator {
         }
     }
 
+    /// Give the lever arms anew (the boards' alignment to their segments was re-taken, so the
+    /// joint centre sits elsewhere in their frames): used from the next sample pair on, the
+    /// state and covariance otherwise kept. An estimator that estimates its lever arms keeps
+    /// its own estimate and ignores them.
+    pub fn set_lever_arms(&mut self, lever_arms: LeverArms) -> Result<(), InvalidJointConfig> {
+        if !lever_arms.is_valid() {
+            return Err(InvalidJointConfig::LeverArm);
+        }
+        if self.known_levers.is_some() {
+            self.known_levers = Some(lever_arms);
+            self.filter.r_a = vec3(lever_arms.a);
+            self.filter.r_b = vec3(lever_arms.b);
+        }
+        Ok(())
+    }
+
     /// The joint type this estimator constrains.
     pub fn dof(&self) -> JointDof {
         self.dof
