@@ -8,7 +8,7 @@
 //! right thigh 7.28°. Datasheet chips, indoors: limbs 7.85° against 3.90°, hip rotation 10.11°
 //! against 3.05°.
 
-use tier2_daemon::commands::simulate::body::{BodyOptions, BodyRun};
+use tier2_daemon::commands::simulate::body::{body_report, BodyOptions, BodyRun};
 use tier2_daemon::commands::simulate::heading::{heading_report, HeadingChoice, MagneticChoice};
 use tier2_daemon::commands::simulate::{GarmentOptions, MotionChoice};
 use tier2_daemon::config::SuitConfig;
@@ -87,4 +87,49 @@ fn joints_keep_datasheet_chips_together_indoors() {
     );
     assert!(joints.hip_rotation_deg < 0.45 * compass.hip_rotation_deg);
     assert!(joints.knee_flexion_deg < 1.5 * compass.knee_flexion_deg);
+}
+
+/// Each mode's figure places the pelvis from its legs; in compass mode it is `--body`'s
+/// functional figure, ticked per garment tick instead of per estimate, so the two drifts
+/// agree. Measured, seed 3, datasheet chips, indoors, 40 s: compass 10.07 % (`--body`: 9.81 %),
+/// joints 9.55 %; the natural motion (its truth slides its feet) has no root score.
+#[test]
+fn each_heading_mode_places_the_pelvis() {
+    let seed = 3;
+    let garment = GarmentOptions {
+        indoor: MagneticChoice::Indoor.indoor(seed),
+        ..GarmentOptions::default()
+    };
+    let run = BodyRun::new(
+        MotionChoice::Walk,
+        seed,
+        40.0,
+        BodyOptions::default(),
+        garment,
+        SuitConfig::default(),
+    );
+    let body = body_report(&run).unwrap().root.unwrap();
+    let r = heading_report(&run, &[HeadingChoice::Compass, HeadingChoice::Joints]).unwrap();
+    println!("{}", r.table());
+    let drift = |k: usize| r.modes[k].root.as_ref().unwrap().drift_percent;
+    println!(
+        "--body {:.2} %, compass {:.2} %, joints {:.2} %",
+        body.drift_percent,
+        drift(0),
+        drift(1)
+    );
+    assert!((drift(0) - body.drift_percent).abs() < 0.25 * body.drift_percent);
+    assert!(r.modes[1].root.as_ref().unwrap().distance_m > 15.0);
+    assert!(r.table().contains("drift %"));
+    let natural = BodyRun::new(
+        MotionChoice::Natural,
+        seed,
+        8.0,
+        BodyOptions::default(),
+        garment,
+        SuitConfig::default(),
+    );
+    let r = heading_report(&natural, &[HeadingChoice::Compass]).unwrap();
+    assert!(r.modes[0].root.is_none());
+    assert!(!r.table().contains("drift %"));
 }

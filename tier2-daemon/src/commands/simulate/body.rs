@@ -8,8 +8,7 @@
 
 use anyhow::{Context, Result};
 use fusion::body::alignment::{self, segment_axes};
-use fusion::body::root::RootTracker;
-use fusion::body::{BodyDimensions, JointAngles, Segment};
+use fusion::body::{JointAngles, Segment};
 use nalgebra::{UnitQuaternion, Vector3};
 use serde::Serialize;
 use sim_bus::body_poses::{BodyCalibrationPoses, WINDOWS};
@@ -21,6 +20,7 @@ use sim_bus::wearer::Wearer;
 use sim_bus::{Garment, GarmentConfig};
 
 use super::joint_errors::{JointAngleErrors, Sums};
+use super::root_score::{RootScore, RootScorer, SHINS};
 use super::{run_garment, to_quaternion, GarmentOptions, MotionChoice};
 use crate::commands::calibrate::body::{rate_at, rates, Track};
 use crate::config::{SensorPlacement, SuitConfig};
@@ -126,7 +126,7 @@ impl BodyOptions {
     }
 
     /// The true segments of `choice` (the boards' slip taken out).
-    fn truth(&self, choice: MotionChoice, seed: u64) -> Option<Box<dyn Motion>> {
+    pub fn truth(&self, choice: MotionChoice, seed: u64) -> Option<Box<dyn Motion>> {
         BodyOptions {
             mounting: match self.mounting {
                 MountingChoice::RandomSlipping => MountingChoice::Random,
@@ -305,51 +305,6 @@ pub struct StageScore {
     pub joints: JointAngleErrors,
 }
 
-/// Where the body went (the walk and the exercises: motions with feet on the floor).
-#[derive(Debug, Clone, Serialize, PartialEq)]
-pub struct RootScore {
-    /// Distance the true pelvis travelled over the floor, m.
-    pub distance_m: f64,
-    /// Horizontal distance between estimated and true pelvis at the end, m.
-    pub final_error_m: f64,
-    /// Largest horizontal error, m.
-    pub max_error_m: f64,
-    /// Final error per distance walked, %.
-    pub drift_percent: f64,
-    /// RMS height above the floor of the estimated ankles of feet truly in stance, minus the
-    /// ankle height (sinking negative), m.
-    pub stance_floor_rms_m: f64,
-    /// Largest |that|, m.
-    pub stance_floor_max_m: f64,
-    /// RMS pelvis height error, m.
-    pub pelvis_height_rms_m: f64,
-    /// Stance changes the tracker made.
-    pub steps: u32,
-}
-
-/// Where the feet are in a motion with feet on the floor.
-enum Feet {
-    /// The walk's stance phases.
-    Walk(Walk),
-    /// Both feet planted throughout (ankle height, m).
-    Planted(f64),
-}
-
-impl Feet {
-    fn in_stance(&self, t: f64, side: f64) -> bool {
-        match self {
-            Feet::Walk(w) => w.in_stance(t, side),
-            Feet::Planted(_) => true,
-        }
-    }
-    fn ankle_height(&self) -> f64 {
-        match self {
-            Feet::Walk(w) => w.ankle_height,
-            Feet::Planted(h) => *h,
-        }
-    }
-}
-
 /// What `--body` reports.
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct BodyReport {
@@ -455,25 +410,12 @@ pub fn body_report(run: &BodyRun) -> Result<BodyReport> {
         ("N-pose + T-pose", a.tpose),
         ("+ functional", a.functional),
     ];
-    // Motions with feet on the floor: which feet stand when, and the ankle height.
-    let feet: Option<Feet> = match choice {
-        MotionChoice::Walk => Some(Feet::Walk(Walk::for_wearer(&wearer))),
-        MotionChoice::Exercises => Some(Feet::Planted(wearer.ankle_height())),
-        _ => None,
-    };
-    let dims = BodyDimensions::from_height(wearer.height_m as f32);
-    let mut root = RootTracker::new(dims, BodyDimensions::ankle_height(wearer.height_m as f32));
+    let mut root = RootScorer::new(choice, &wearer);
     let mut sums = [Sums::default(); 4];
     // The split of the calibrated figure: the filters' boards with the true mounts (what the
     // orientation filters leave), and the true boards with the functional alignment (what the
     // calibration and the joint-angle code leave).
     let mut split = [Sums::default(); 2];
-    let mut prev_shin: [Option<(f64, UnitQuaternion<f32>)>; 2] = [None; 2];
-    let mut root_err = (0.0f64, 0.0f64, 0.0f64, 0u64);
-    let mut floor = (0.0f64, 0.0f64, 0u64);
-    let mut last_root = None;
-    let mut distance = 0.0;
-    let mut last_true: Option<Vector3<f64>> = None;
     track(&*motion, seed, duration_s, garment, config, |latest, m| {
         let Some(all) = latest.iter().copied().collect::<Option<Vec<_>>>() else {
             return;
@@ -501,42 +443,14 @@ pub fn body_report(run: &BodyRun) -> Result<BodyReport> {
                 core::array::from_fn(|i| carriers[i] * true_mounts[i] * a.functional[i].inverse());
             split[1].add(&JointAngles::from_segments(&true_boards), &true_angles);
         }
-        let Some(w) = &feet else { return };
-        let segments = seg(&a.functional);
-        let mut shin_rate = |k: usize, s: Segment| -> f32 {
-            let now = all[s.index()];
-            let r = prev_shin[k]
-                .filter(|p| now.0 > p.0)
-                .map(|p| (p.1.inverse() * now.1).angle() / (now.0 - p.0) as f32)
-                .unwrap_or(0.0);
-            prev_shin[k] = Some(now);
-            r
-        };
-        let rates = [
-            shin_rate(0, Segment::LeftShin),
-            shin_rate(1, Segment::RightShin),
-        ];
-        let e = root.update(&segments, rates);
+        let Some(root) = &mut root else { return };
         let p = segments_truth.body(0, t_torso).position;
-        let truth_p = Vector3::new(p.x, p.y, p.z);
-        if let Some(l) = last_true {
-            distance += (truth_p.xy() - l.xy()).norm();
-        }
-        last_true = Some(truth_p);
-        let err = (e.pelvis.xy().cast::<f64>() - truth_p.xy()).norm();
-        root_err.0 = root_err.0.max(err);
-        root_err.1 = err;
-        root_err.2 += (f64::from(e.pelvis.z) - truth_p.z).powi(2);
-        root_err.3 += 1;
-        for (k, side) in [(0usize, 1.0), (1, -1.0)] {
-            if w.in_stance(t_torso, side) {
-                let h = f64::from(e.ankles[k].z) - w.ankle_height();
-                floor.0 += h * h;
-                floor.1 = floor.1.max(h.abs());
-                floor.2 += 1;
-            }
-        }
-        last_root = Some(e.steps);
+        root.add(
+            t_torso,
+            &seg(&a.functional),
+            SHINS.map(|s| all[s.index()]),
+            Vector3::new(p.x, p.y, p.z),
+        );
     })?;
     let mount_error = |b2s: &[UnitQuaternion<f32>; 9]| {
         let e: Vec<f64> = (0..9)
@@ -566,16 +480,6 @@ pub fn body_report(run: &BodyRun) -> Result<BodyReport> {
             }
         })
         .collect();
-    let root = feet.map(|_| RootScore {
-        distance_m: distance,
-        final_error_m: root_err.1,
-        max_error_m: root_err.0,
-        drift_percent: 100.0 * root_err.1 / distance.max(1e-9),
-        stance_floor_rms_m: (floor.0 / floor.2.max(1) as f64).sqrt(),
-        stance_floor_max_m: floor.1,
-        pelvis_height_rms_m: (root_err.2 / root_err.3.max(1) as f64).sqrt(),
-        steps: last_root.unwrap_or(0),
-    });
     Ok(BodyReport {
         wearer_height_m: wearer.height_m,
         mounting: match body.mounting {
@@ -584,7 +488,7 @@ pub fn body_report(run: &BodyRun) -> Result<BodyReport> {
             MountingChoice::RandomSlipping => "random (up to 30°), slipping (up to 3°/min)",
         },
         stages,
-        root,
+        root: root.map(|r| r.score()),
     })
 }
 

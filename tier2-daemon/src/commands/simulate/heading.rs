@@ -11,12 +11,13 @@ use fusion::body::heading::{
     twist_about_vertical, BoardSites, HeadingKeeper, HeadingMode, KEEPER_JOINTS,
 };
 use fusion::body::{BodyDimensions, JointAngles, Segment};
-use nalgebra::UnitQuaternion;
+use nalgebra::{UnitQuaternion, Vector3};
 use serde::Serialize;
 use sim_bus::indoor_field::IndoorField;
 use sim_bus::wearer::Wearer;
 
 use super::body::{BodyRun, BODY_SCORE_FROM_S};
+use super::root_score::{RootScore, RootScorer, SHINS};
 use super::{run_garment, to_quaternion};
 use crate::config::segment_name;
 use crate::headings::TickAssembler;
@@ -105,6 +106,9 @@ pub struct HeadingScore {
     pub shoulder_elevation_deg: f64,
     /// Shoulder plane of elevation (turning the arm about the vertical changes it).
     pub shoulder_plane_deg: f64,
+    /// The motions with feet on the floor: the pelvis the legs of this mode's figure place,
+    /// against the true pelvis (a heading error turns the steps: the root drifts).
+    pub root: Option<RootScore>,
 }
 
 /// What `--heading` reports.
@@ -180,7 +184,7 @@ impl Sums {
         self.n += 1;
     }
 
-    fn score(&self, heading: &'static str) -> HeadingScore {
+    fn score(&self, heading: &'static str, root: Option<RootScore>) -> HeadingScore {
         let rms = |s: f64| (s / self.n.max(1) as f64).sqrt();
         HeadingScore {
             heading,
@@ -195,6 +199,7 @@ impl Sums {
             elbow_flexion_deg: rms(self.angles[3]),
             shoulder_elevation_deg: rms(self.angles[4]),
             shoulder_plane_deg: rms(self.angles[5]),
+            root,
         }
     }
 }
@@ -236,6 +241,13 @@ pub fn heading_report(run: &BodyRun, modes: &[HeadingChoice]) -> Result<HeadingR
         .collect::<Result<Vec<_>, _>>()
         .context("the joint estimators' configuration")?;
     let mut sums = vec![Sums::new(); modes.len()];
+    let mut roots: Vec<Option<RootScorer>> = modes
+        .iter()
+        .map(|_| RootScorer::new(run.choice, &wearer))
+        .collect();
+    let truth_body = body
+        .truth(run.choice, seed)
+        .context("`list` is not a motion")?;
     // The boards' own filters only: the keepers here are the modes scored.
     let mut filters = super::body::square_placements(config);
     filters.heading = HeadingMode::Compass;
@@ -263,12 +275,22 @@ pub fn heading_report(run: &BodyRun, modes: &[HeadingChoice]) -> Result<HeadingR
             let truth: [UnitQuaternion<f32>; 9] = core::array::from_fn(|k| {
                 to_quaternion(&motion.body(k, times[k] as f64 * 1e-9).rotation)
             });
-            for (keeper, sum) in keepers.iter_mut().zip(sums.iter_mut()) {
+            let pelvis = truth_body.body(0, t).position;
+            for ((keeper, sum), root) in keepers.iter_mut().zip(sums.iter_mut()).zip(&mut roots) {
                 match keeper.update(dt as f32, &boards) {
                     Ok(q) => {
+                        let seg = core::array::from_fn(|k| q[k] * b2s[k].inverse());
                         if t >= BODY_SCORE_FROM_S {
-                            let seg = core::array::from_fn(|k| q[k] * b2s[k].inverse());
                             sum.add(&seg, &truth);
+                        }
+                        if let Some(root) = root {
+                            let shin = |s: Segment| (times[s.index()] as f64 * 1e-9, q[s.index()]);
+                            root.add(
+                                t,
+                                &seg,
+                                SHINS.map(shin),
+                                Vector3::new(pelvis.x, pelvis.y, pelvis.z),
+                            );
                         }
                     }
                     Err(err) => failure = Some((t, err)),
@@ -289,7 +311,8 @@ pub fn heading_report(run: &BodyRun, modes: &[HeadingChoice]) -> Result<HeadingR
         modes: modes
             .iter()
             .zip(&sums)
-            .map(|(m, s)| s.score(m.name()))
+            .zip(&roots)
+            .map(|((m, s), r)| s.score(m.name(), r.as_ref().map(RootScorer::score)))
             .collect(),
     })
 }
@@ -313,18 +336,20 @@ impl HeadingReport {
         {
             write!(t, " {:>7}", short(name)).ok();
         }
-        writeln!(
+        let with_root = self.modes.iter().any(|m| m.root.is_some());
+        write!(
             t,
             " {:>7} | {:>5} {:>5} {:>5} {:>5} {:>5} {:>5}",
             "limb/T", "knee", "hipF", "hipR", "elbow", "shEl", "shPl"
         )
         .ok();
+        writeln!(t, "{}", if with_root { " | drift %" } else { "" }).ok();
         for m in &self.modes {
             write!(t, "{:<11}", m.heading).ok();
             for (_, v) in &m.segment_heading_deg {
                 write!(t, " {v:>7.2}").ok();
             }
-            writeln!(
+            write!(
                 t,
                 " {:>7.2} | {:>5.2} {:>5.2} {:>5.2} {:>5.2} {:>5.2} {:>5.2}",
                 m.limb_relative_heading_deg,
@@ -336,11 +361,17 @@ impl HeadingReport {
                 m.shoulder_plane_deg
             )
             .ok();
+            match &m.root {
+                Some(r) => writeln!(t, " | {:>7.2}", r.drift_percent),
+                None => writeln!(t),
+            }
+            .ok();
         }
         writeln!(
             t,
             "(per segment: heading error; limb/T: limbs' heading relative to the torso's; \
-             knee, hipF, elbow: flexion; hipR: hip rotation; shEl, shPl: shoulder elevation and its plane)"
+             knee, hipF, elbow: flexion; hipR: hip rotation; shEl, shPl: shoulder elevation and its plane; \
+             drift: the pelvis placed from the legs, its final error per distance walked)"
         )
         .ok();
         t

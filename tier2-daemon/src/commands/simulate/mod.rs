@@ -10,6 +10,7 @@
 //! - [`body`]: `--body`, `--mounting`, `--wearer-height`: the calibrated body scored;
 //! - [`body_score`]: the recorded body of every worn motion scored;
 //! - [`joint_errors`]: the joint-angle errors both body scores report;
+//! - [`root_score`]: the pelvis placed from the legs against the true one (`--body`, `--heading`);
 //! - [`heading`]: `--magnetic indoor`, `--heading`: limb headings through the joints;
 //! - [`calibrated`]: `--calibrated`, the thesis' calibrations on simulated jigs first;
 //! - [`command`]: the command line.
@@ -22,6 +23,7 @@ pub mod garment;
 pub mod heading;
 pub mod joint_errors;
 pub mod motion;
+pub mod root_score;
 pub mod summary;
 
 use anyhow::{Context, Result};
