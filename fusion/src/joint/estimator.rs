@@ -6,7 +6,7 @@ use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
 use super::centre::{lever_matrix, Kinematics, SensorHistory};
 use super::config::{JointConfig, JointDof};
 use super::error::{InvalidJointConfig, JointSampleError, Side};
-use super::filter::{Block, Jacobian, ProcessNoise, RelativeFilter};
+use super::filter::{Block, Jacobian, Measurement, ProcessNoise, RelativeFilter};
 use super::hinge::{hinge_measurement, AxisEstimate};
 use super::universal::UniversalAxes;
 use crate::estimator::{MAX_DT, MAX_RATE};
@@ -188,12 +188,24 @@ impl JointEstimator {
             self.started = true;
             return Ok(single(&self.filter.q));
         }
-        // Correct at k−1, where the central difference gives ω̇, then predict to k.
+        // Correct at k−1, where the central difference gives ω̇ (the joint centre, then the
+        // axis at the corrected estimate), then predict to k.
         if let (Some(ka), Some(kb)) = (self.history_a.previous(dt), self.history_b.previous(dt)) {
-            self.correct_centre(&ka, &kb);
+            let rot: Matrix3<f64> = self.filter.q.to_rotation_matrix().into_inner();
+            let centre = self.centre_measurement(&ka, &kb, &rot);
+            self.filter.update(&centre);
+            let rot = self.filter.q.to_rotation_matrix().into_inner();
             match self.dof {
-                JointDof::Hinge => self.correct_hinge(&ka, &kb, dt),
-                JointDof::Universal => self.correct_universal(&ka, &kb, dt),
+                JointDof::Hinge => {
+                    if let Some(axis) = self.hinge_measurement(&ka, &kb, &rot, dt) {
+                        self.filter.update(&axis);
+                    }
+                }
+                JointDof::Universal => {
+                    if let Some(axis) = self.universal_measurement(&ka, &kb, &rot, dt) {
+                        self.filter.update(&axis);
+                    }
+                }
                 JointDof::Ball => {}
             }
         }
@@ -218,9 +230,13 @@ impl JointEstimator {
     /// here on the relative orientation): `ã_a − q ã_b = 0`, `ã = a − o − K(ω, ω̇) r`. An
     /// accelerometer offset `o` fixed in its board is told from a tilt of `q` by the boards
     /// turning against gravity (the offset turns with its board, gravity does not).
-    fn correct_centre(&mut self, ka: &Kinematics, kb: &Kinematics) {
+    fn centre_measurement(
+        &self,
+        ka: &Kinematics,
+        kb: &Kinematics,
+        rot: &Matrix3<f64>,
+    ) -> Measurement<3> {
         let f = &self.filter;
-        let rot: Matrix3<f64> = f.q.to_rotation_matrix().into_inner();
         let (ka, kb) = (
             ka.unbiased(&f.bias_a, &f.offset_a),
             kb.unbiased(&f.bias_b, &f.offset_b),
@@ -237,15 +253,18 @@ impl JointEstimator {
         }
         if f.estimates(Block::AccelA) {
             h.set(Block::AccelA, -Matrix3::identity());
-            h.set(Block::AccelB, rot);
+            h.set(Block::AccelB, *rot);
         }
         // The mismatch grows with the lever terms: a centimetre of lever-arm error (or skin
         // motion) costs `|K| · 1 cm`.
         let spin = |k: &Kinematics| k.rate.norm_squared() + k.rate_dot.norm();
         let sigma =
             self.config.accel_sigma + self.config.accel_sigma_per_lever * spin(&ka).max(spin(&kb));
-        let var = SVector::<f64, 3>::repeat(sigma * sigma);
-        self.filter.update(&h, &(u - centre_a), &var);
+        Measurement {
+            h,
+            innovation: u - centre_a,
+            var: SVector::<f64, 3>::repeat(sigma * sigma),
+        }
     }
 
     /// The relative rate `w = q ω_b − ω_a` (a frame, biases removed) and `u = q ω_b`, with
@@ -277,36 +296,53 @@ impl JointEstimator {
         s * s
     }
 
-    fn correct_hinge(&mut self, ka: &Kinematics, kb: &Kinematics, dt: f64) {
-        let rot = self.filter.q.to_rotation_matrix().into_inner();
-        let (w, u) = self.relative_rate(ka, kb, &rot);
+    /// The hinge's measurement, once its axis is known well enough (the axis' estimate takes
+    /// this sample first).
+    fn hinge_measurement(
+        &mut self,
+        ka: &Kinematics,
+        kb: &Kinematics,
+        rot: &Matrix3<f64>,
+        dt: f64,
+    ) -> Option<Measurement<2>> {
+        let (w, u) = self.relative_rate(ka, kb, rot);
         self.hinge.update(&w, dt / self.config.axis_tau_s);
-        let (energy, share) = self.hinge.confidence();
-        if energy < self.config.axis_min_energy || share < self.config.axis_confidence {
-            return;
+        if !self
+            .hinge
+            .is_confident(self.config.axis_min_energy, self.config.axis_confidence)
+        {
+            return None;
         }
         let axis = self.hinge.axis();
-        let (mut h, y, var, et) = hinge_measurement(&axis, &w, &u, self.rate_var(&w));
-        Self::add_bias_columns(&mut h, &et, &rot);
-        self.filter.update(&h, &y, &var);
+        let (mut h, innovation, var, et) = hinge_measurement(&axis, &w, &u, self.rate_var(&w));
+        Self::add_bias_columns(&mut h, &et, rot);
+        Some(Measurement { h, innovation, var })
     }
 
-    fn correct_universal(&mut self, ka: &Kinematics, kb: &Kinematics, dt: f64) {
-        let rot = self.filter.q.to_rotation_matrix().into_inner();
-        let (w, u) = self.relative_rate(ka, kb, &rot);
-        let k = dt / self.config.axis_tau_s;
-        self.universal.update(&w, &rot, k);
+    /// The universal joint's measurement, once both axes are known well enough (their
+    /// estimates take this sample first).
+    fn universal_measurement(
+        &mut self,
+        ka: &Kinematics,
+        kb: &Kinematics,
+        rot: &Matrix3<f64>,
+        dt: f64,
+    ) -> Option<Measurement<1>> {
+        let (w, u) = self.relative_rate(ka, kb, rot);
+        let normal = self.universal.update(&w, rot, dt / self.config.axis_tau_s);
         if !self
             .universal
             .is_confident(self.config.axis_min_energy, self.config.axis_confidence)
         {
-            return;
+            return None;
         }
-        if let Some((mut h, y, normal)) = self.universal.measurement(&w, &u, &rot) {
-            Self::add_bias_columns(&mut h, &normal.transpose(), &rot);
-            let var = SVector::<f64, 1>::repeat(self.rate_var(&w));
-            self.filter.update(&h, &y, &var);
-        }
+        let (mut h, innovation, normal) = self.universal.measurement(&w, &u, &normal?);
+        Self::add_bias_columns(&mut h, &normal.transpose(), rot);
+        Some(Measurement {
+            h,
+            innovation,
+            var: SVector::<f64, 1>::repeat(self.rate_var(&w)),
+        })
     }
 }
 

@@ -14,15 +14,16 @@ pub fn exp(v: &Vector3<f64>) -> UnitQuaternion<f64> {
     if x2 > SERIES_UP_TO * SERIES_UP_TO {
         return UnitQuaternion::from_scaled_axis(*v);
     }
-    // Horner form with the factorials' reciprocals (constants: no division at run time).
-    let sinc = 1.0
-        - x2 * (1.0 / 6.0
-            - x2 * (1.0 / 120.0
-                - x2 * (1.0 / 5040.0 - x2 * (1.0 / 362_880.0 - x2 * (1.0 / 39_916_800.0)))));
-    let cos = 1.0
-        - x2 * (0.5
-            - x2 * (1.0 / 24.0
-                - x2 * (1.0 / 720.0 - x2 * (1.0 / 40_320.0 - x2 * (1.0 / 3_628_800.0)))));
+    // Estrin's scheme (pairs of terms, then `y²` and `y⁴` multiples, the small parts summed
+    // first) with the factorials' reciprocals as constants: four multiplications deep instead
+    // of Horner's ten, the filter's chain of dependent steps being what it waits on.
+    let y = x2;
+    let (y2, y4) = (y * y, y * y * (y * y));
+    let sinc = (1.0 - y * (1.0 / 6.0))
+        + (y2 * (1.0 / 120.0 - y * (1.0 / 5040.0))
+            + y4 * (1.0 / 362_880.0 - y * (1.0 / 39_916_800.0)));
+    let cos = (1.0 - y * 0.5)
+        + (y2 * (1.0 / 24.0 - y * (1.0 / 720.0)) + y4 * (1.0 / 40_320.0 - y * (1.0 / 3_628_800.0)));
     let s = 0.5 * sinc;
     UnitQuaternion::new_unchecked(Quaternion::new(cos, s * v.x, s * v.y, s * v.z))
 }

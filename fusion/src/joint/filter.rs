@@ -71,6 +71,18 @@ impl<const M: usize> Jacobian<M> {
     }
 }
 
+/// A measurement `y = H δx + v`, `v ~ N(0, diag(var))`, of `M` components; `innovation` is
+/// the measured minus the predicted value.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Measurement<const M: usize> {
+    /// `H`, by block.
+    pub h: Jacobian<M>,
+    /// Measured minus predicted.
+    pub innovation: SVector<f64, M>,
+    /// Each component's noise variance.
+    pub var: SVector<f64, M>,
+}
+
 /// Which block of the covariance each state block is (`None`: not estimated).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 struct Layout {
@@ -246,15 +258,10 @@ impl RelativeFilter {
         }
     }
 
-    /// A measurement `y = H δx + v`, `v ~ N(0, diag(var))`, of `M` components; `innovation` is
-    /// the measured minus the predicted value. Returns false (state unchanged) if the
-    /// innovation covariance is singular or the correction not finite.
-    pub fn update<const M: usize>(
-        &mut self,
-        h: &Jacobian<M>,
-        innovation: &SVector<f64, M>,
-        var: &SVector<f64, M>,
-    ) -> bool {
+    /// Correct with a measurement. Returns false (state unchanged) if the innovation
+    /// covariance is singular or the correction not finite.
+    pub fn update<const M: usize>(&mut self, z: &Measurement<M>) -> bool {
+        let (h, innovation, var) = (&z.h, &z.innovation, &z.var);
         let layout = self.layout;
         let mut dx = [Vector3::zeros(); 7];
         let mut take = |d: &[Vector3<f64>]| dx[..d.len()].copy_from_slice(d);
@@ -346,11 +353,12 @@ impl<const B: usize> Cov<B> {
     ) -> Option<[Vector3<f64>; B]> {
         let p = &mut self.p;
         // H's non-zero blocks of estimated states: (block of P, H's block).
-        let mut used = [(0, SMatrix::<f64, M, 3>::zeros()); 7];
+        let zero = SMatrix::<f64, M, 3>::zeros();
+        let mut used = [(0, &zero); 7];
         let mut n = 0;
         for block in Block::ALL {
             if let (Some(hb), Some(b)) = (h.get(block), layout.of(block)) {
-                used[n] = (b, *hb);
+                used[n] = (b, hb);
                 n += 1;
             }
         }
@@ -515,7 +523,12 @@ mod tests {
         let mut h = Jacobian::<3>::default();
         h.set(Block::LeverA, Matrix3::identity());
         let y = Vector3::new(0.1, 0.0, 0.0);
-        assert!(f.update(&h, &y, &SVector::<f64, 3>::repeat(1e-4)));
+        let var = SVector::<f64, 3>::repeat(1e-4);
+        assert!(f.update(&Measurement {
+            h,
+            innovation: y,
+            var
+        }));
         // Gain 0.04 / (0.04 + 1e-4) on an uncorrelated block; nothing else moves.
         assert!((f.r_a.x - 0.1 * 0.04 / 0.0401).abs() < 1e-12);
         assert_eq!(f.r_b, Vector3::zeros());
@@ -526,7 +539,11 @@ mod tests {
         let mut h = Jacobian::<3>::default();
         h.set(Block::AccelA, Matrix3::identity());
         let before = f;
-        f.update(&h, &y, &SVector::<f64, 3>::repeat(1e-4));
+        f.update(&Measurement {
+            h,
+            innovation: y,
+            var,
+        });
         assert_eq!(f.q, before.q);
         assert_eq!(f.r_a, before.r_a);
     }

@@ -50,21 +50,19 @@ impl AxisEstimate {
         }
     }
 
-    /// The axis (unit), meaningful once [`AxisEstimate::confidence`] is high.
+    /// The axis (unit), meaningful once [`AxisEstimate::is_confident`].
     pub fn axis(&self) -> Vector3<f64> {
         self.axis
     }
 
-    /// Energy of the relative rate, (rad/s)², and the share of it along the axis.
-    pub fn confidence(&self) -> (f64, f64) {
+    /// Whether the relative rate has at least `min_energy` (rad/s)² of energy and at least
+    /// the share `share` of it lies along the axis (compared without a division: this runs
+    /// every sample, on the filter's chain of dependent steps).
+    pub fn is_confident(&self, min_energy: f64, share: f64) -> bool {
         let energy = self.moment.trace();
-        if energy <= 0.0 {
-            return (0.0, 0.0);
-        }
-        (
-            energy,
-            (self.axis.transpose() * self.moment * self.axis)[0] / energy,
-        )
+        energy >= min_energy
+            && energy > 0.0
+            && self.axis.dot(&(self.moment * self.axis)) >= share * energy
     }
 }
 
@@ -84,17 +82,14 @@ pub fn hinge_measurement(
     SVector<f64, 2>,
     SMatrix<f64, 2, 3>,
 ) {
-    // Any vector not along the axis gives the basis; pick the axis' smallest component.
-    let a = axis.abs();
-    let seed = if a.x <= a.y && a.x <= a.z {
-        Vector3::x()
-    } else if a.y <= a.z {
-        Vector3::y()
-    } else {
-        Vector3::z()
-    };
-    let e1 = axis.cross(&seed).normalize();
-    let e2 = axis.cross(&e1);
+    // A basis of the plane perpendicular to the unit axis without a square root (Duff et
+    // al. 2017, "Building an orthonormal basis, revisited", JCGT 6(1)); the two rows have
+    // equal noise, so which basis of the plane does not change the update.
+    let sign = 1.0f64.copysign(axis.z);
+    let a = -1.0 / (sign + axis.z);
+    let b = axis.x * axis.y * a;
+    let e1 = Vector3::new(1.0 + sign * axis.x * axis.x * a, sign * b, -sign * axis.x);
+    let e2 = Vector3::new(b, sign + axis.y * axis.y * a, -axis.y);
     let et = SMatrix::<f64, 2, 3>::from_rows(&[e1.transpose(), e2.transpose()]);
     let mut h = Jacobian::default();
     h.set(Block::Theta, -et * u.cross_matrix());
@@ -116,7 +111,7 @@ mod tests {
             a.update(&w, 0.01 / 10.0);
         }
         assert!(a.axis().dot(&j).abs() > 0.999);
-        let (energy, share) = a.confidence();
-        assert!(energy > 1.0 && share > 0.99);
+        assert!(a.is_confident(1.0, 0.99));
+        assert!(!a.is_confident(1.0, 0.9999));
     }
 }

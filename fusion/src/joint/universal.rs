@@ -52,6 +52,15 @@ impl Default for UniversalAxes {
     }
 }
 
+/// The axes' common normal at one sample: `m = q j₂`, `n = c/|c|` with `c = j₁ × m`, and
+/// `1/|c|`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Normal {
+    m: Vector3<f64>,
+    n: Vector3<f64>,
+    inv: f64,
+}
+
 /// One step of inverse power iteration towards the smallest eigenvector of a PSD moment.
 fn towards_null(moment: &Matrix3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
     let shifted = Matrix3::identity() * moment.trace() - moment;
@@ -66,8 +75,9 @@ fn towards_null(moment: &Matrix3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
 
 impl UniversalAxes {
     /// Take the relative rate `w` (a frame) under the current estimate `rot` (q as a rotation
-    /// matrix), forgetting gain `k`.
-    pub fn update(&mut self, w: &Vector3<f64>, rot: &Matrix3<f64>, k: f64) {
+    /// matrix), forgetting gain `k`; returns the axes' common normal at this sample, for
+    /// [`UniversalAxes::measurement`] (`None` while the axes are nearly parallel).
+    pub fn update(&mut self, w: &Vector3<f64>, rot: &Matrix3<f64>, k: f64) -> Option<Normal> {
         let w_b = rot.tr_mul(w);
         if self.filled == LAG {
             let c_a = w.cross(&self.recent_a[self.next]);
@@ -81,18 +91,24 @@ impl UniversalAxes {
         self.recent_b[self.next] = w_b;
         self.next = (self.next + 1) % LAG;
         self.filled = (self.filled + 1).min(LAG);
-        if let Some(n) = self.normal(rot) {
-            let along = n.dot(w);
+        let normal = self.normal(rot);
+        if let Some(normal) = &normal {
+            let along = normal.n.dot(w);
             self.energy += (w.norm_squared() - self.energy) * k;
             self.residual += (along * along - self.residual) * k;
         }
+        normal
     }
 
     /// The unit normal `j₁ × q j₂`, if the axes are not (nearly) parallel.
-    fn normal(&self, rot: &Matrix3<f64>) -> Option<Vector3<f64>> {
-        let n = self.j1.cross(&(rot * self.j2));
-        let len = n.norm();
-        (len > 0.2).then(|| n * (1.0 / len))
+    fn normal(&self, rot: &Matrix3<f64>) -> Option<Normal> {
+        let m = rot * self.j2;
+        let c = self.j1.cross(&m);
+        let len = c.norm();
+        (len > 0.2).then(|| {
+            let inv = 1.0 / len;
+            Normal { m, n: c * inv, inv }
+        })
     }
 
     /// Enough relative motion, and at least `share` of it in the plane of the axes.
@@ -113,21 +129,14 @@ impl UniversalAxes {
         &self,
         w: &Vector3<f64>,
         u: &Vector3<f64>,
-        rot: &Matrix3<f64>,
-    ) -> Option<(Jacobian<1>, SVector<f64, 1>, Vector3<f64>)> {
-        let m = rot * self.j2;
-        let c = self.j1.cross(&m);
-        let len = c.norm();
-        if len <= 0.2 {
-            return None;
-        }
-        let inv = 1.0 / len;
-        let n = c * inv;
+        normal: &Normal,
+    ) -> (Jacobian<1>, SVector<f64, 1>, Vector3<f64>) {
+        let Normal { m, n, inv } = *normal;
         let w_perp = w - n * n.dot(w);
         let grad = u.cross(&n) + m.cross(&w_perp.cross(&self.j1)) * inv;
         let mut h = Jacobian::default();
         h.set(Block::Theta, grad.transpose());
-        Some((h, SVector::<f64, 1>::new(-n.dot(w)), n))
+        (h, SVector::<f64, 1>::new(-n.dot(w)), n)
     }
 }
 
@@ -153,7 +162,7 @@ mod tests {
         };
         let u = q * rate_b;
         let rot = q.to_rotation_matrix().into_inner();
-        let (h, y, _) = axes.measurement(&(u - rate_a), &u, &rot).unwrap();
+        let (h, y, _) = axes.measurement(&(u - rate_a), &u, &axes.normal(&rot).unwrap());
         let h = h.get(Block::Theta).unwrap();
         assert!((y[0] + value(&q)).abs() < 1e-5);
         for i in 0..3 {
