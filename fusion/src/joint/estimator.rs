@@ -296,8 +296,9 @@ impl JointEstimator {
         s * s
     }
 
-    /// The hinge's measurement, once its axis is known well enough (the axis' estimate takes
-    /// this sample first).
+    /// The hinge's measurement, once its axis is known well enough. It is taken with the
+    /// axis learnt from the samples before this one, which then learns from this one: the
+    /// axis' normalisation stays off the chain of dependent steps the filter waits on.
     fn hinge_measurement(
         &mut self,
         ka: &Kinematics,
@@ -306,21 +307,21 @@ impl JointEstimator {
         dt: f64,
     ) -> Option<Measurement<2>> {
         let (w, u) = self.relative_rate(ka, kb, rot);
-        self.hinge.update(&w, dt / self.config.axis_tau_s);
-        if !self
+        let confident = self
             .hinge
-            .is_confident(self.config.axis_min_energy, self.config.axis_confidence)
-        {
+            .is_confident(self.config.axis_min_energy, self.config.axis_confidence);
+        let axis = self.hinge.axis();
+        self.hinge.update(&w, dt / self.config.axis_tau_s);
+        if !confident {
             return None;
         }
-        let axis = self.hinge.axis();
         let (mut h, innovation, var, et) = hinge_measurement(&axis, &w, &u, self.rate_var(&w));
         Self::add_bias_columns(&mut h, &et, rot);
         Some(Measurement { h, innovation, var })
     }
 
-    /// The universal joint's measurement, once both axes are known well enough (their
-    /// estimates take this sample first).
+    /// The universal joint's measurement, once both axes are known well enough; as the
+    /// hinge's, with the axes learnt before this sample, which they then learn from.
     fn universal_measurement(
         &mut self,
         ka: &Kinematics,
@@ -329,11 +330,13 @@ impl JointEstimator {
         dt: f64,
     ) -> Option<Measurement<1>> {
         let (w, u) = self.relative_rate(ka, kb, rot);
-        let normal = self.universal.update(&w, rot, dt / self.config.axis_tau_s);
-        if !self
+        let normal = self.universal.normal(rot);
+        let confident = self
             .universal
-            .is_confident(self.config.axis_min_energy, self.config.axis_confidence)
-        {
+            .is_confident(self.config.axis_min_energy, self.config.axis_confidence);
+        self.universal
+            .update(&w, rot, normal.as_ref(), dt / self.config.axis_tau_s);
+        if !confident {
             return None;
         }
         let (mut h, innovation, normal) = self.universal.measurement(&w, &u, &normal?);

@@ -53,80 +53,67 @@ impl Default for UniversalAxes {
 }
 
 /// The axes' common normal at one sample: `m = q j₂`, `n = c/|c|` with `c = j₁ × m`, and
-/// `1/|c|`. `j₁` and `j₂` need not be unit here (n and the measurement's Jacobian do not
-/// depend on their lengths), so the power iteration's new axes are used before they are
-/// normalised, and that normalisation is off the chain the filter waits on.
+/// `1/|c|`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Normal {
-    j1: Vector3<f64>,
     m: Vector3<f64>,
     n: Vector3<f64>,
     inv: f64,
 }
 
-/// One step of inverse power iteration towards the smallest eigenvector of a PSD moment:
-/// the new direction, not normalised, or `None` if it vanished.
-fn towards_null(moment: &Matrix3<f64>, v: &Vector3<f64>) -> Option<Vector3<f64>> {
+/// One step of inverse power iteration towards the smallest eigenvector of a PSD moment.
+fn towards_null(moment: &Matrix3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
     let shifted = Matrix3::identity() * moment.trace() - moment;
     let next = shifted * v;
-    let n2 = next.norm_squared();
-    (n2 > 1e-24 && n2.is_finite()).then_some(next)
-}
-
-/// The common normal of `j₁` (a frame) and `j₂` (b frame) under `rot`, if the axes are not
-/// (nearly) parallel: the sine of their angle above 0.2.
-fn normal(j1: &Vector3<f64>, j2: &Vector3<f64>, rot: &Matrix3<f64>) -> Option<Normal> {
-    let m = rot * j2;
-    let c = j1.cross(&m);
-    let len2 = c.norm_squared();
-    (len2 > 0.04 * j1.norm_squared() * m.norm_squared()).then(|| {
-        let inv = 1.0 / len2.sqrt();
-        Normal {
-            j1: *j1,
-            m,
-            n: c * inv,
-            inv,
-        }
-    })
-}
-
-/// `v / |v|`.
-fn unit(v: &Vector3<f64>) -> Vector3<f64> {
-    v * (1.0 / v.norm())
+    let n = next.norm();
+    if n > 1e-12 && n.is_finite() {
+        next * (1.0 / n)
+    } else {
+        *v
+    }
 }
 
 impl UniversalAxes {
     /// Take the relative rate `w` (a frame) under the current estimate `rot` (q as a rotation
-    /// matrix), forgetting gain `k`; returns the axes' common normal at this sample, for
-    /// [`UniversalAxes::measurement`] (`None` while the axes are nearly parallel).
-    pub fn update(&mut self, w: &Vector3<f64>, rot: &Matrix3<f64>, k: f64) -> Option<Normal> {
+    /// matrix) and the axes' `normal` at this sample (from [`UniversalAxes::normal`], before
+    /// this update), forgetting gain `k`.
+    pub fn update(
+        &mut self,
+        w: &Vector3<f64>,
+        rot: &Matrix3<f64>,
+        normal: Option<&Normal>,
+        k: f64,
+    ) {
         let w_b = rot.tr_mul(w);
-        let (mut j1, mut j2) = (self.j1, self.j2);
         if self.filled == LAG {
             let c_a = w.cross(&self.recent_a[self.next]);
             let c_b = w_b.cross(&self.recent_b[self.next]);
             self.normals_a += (c_a * c_a.transpose() - self.normals_a) * k;
             self.normals_b += (c_b * c_b.transpose() - self.normals_b) * k;
-            if let Some(next) = towards_null(&self.normals_a, &self.j1) {
-                j1 = next;
-                self.j1 = unit(&next);
-            }
-            if let Some(next) = towards_null(&self.normals_b, &self.j2) {
-                j2 = next;
-                self.j2 = unit(&next);
-            }
+            self.j1 = towards_null(&self.normals_a, &self.j1);
+            self.j2 = towards_null(&self.normals_b, &self.j2);
         }
         self.recent_a[self.next] = *w;
         self.recent_b[self.next] = w_b;
         self.next = (self.next + 1) % LAG;
         self.filled = (self.filled + 1).min(LAG);
-        let normal = normal(&j1, &j2, rot);
-        if let Some(normal) = &normal {
+        if let Some(normal) = normal {
             let along = normal.n.dot(w);
             self.energy += (w.norm_squared() - self.energy) * k;
             self.residual += (along * along - self.residual) * k;
         }
-        normal
+    }
+
+    /// The unit normal `j₁ × q j₂` of the current axes under `rot`, if they are not (nearly)
+    /// parallel.
+    pub fn normal(&self, rot: &Matrix3<f64>) -> Option<Normal> {
+        let m = rot * self.j2;
+        let c = self.j1.cross(&m);
+        let len = c.norm();
+        (len > 0.2).then(|| {
+            let inv = 1.0 / len;
+            Normal { m, n: c * inv, inv }
+        })
     }
 
     /// Enough relative motion, and at least `share` of it in the plane of the axes.
@@ -149,9 +136,9 @@ impl UniversalAxes {
         u: &Vector3<f64>,
         normal: &Normal,
     ) -> (Jacobian<1>, SVector<f64, 1>, Vector3<f64>) {
-        let Normal { j1, m, n, inv } = *normal;
+        let Normal { m, n, inv } = *normal;
         let w_perp = w - n * n.dot(w);
-        let grad = u.cross(&n) + m.cross(&w_perp.cross(&j1)) * inv;
+        let grad = u.cross(&n) + m.cross(&w_perp.cross(&self.j1)) * inv;
         let mut h = Jacobian::default();
         h.set(Block::Theta, grad.transpose());
         (h, SVector::<f64, 1>::new(-n.dot(w)), n)
