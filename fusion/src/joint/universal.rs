@@ -167,11 +167,7 @@ mod tests {
         };
         let u = q * rate_b;
         let rot = q.to_rotation_matrix().into_inner();
-        let (h, y, _) = axes.measurement(
-            &(u - rate_a),
-            &u,
-            &normal(&axes.j1, &axes.j2, &rot).unwrap(),
-        );
+        let (h, y, _) = axes.measurement(&(u - rate_a), &u, &axes.normal(&rot).unwrap());
         let h = h.get(Block::Theta).unwrap();
         assert!((y[0] + value(&q)).abs() < 1e-5);
         for i in 0..3 {
