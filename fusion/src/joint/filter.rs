@@ -223,8 +223,9 @@ impl RelativeFilter {
         self.layout.of(block).is_some()
     }
 
-    /// The block's variances (zero when it is not estimated).
-    pub fn variance(&self, block: Block) -> Vector3<f64> {
+    /// The block's variances (zero when it is not estimated): what the tests below check.
+    #[cfg(test)]
+    fn variance(&self, block: Block) -> Vector3<f64> {
         let Some(i) = self.layout.of(block) else {
             return Vector3::zeros();
         };

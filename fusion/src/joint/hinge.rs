@@ -114,4 +114,40 @@ mod tests {
         assert!(a.is_confident(1.0, 0.99));
         assert!(!a.is_confident(1.0, 0.9999));
     }
+
+    #[test]
+    fn the_measurement_basis_spans_the_plane_perpendicular_to_any_axis() {
+        // The square-root-free basis has its one special case at axis.z = −1 (and the sign
+        // flips at z = ±0): all of them, the coordinate axes and a spread of directions.
+        let mut axes = vec![
+            Vector3::z(),
+            -Vector3::z(),
+            Vector3::x(),
+            -Vector3::y(),
+            Vector3::new(0.6, 0.8, 0.0),
+            Vector3::new(0.6, 0.8, -0.0),
+        ];
+        for i in 0..50 {
+            let (a, b) = (i as f64 * 0.37, i as f64 * 1.13);
+            axes.push(Vector3::new(a.cos() * b.sin(), a.sin() * b.sin(), b.cos()));
+        }
+        for axis in axes {
+            let w = Vector3::new(0.3, -0.2, 0.9);
+            let (_, y, _, et) = hinge_measurement(&axis, &w, &Vector3::x(), 1.0);
+            let (e1, e2) = (et.row(0).transpose(), et.row(1).transpose());
+            for (v, what) in [(e1.norm() - 1.0, "|e1|"), (e2.norm() - 1.0, "|e2|")] {
+                assert!(v.abs() < 1e-12, "{axis:?}: {what} off by {v}");
+            }
+            for (v, what) in [
+                (e1.dot(&e2), "e1·e2"),
+                (e1.dot(&axis), "e1·j"),
+                (e2.dot(&axis), "e2·j"),
+            ] {
+                assert!(v.abs() < 1e-12, "{axis:?}: {what} = {v}");
+            }
+            // The innovation is the rate's part off the axis, whatever the basis.
+            let off = w - axis * axis.dot(&w);
+            assert!((y.norm() - off.norm()).abs() < 1e-12, "{axis:?}");
+        }
+    }
 }

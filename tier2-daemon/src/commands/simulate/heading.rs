@@ -275,7 +275,11 @@ pub fn heading_report(run: &BodyRun, modes: &[HeadingChoice]) -> Result<HeadingR
             let truth: [UnitQuaternion<f32>; 9] = core::array::from_fn(|k| {
                 to_quaternion(&motion.body(k, times[k] as f64 * 1e-9).rotation)
             });
-            let pelvis = truth_body.body(0, t).position;
+            // The true pelvis only where a root is scored (motions without a walk have none).
+            let pelvis = roots
+                .iter()
+                .any(Option::is_some)
+                .then(|| truth_body.body(0, t).position);
             for ((keeper, sum), root) in keepers.iter_mut().zip(sums.iter_mut()).zip(&mut roots) {
                 match keeper.update(dt as f32, &boards) {
                     Ok(q) => {
@@ -283,7 +287,7 @@ pub fn heading_report(run: &BodyRun, modes: &[HeadingChoice]) -> Result<HeadingR
                         if t >= BODY_SCORE_FROM_S {
                             sum.add(&seg, &truth);
                         }
-                        if let Some(root) = root {
+                        if let (Some(root), Some(pelvis)) = (root, pelvis) {
                             let shin = |s: Segment| (times[s.index()] as f64 * 1e-9, q[s.index()]);
                             root.add(
                                 t,
