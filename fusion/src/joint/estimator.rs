@@ -192,8 +192,10 @@ impl JointEstimator {
         // axis at the corrected estimate), then predict to k.
         if let (Some(ka), Some(kb)) = (self.history_a.previous(dt), self.history_b.previous(dt)) {
             let rot: Matrix3<f64> = self.filter.q.to_rotation_matrix().into_inner();
-            let centre = self.centre_measurement(&ka, &kb, &rot);
-            self.filter.update(&centre);
+            match self.centre_measurement(&ka, &kb, &rot) {
+                CentreMeasurement::Full(centre) => self.filter.update(&centre),
+                CentreMeasurement::Across(centre) => self.filter.update(&centre),
+            };
             let rot = self.filter.q.to_rotation_matrix().into_inner();
             match self.dof {
                 JointDof::Hinge => {
@@ -235,7 +237,7 @@ impl JointEstimator {
         ka: &Kinematics,
         kb: &Kinematics,
         rot: &Matrix3<f64>,
-    ) -> Measurement<3> {
+    ) -> CentreMeasurement {
         let f = &self.filter;
         let (ka, kb) = (
             ka.unbiased(&f.bias_a, &f.offset_a),
@@ -245,6 +247,16 @@ impl JointEstimator {
         let lever_b = lever_matrix(&kb.rate, &kb.rate_dot);
         let centre_a = ka.accel - lever_a * f.r_a;
         let u = rot * (kb.accel - lever_b * f.r_b);
+        let innovation = u - centre_a;
+        // The mismatch grows with the lever terms: a centimetre of lever-arm error (or skin
+        // motion) costs `|K| · 1 cm`.
+        let spin = |k: &Kinematics| k.rate.norm_squared() + k.rate_dot.norm();
+        let sigma =
+            self.config.accel_sigma + self.config.accel_sigma_per_lever * spin(&ka).max(spin(&kb));
+        let var = sigma * sigma;
+        if !f.estimates(Block::LeverA) && !f.estimates(Block::AccelA) {
+            return CentreMeasurement::Across(across(&u, &innovation, var));
+        }
         let mut h = Jacobian::<3>::default();
         h.set(Block::Theta, u.cross_matrix());
         if f.estimates(Block::LeverA) {
@@ -255,16 +267,11 @@ impl JointEstimator {
             h.set(Block::AccelA, -Matrix3::identity());
             h.set(Block::AccelB, *rot);
         }
-        // The mismatch grows with the lever terms: a centimetre of lever-arm error (or skin
-        // motion) costs `|K| · 1 cm`.
-        let spin = |k: &Kinematics| k.rate.norm_squared() + k.rate_dot.norm();
-        let sigma =
-            self.config.accel_sigma + self.config.accel_sigma_per_lever * spin(&ka).max(spin(&kb));
-        Measurement {
+        CentreMeasurement::Full(Measurement {
             h,
-            innovation: u - centre_a,
-            var: SVector::<f64, 3>::repeat(sigma * sigma),
-        }
+            innovation,
+            var: SVector::<f64, 3>::repeat(var),
+        })
     }
 
     /// The relative rate `w = q ω_b − ω_a` (a frame, biases removed) and `u = q ω_b`, with
@@ -349,6 +356,43 @@ impl JointEstimator {
     }
 }
 
+/// The joint-centre measurement: all three components, or (when only the orientation and
+/// the biases are estimated) the two across `u`.
+enum CentreMeasurement {
+    Full(Measurement<3>),
+    Across(Measurement<2>),
+}
+
+/// The centre measurement `y = [u]× δθ + v`, `v ~ N(0, var I)`, when θ is the only block it
+/// reaches: its component along `u` has a zero row (`uᵀ [u]× = 0`) and, the noise being
+/// isotropic, is independent of the other two, so it carries nothing and is dropped. The
+/// other two are taken along `e₁ = u × x̂ₖ` (`x̂ₖ` the axis `u` is least along) and
+/// `e₂ = u × e₁`: orthogonal, so their noise stays diagonal (variances `var |eᵢ|²`), and
+/// with rows `eᵢᵀ [u]× = (eᵢ × u)ᵀ`, i.e. `−e₂ᵀ` and `|u|² e₁ᵀ`. No square root or division:
+/// the update is the three-row one, with two rows' work and a 2 × 2 inverse.
+fn across(u: &Vector3<f64>, innovation: &Vector3<f64>, var: f64) -> Measurement<2> {
+    let (x, y, z) = (u.x.abs(), u.y.abs(), u.z.abs());
+    let e1 = if x <= y && x <= z {
+        Vector3::new(0.0, u.z, -u.y)
+    } else if y <= z {
+        Vector3::new(-u.z, 0.0, u.x)
+    } else {
+        Vector3::new(u.y, -u.x, 0.0)
+    };
+    let e2 = u.cross(&e1);
+    let (uu, e1e1) = (u.norm_squared(), e1.norm_squared());
+    let mut h = Jacobian::<2>::default();
+    h.set(
+        Block::Theta,
+        SMatrix::<f64, 2, 3>::from_rows(&[-e2.transpose(), (e1 * uu).transpose()]),
+    );
+    Measurement {
+        h,
+        innovation: SVector::<f64, 2>::new(e1.dot(innovation), e2.dot(innovation)),
+        var: SVector::<f64, 2>::new(var * e1e1, var * e1e1 * uu),
+    }
+}
+
 fn check(dt: f32, a: &SensorSample, b: &SensorSample) -> Result<(), JointSampleError> {
     if !(dt.is_finite() && dt > 0.0 && dt <= MAX_DT) {
         return Err(JointSampleError::BadDt);
@@ -366,4 +410,62 @@ fn check(dt: f32, a: &SensorSample, b: &SensorSample) -> Result<(), JointSampleE
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_two_rows_across_u_update_as_the_three() {
+        let noise = ProcessNoise {
+            orientation: 1e-4,
+            lever: 0.0,
+            bias: 1e-6,
+            accel_offset: 0.0,
+        };
+        let mut filter = RelativeFilter::new(
+            UnitQuaternion::from_scaled_axis(Vector3::new(0.2, -0.4, 0.1)),
+            Vector3::zeros(),
+            Vector3::zeros(),
+            0.5,
+            0.0,
+            0.01,
+            0.0,
+        );
+        // Correlate θ with the biases, as a running filter has them.
+        for _ in 0..50 {
+            let (wa, wb) = (Vector3::new(0.3, -0.2, 0.5), Vector3::new(-0.1, 0.9, 0.2));
+            filter.predict(&wa, &wb, 0.01, &noise);
+        }
+        let y = Vector3::new(0.3, -0.2, 0.45);
+        // u least along x, y and z in turn (the three choices of e₁).
+        for u in [
+            Vector3::new(0.1, -9.5, 2.0),
+            Vector3::new(3.0, 0.2, -8.0),
+            Vector3::new(-6.0, 7.0, 0.5),
+        ] {
+            let mut h = Jacobian::<3>::default();
+            h.set(Block::Theta, u.cross_matrix());
+            let mut three = filter;
+            assert!(three.update(&Measurement {
+                h,
+                innovation: y,
+                var: SVector::<f64, 3>::repeat(0.09),
+            }));
+            let mut two = filter;
+            assert!(two.update(&across(&u, &y, 0.09)));
+            assert!(three.q.angle_to(&filter.q) > 1e-3, "the update moves q");
+            assert!(two.q.angle_to(&three.q) < 1e-12);
+            assert!((two.bias_a - three.bias_a).norm() < 1e-12);
+            assert!((two.bias_b - three.bias_b).norm() < 1e-12);
+            for block in [Block::Theta, Block::BiasA, Block::BiasB] {
+                let (v2, v3) = (two.variance(block), three.variance(block));
+                assert!(
+                    (v2 - v3).norm() <= 1e-9 * v3.norm(),
+                    "{block:?}: {v2} vs {v3}"
+                );
+            }
+        }
+    }
 }

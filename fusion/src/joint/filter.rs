@@ -225,7 +225,7 @@ impl RelativeFilter {
 
     /// The block's variances (zero when it is not estimated): what the tests below check.
     #[cfg(test)]
-    fn variance(&self, block: Block) -> Vector3<f64> {
+    pub(super) fn variance(&self, block: Block) -> Vector3<f64> {
         let Some(i) = self.layout.of(block) else {
             return Vector3::zeros();
         };
