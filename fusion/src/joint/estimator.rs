@@ -346,12 +346,14 @@ impl JointEstimator {
         if !confident {
             return None;
         }
-        let (mut h, innovation, normal) = self.universal.measurement(&w, &u, &normal?);
-        Self::add_bias_columns(&mut h, &normal.transpose(), rot);
+        let (mut h, innovation, var, c) =
+            self.universal
+                .measurement(&w, &u, &normal?, self.rate_var(&w));
+        Self::add_bias_columns(&mut h, &c.transpose(), rot);
         Some(Measurement {
             h,
             innovation,
-            var: SVector::<f64, 1>::repeat(self.rate_var(&w)),
+            var: SVector::<f64, 1>::new(var),
         })
     }
 }

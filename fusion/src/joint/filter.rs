@@ -353,26 +353,32 @@ impl<const B: usize> Cov<B> {
         var: &SVector<f64, M>,
     ) -> Option<[Vector3<f64>; B]> {
         let p = &mut self.p;
-        // H's non-zero blocks of estimated states: (block of P, H's block).
-        let zero = SMatrix::<f64, M, 3>::zeros();
-        let mut used = [(0, &zero); 7];
-        let mut n = 0;
+        // H's non-zero blocks of estimated states, in the covariance's block order.
+        let mut blocks: [Option<SMatrix<f64, M, 3>>; B] = [None; B];
         for block in Block::ALL {
             if let (Some(hb), Some(b)) = (h.get(block), layout.of(block)) {
-                used[n] = (b, hb);
-                n += 1;
+                blocks[b] = Some(*hb);
             }
         }
-        let used = &used[..n];
         let mut hp = [SMatrix::<f64, M, 3>::zeros(); B];
-        for (b, hb) in used {
-            for (c, out) in hp.iter_mut().enumerate() {
-                add_product(out, hb, &p[*b][c]);
+        let mut first = true;
+        for (b, hb) in blocks.iter().enumerate() {
+            if let Some(hb) = hb {
+                for (c, out) in hp.iter_mut().enumerate() {
+                    if first {
+                        *out = product(hb, &p[b][c]);
+                    } else {
+                        *out += product(hb, &p[b][c]);
+                    }
+                }
+                first = false;
             }
         }
         let mut s = SMatrix::<f64, M, M>::from_diagonal(var);
-        for (b, hb) in used {
-            s += hp[*b] * hb.transpose();
+        for (b, hb) in blocks.iter().enumerate() {
+            if let Some(hb) = hb {
+                s += hp[b] * hb.transpose();
+            }
         }
         let s_inv = s.try_inverse()?;
         let mut gain = [SMatrix::<f64, M, 3>::zeros(); B];
@@ -395,18 +401,12 @@ impl<const B: usize> Cov<B> {
     }
 }
 
-/// `out += a b`, written out: nalgebra's generic product of small fixed blocks is not unrolled.
+/// `a b`, written out: nalgebra's generic product of small fixed blocks is not unrolled.
 #[inline(always)]
-fn add_product<const M: usize>(
-    out: &mut SMatrix<f64, M, 3>,
-    a: &SMatrix<f64, M, 3>,
-    b: &Matrix3<f64>,
-) {
-    for c in 0..3 {
-        for m in 0..M {
-            out[(m, c)] += a[(m, 0)] * b[(0, c)] + a[(m, 1)] * b[(1, c)] + a[(m, 2)] * b[(2, c)];
-        }
-    }
+fn product<const M: usize>(a: &SMatrix<f64, M, 3>, b: &Matrix3<f64>) -> SMatrix<f64, M, 3> {
+    SMatrix::<f64, M, 3>::from_fn(|m, c| {
+        a[(m, 0)] * b[(0, c)] + a[(m, 1)] * b[(1, c)] + a[(m, 2)] * b[(2, c)]
+    })
 }
 
 /// `out −= aᵀ b` for a diagonal block, whose product is symmetric: the upper triangle
@@ -419,8 +419,10 @@ fn sub_symmetric_product<const M: usize>(
 ) {
     for c in 0..3 {
         for r in 0..=c {
-            let mut d = 0.0;
-            for m in 0..M {
+            // From the first product, not from 0.0: `0.0 + x` is not `x` for `x = −0.0`, so
+            // the compiler keeps that addition.
+            let mut d = a[(0, r)] * b[(0, c)];
+            for m in 1..M {
                 d += a[(m, r)] * b[(m, c)];
             }
             out[(r, c)] -= d;
@@ -438,8 +440,10 @@ fn sub_transposed_product<const M: usize>(
 ) {
     for c in 0..3 {
         for r in 0..3 {
-            let mut d = 0.0;
-            for m in 0..M {
+            // From the first product, not from 0.0: `0.0 + x` is not `x` for `x = −0.0`, so
+            // the compiler keeps that addition.
+            let mut d = a[(0, r)] * b[(0, c)];
+            for m in 1..M {
                 d += a[(m, r)] * b[(m, c)];
             }
             out[(r, c)] -= d;

@@ -52,13 +52,13 @@ impl Default for UniversalAxes {
     }
 }
 
-/// The axes' common normal at one sample: `m = q j₂`, `n = c/|c|` with `c = j₁ × m`, and
-/// `1/|c|`.
+/// The axes' common normal at one sample, not normalised: `m = q j₂`, `c = j₁ × m`, and
+/// `|c|²`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Normal {
     m: Vector3<f64>,
-    n: Vector3<f64>,
-    inv: f64,
+    c: Vector3<f64>,
+    cc: f64,
 }
 
 /// One step of inverse power iteration towards the smallest eigenvector of a PSD moment.
@@ -98,22 +98,19 @@ impl UniversalAxes {
         self.next = (self.next + 1) % LAG;
         self.filled = (self.filled + 1).min(LAG);
         if let Some(normal) = normal {
-            let along = normal.n.dot(w);
+            let along = normal.c.dot(w);
             self.energy += (w.norm_squared() - self.energy) * k;
-            self.residual += (along * along - self.residual) * k;
+            self.residual += (along * along / normal.cc - self.residual) * k;
         }
     }
 
-    /// The unit normal `j₁ × q j₂` of the current axes under `rot`, if they are not (nearly)
-    /// parallel.
+    /// The normal `j₁ × q j₂` of the current axes under `rot`, if they are not (nearly)
+    /// parallel (`|c| > 0.2`).
     pub fn normal(&self, rot: &Matrix3<f64>) -> Option<Normal> {
         let m = rot * self.j2;
         let c = self.j1.cross(&m);
-        let len = c.norm();
-        (len > 0.2).then(|| {
-            let inv = 1.0 / len;
-            Normal { m, n: c * inv, inv }
-        })
+        let cc = c.norm_squared();
+        (cc > 0.04).then_some(Normal { m, c, cc })
     }
 
     /// Enough relative motion, and at least `share` of it in the plane of the axes.
@@ -126,22 +123,24 @@ impl UniversalAxes {
         (self.j1, self.j2)
     }
 
-    /// The measurement `n · w = 0` at one sample (`u = q ω_b`, `n = c/|c|`, `c = j₁ × m`,
-    /// `m = q j₂`). With `q = Exp(δθ) q̂`: `δw = δθ × u` and `δc = j₁ × (δθ × m)`, whose effect
-    /// on the unit normal is `(I − n nᵀ) δc / |c|`; so `∂(n·w)/∂δθ = u × n + m × (w⊥ × j₁) / |c|`
-    /// with `w⊥ = w − n (n·w)`.
+    /// The measurement `c · w = 0` at one sample (`u = q ω_b`, `c = j₁ × m`, `m = q j₂`), of
+    /// noise variance `var |c|²` for a rate noise of `var` along the unit normal: the normal
+    /// is not normalised, which keeps a square root and a division off the filter's chain of
+    /// dependent steps. With `q = Exp(δθ) q̂`: `δw = δθ × u` and `δc = j₁ × (δθ × m)`, so
+    /// `∂(c·w)/∂δθ = u × c + m × (w × j₁)`. Returns H, the innovation, the variance and `c`
+    /// (for the bias columns).
     pub fn measurement(
         &self,
         w: &Vector3<f64>,
         u: &Vector3<f64>,
         normal: &Normal,
-    ) -> (Jacobian<1>, SVector<f64, 1>, Vector3<f64>) {
-        let Normal { m, n, inv } = *normal;
-        let w_perp = w - n * n.dot(w);
-        let grad = u.cross(&n) + m.cross(&w_perp.cross(&self.j1)) * inv;
+        var: f64,
+    ) -> (Jacobian<1>, SVector<f64, 1>, f64, Vector3<f64>) {
+        let Normal { m, c, cc } = *normal;
+        let grad = u.cross(&c) + m.cross(&w.cross(&self.j1));
         let mut h = Jacobian::default();
         h.set(Block::Theta, grad.transpose());
-        (h, SVector::<f64, 1>::new(-n.dot(w)), n)
+        (h, SVector::<f64, 1>::new(-c.dot(w)), var * cc, c)
     }
 }
 
@@ -162,12 +161,11 @@ mod tests {
         let rate_b = Vector3::new(-0.3, 0.8, 1.1);
         let value = |q: &UnitQuaternion<f64>| {
             let w = q * rate_b - rate_a;
-            let c = axes.j1.cross(&(q * axes.j2));
-            c.dot(&w) / c.norm()
+            axes.j1.cross(&(q * axes.j2)).dot(&w)
         };
         let u = q * rate_b;
         let rot = q.to_rotation_matrix().into_inner();
-        let (h, y, _) = axes.measurement(&(u - rate_a), &u, &axes.normal(&rot).unwrap());
+        let (h, y, _, _) = axes.measurement(&(u - rate_a), &u, &axes.normal(&rot).unwrap(), 1.0);
         let h = h.get(Block::Theta).unwrap();
         assert!((y[0] + value(&q)).abs() < 1e-5);
         for i in 0..3 {
