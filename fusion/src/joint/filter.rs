@@ -324,15 +324,30 @@ impl<const B: usize> Cov<B> {
         for (c, tc) in t.iter_mut().enumerate() {
             *tc = at * p[0][c] + (p[1][c] - rot * p[2][c]) * dt;
         }
-        let corner = t[0] * at.transpose() + (t[1] - t[2] * rot.transpose()) * dt;
         for (c, tc) in t.iter().enumerate() {
             p[0][c] = *tc;
             p[c][0] = tc.transpose();
         }
-        p[0][0] = (corner + corner.transpose()) * 0.5;
-        for block in Block::ALL {
-            if let Some(i) = layout.of(block) {
-                let v = noise.of(block);
+        // The corner `T₀ A + dt (T₁ − T₂ qᵀ)` is symmetric: its upper triangle, mirrored.
+        for c in 0..3 {
+            for r in 0..=c {
+                let row = |m: &Matrix3<f64>, n: &Matrix3<f64>| {
+                    m[(r, 0)] * n[(c, 0)] + m[(r, 1)] * n[(c, 1)] + m[(r, 2)] * n[(c, 2)]
+                };
+                let v = row(&t[0], at) + (t[1][(r, c)] - row(&t[2], rot)) * dt;
+                p[0][0][(r, c)] = v;
+                p[0][0][(c, r)] = v;
+            }
+        }
+        // θ and the biases are always the first three blocks.
+        for j in 0..3 {
+            p[0][0][(j, j)] += noise.orientation;
+            p[1][1][(j, j)] += noise.bias;
+            p[2][2][(j, j)] += noise.bias;
+        }
+        for block in &Block::ALL[3..] {
+            if let Some(i) = layout.of(*block) {
+                let v = noise.of(*block);
                 for j in 0..3 {
                     p[i][i][(j, j)] += v;
                 }
