@@ -368,11 +368,18 @@ impl<const B: usize> Cov<B> {
         var: &SVector<f64, M>,
     ) -> Option<[Vector3<f64>; B]> {
         let p = &mut self.p;
-        // H's non-zero blocks of estimated states, in the covariance's block order.
-        let mut blocks: [Option<SMatrix<f64, M, 3>>; B] = [None; B];
-        for block in Block::ALL {
-            if let (Some(hb), Some(b)) = (h.get(block), layout.of(block)) {
-                blocks[b] = Some(*hb);
+        // H's non-zero blocks of estimated states, in the covariance's block order: θ and the
+        // biases always the first three (no look-up, so the 9-state filter's are known to the
+        // compiler), the others where the layout puts them.
+        let mut blocks: [Option<&SMatrix<f64, M, 3>>; B] = [None; B];
+        blocks[0] = h.get(Block::Theta);
+        blocks[1] = h.get(Block::BiasA);
+        blocks[2] = h.get(Block::BiasB);
+        if B > 3 {
+            for block in &Block::ALL[3..] {
+                if let (Some(hb), Some(b)) = (h.get(*block), layout.of(*block)) {
+                    blocks[b] = Some(hb);
+                }
             }
         }
         let mut hp = [SMatrix::<f64, M, 3>::zeros(); B];
