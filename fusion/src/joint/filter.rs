@@ -264,25 +264,29 @@ impl RelativeFilter {
     pub fn update<const M: usize>(&mut self, z: &Measurement<M>) -> bool {
         let (h, innovation, var) = (&z.h, &z.innovation, &z.var);
         let layout = self.layout;
-        let mut dx = [Vector3::zeros(); 7];
-        let mut take = |d: &[Vector3<f64>]| dx[..d.len()].copy_from_slice(d);
-        let corrected = match &mut self.p {
-            Covariance::Nine(c) => c.correct(&layout, h, innovation, var).map(|d| take(&d)),
-            Covariance::Fifteen(c) => c.correct(&layout, h, innovation, var).map(|d| take(&d)),
-            Covariance::TwentyOne(c) => c.correct(&layout, h, innovation, var).map(|d| take(&d)),
-        };
-        if corrected.is_some() {
-            self.apply(&dx);
+        match &mut self.p {
+            Covariance::Nine(c) => c
+                .correct(&layout, h, innovation, var)
+                .map(|dx| self.apply(&dx)),
+            Covariance::Fifteen(c) => c
+                .correct(&layout, h, innovation, var)
+                .map(|dx| self.apply(&dx)),
+            Covariance::TwentyOne(c) => c
+                .correct(&layout, h, innovation, var)
+                .map(|dx| self.apply(&dx)),
         }
-        corrected.is_some()
+        .is_some()
     }
 
     /// Add a correction `δx` (the estimated blocks, in layout order) to the state.
-    fn apply(&mut self, dx: &[Vector3<f64>; 7]) {
+    fn apply<const B: usize>(&mut self, dx: &[Vector3<f64>; B]) {
         // θ and the biases are always the first three blocks.
         self.q = exp(&dx[0]) * self.q;
         self.bias_a += dx[1];
         self.bias_b += dx[2];
+        if B == 3 {
+            return;
+        }
         if let (Some(a), Some(b)) = (self.layout.of(Block::LeverA), self.layout.of(Block::LeverB)) {
             self.r_a += dx[a];
             self.r_b += dx[b];
@@ -345,11 +349,13 @@ impl<const B: usize> Cov<B> {
             p[1][1][(j, j)] += noise.bias;
             p[2][2][(j, j)] += noise.bias;
         }
-        for block in &Block::ALL[3..] {
-            if let Some(i) = layout.of(*block) {
-                let v = noise.of(*block);
-                for j in 0..3 {
-                    p[i][i][(j, j)] += v;
+        if B > 3 {
+            for block in &Block::ALL[3..] {
+                if let Some(i) = layout.of(*block) {
+                    let v = noise.of(*block);
+                    for j in 0..3 {
+                        p[i][i][(j, j)] += v;
+                    }
                 }
             }
         }
