@@ -63,8 +63,8 @@ pub struct Normal {
 
 /// One step of inverse power iteration towards the smallest eigenvector of a PSD moment.
 fn towards_null(moment: &Matrix3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
-    let shifted = Matrix3::identity() * moment.trace() - moment;
-    let next = shifted * v;
+    // (tr M · I − M) v, whose largest eigenvalue is M's smallest.
+    let next = v * moment.trace() - moment * v;
     let n = next.norm();
     if n > 1e-12 && n.is_finite() {
         next * (1.0 / n)
