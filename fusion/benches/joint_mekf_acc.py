@@ -6,6 +6,8 @@ trials) in the same session (docs/joint.md, "Speed").
 Usage: python3 fusion/benches/joint_mekf_acc.py [DATA_DIR] [RUNS]
 (defaults ../shared/data/joints, 9). Calls MEKF-acc as joint_eval.py does (same arguments, the
 trial's lever arms); prints each trial's median and fastest run, then the median over trials.
+Pin it and the bench to one core (`taskset -c 1 ...`, both): unpinned, this timing moved by a
+factor of two from one hour to the next on a 2-core VM.
 """
 import gzip, json, os, statistics, sys, time
 
