@@ -437,6 +437,22 @@ fn product<const M: usize>(a: &SMatrix<f64, M, 3>, b: &Matrix3<f64>) -> SMatrix<
     })
 }
 
+/// `(aᵀ b)[r, c]`, column r of `a` by column c of `b`. Summed from the first product, not
+/// from 0.0: `0.0 + x` is not `x` for `x = −0.0`, so the compiler would keep that addition.
+#[inline(always)]
+fn column_dot<const M: usize>(
+    a: &SMatrix<f64, M, 3>,
+    r: usize,
+    b: &SMatrix<f64, M, 3>,
+    c: usize,
+) -> f64 {
+    let mut d = a[(0, r)] * b[(0, c)];
+    for m in 1..M {
+        d += a[(m, r)] * b[(m, c)];
+    }
+    d
+}
+
 /// `out −= aᵀ b` for a diagonal block, whose product is symmetric: the upper triangle
 /// computed, the lower mirrored (P stays exactly symmetric).
 #[inline(always)]
@@ -447,12 +463,7 @@ fn sub_symmetric_product<const M: usize>(
 ) {
     for c in 0..3 {
         for r in 0..=c {
-            // From the first product, not from 0.0: `0.0 + x` is not `x` for `x = −0.0`, so
-            // the compiler keeps that addition.
-            let mut d = a[(0, r)] * b[(0, c)];
-            for m in 1..M {
-                d += a[(m, r)] * b[(m, c)];
-            }
+            let d = column_dot(a, r, b, c);
             out[(r, c)] -= d;
             out[(c, r)] = out[(r, c)];
         }
@@ -468,12 +479,7 @@ fn sub_transposed_product<const M: usize>(
 ) {
     for c in 0..3 {
         for r in 0..3 {
-            // From the first product, not from 0.0: `0.0 + x` is not `x` for `x = −0.0`, so
-            // the compiler keeps that addition.
-            let mut d = a[(0, r)] * b[(0, c)];
-            for m in 1..M {
-                d += a[(m, r)] * b[(m, c)];
-            }
+            let d = column_dot(a, r, b, c);
             out[(r, c)] -= d;
         }
     }

@@ -63,7 +63,7 @@ pub struct Normal {
 
 /// One step of inverse power iteration towards the smallest eigenvector of a PSD moment.
 fn towards_null(moment: &Matrix3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
-    // (tr M · I − M) v, whose largest eigenvalue is M's smallest.
+    // (tr M · I − M) v: the shifted matrix's dominant eigenvector is M's least-excited one.
     let next = v * moment.trace() - moment * v;
     let n = next.norm();
     if n > 1e-12 && n.is_finite() {
@@ -165,9 +165,13 @@ mod tests {
         };
         let u = q * rate_b;
         let rot = q.to_rotation_matrix().into_inner();
-        let (h, y, _, _) = axes.measurement(&(u - rate_a), &u, &axes.normal(&rot).unwrap(), 1.0);
+        let normal = axes.normal(&rot).unwrap();
+        let (h, y, var, c) = axes.measurement(&(u - rate_a), &u, &normal, 0.5);
         let h = h.get(Block::Theta).unwrap();
         assert!((y[0] + value(&q)).abs() < 1e-5);
+        // The rate noise along the unit normal, scaled to the unnormalised one.
+        assert!((c - axes.j1.cross(&(q * axes.j2))).norm() < 1e-12);
+        assert!((var - 0.5 * c.norm_squared()).abs() < 1e-12);
         for i in 0..3 {
             let mut d = Vector3::zeros();
             d[i] = 1e-3;
