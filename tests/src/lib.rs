@@ -5,8 +5,8 @@
 pub mod pty;
 pub mod results;
 
-use tier2_daemon::commands::simulate::{run_garment, MotionChoice};
-use tier2_daemon::source::Chunk;
+use tier2_pipeline::source::Chunk;
+use tier2_sim::simulate::{run_garment, MotionChoice};
 
 /// The bridge output of `seconds` of the simulated garment (`motion`, `seed`), as timed reads.
 pub fn garment_reads(motion: MotionChoice, seed: u64, seconds: f64) -> anyhow::Result<Vec<Chunk>> {

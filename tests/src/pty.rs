@@ -7,7 +7,7 @@ use std::os::fd::{FromRawFd, OwnedFd};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use tier2_daemon::source::Chunk;
+use tier2_pipeline::source::Chunk;
 
 /// An open pty pair. Dropping it closes both ends (the daemon then sees its port vanish).
 pub struct Pty {

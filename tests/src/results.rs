@@ -6,8 +6,8 @@ use std::path::Path;
 use anyhow::{bail, Context, Result};
 use clap::Parser;
 use tier2_daemon::cli::{Cli, Command};
-use tier2_daemon::commands::reproduce::reproduce;
-use tier2_daemon::commands::simulate::command::run as simulate;
+use tier2_daemon::commands::simulate::run as simulate;
+use tier2_sim::reproduce::reproduce;
 
 /// One generated section: its name and what produces its body.
 pub struct Section {

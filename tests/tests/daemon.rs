@@ -9,11 +9,11 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use tier2_daemon::cli::RunArgs;
-use tier2_daemon::commands::simulate::{
+use tier2_pipeline::config::FilterKind;
+use tier2_recording::writer::Recorder;
+use tier2_sim::simulate::{
     simulate, GarmentOptions, LineNoise, MotionChoice, SimOptions, SimSummary,
 };
-use tier2_daemon::config::FilterKind;
-use tier2_daemon::record::Recorder;
 
 /// Per topic: (schema name, schema encoding, message encoding, count).
 type Channels = BTreeMap<String, (String, String, String, u64)>;
@@ -82,7 +82,7 @@ fn run_sim(motion: MotionChoice, seconds: f64, noise: Option<LineNoise>, out: &P
         1,
         seconds,
         options,
-        Some(Recorder::create(out).unwrap()),
+        tier2_outlets::Fanout::recording(Recorder::create(out).unwrap()),
     )
     .unwrap()
 }
@@ -93,7 +93,14 @@ fn run_thesis(motion: MotionChoice, seconds: f64, out: &Path) -> SimSummary {
         ..SimOptions::default()
     };
     let recorder = Recorder::create(out).unwrap();
-    simulate(motion, 1, seconds, options, Some(recorder)).unwrap()
+    simulate(
+        motion,
+        1,
+        seconds,
+        options,
+        tier2_outlets::Fanout::recording(recorder),
+    )
+    .unwrap()
 }
 
 #[test]
@@ -336,13 +343,20 @@ fn rotation_splits_a_recording_into_complete_files() {
     let plain = tmp("plain.mcap");
     run_sim(MotionChoice::Still, 12.0, None, &plain);
     let base = tmp("rotated.mcap");
-    let rotation = tier2_daemon::record::Rotation {
+    let rotation = tier2_pipeline::config::Rotation {
         max_bytes: None,
         max_duration_ns: Some(5_000_000_000),
     };
     let options = SimOptions::default();
     let recorder = Recorder::with_rotation(&base, rotation).unwrap();
-    simulate(MotionChoice::Still, 1, 12.0, options, Some(recorder)).unwrap();
+    simulate(
+        MotionChoice::Still,
+        1,
+        12.0,
+        options,
+        tier2_outlets::Fanout::recording(recorder),
+    )
+    .unwrap();
     let mut total: BTreeMap<String, u64> = BTreeMap::new();
     let mut files = 0;
     for n in 1.. {
@@ -377,7 +391,7 @@ fn rotation_splits_a_recording_into_complete_files() {
 fn two_bridges_at_once() {
     // Split the garment's stream by frame: sensors 0–4 behind one bridge, 5–8 behind another.
     let reads = tests::garment_reads(MotionChoice::Natural, 6, 3.0).unwrap();
-    let mut halves: [Vec<tier2_daemon::source::Chunk>; 2] = [Vec::new(), Vec::new()];
+    let mut halves: [Vec<tier2_pipeline::source::Chunk>; 2] = [Vec::new(), Vec::new()];
     let mut counts = [0u64; 2];
     for c in &reads {
         let mut parts = [Vec::new(), Vec::new()];
@@ -397,7 +411,7 @@ fn two_bridges_at_once() {
         }
         for (side, bytes) in parts.into_iter().enumerate() {
             if !bytes.is_empty() {
-                halves[side].push(tier2_daemon::source::Chunk { bytes, ..c.clone() });
+                halves[side].push(tier2_pipeline::source::Chunk { bytes, ..c.clone() });
             }
         }
     }

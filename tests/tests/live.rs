@@ -5,9 +5,9 @@ use std::collections::BTreeMap;
 use std::net::TcpStream;
 use std::time::{Duration, Instant};
 
-use tier2_daemon::commands::simulate::{simulate, MotionChoice, SimOptions};
-use tier2_daemon::live::{LiveServer, SUBPROTOCOL};
-use tier2_daemon::record::Recorder;
+use tier2_outlets::live::{LiveServer, SUBPROTOCOL};
+use tier2_recording::writer::Recorder;
+use tier2_sim::simulate::{simulate, MotionChoice, SimOptions};
 use tungstenite::client::IntoClientRequest;
 use tungstenite::{Message, WebSocket};
 
@@ -54,15 +54,15 @@ fn paced_sim(
     server: &LiveServer,
     out: &std::path::Path,
     seconds: f64,
-) -> std::thread::JoinHandle<tier2_daemon::commands::simulate::SimSummary> {
-    let mut recorder = Recorder::create(out).unwrap();
-    recorder.add_tap(server.tap());
+) -> std::thread::JoinHandle<tier2_sim::simulate::SimSummary> {
+    let mut fanout = tier2_outlets::Fanout::recording(Recorder::create(out).unwrap());
+    fanout.add(server.outlet());
     std::thread::spawn(move || {
         let options = SimOptions {
             real_time: true,
             ..SimOptions::default()
         };
-        simulate(MotionChoice::Natural, 2, seconds, options, Some(recorder)).unwrap()
+        simulate(MotionChoice::Natural, 2, seconds, options, fanout).unwrap()
     })
 }
 

@@ -4,11 +4,11 @@
 
 use std::path::PathBuf;
 
-use tier2_daemon::commands::simulate::{
+use tier2_pipeline::config::{FilterKind, SuitConfig};
+use tier2_sim::simulate::{
     calibrate_garment, simulate, CompassEeproms, GarmentOptions, MotionChoice, SimOptions,
     SimSummary,
 };
-use tier2_daemon::config::{FilterKind, SuitConfig};
 
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("tier2-q9-{}-{name}", std::process::id()));
@@ -30,7 +30,7 @@ fn run(motion: MotionChoice, seconds: f64, filter: FilterKind, garment: &Garment
         },
         ..SimOptions::default()
     };
-    simulate(motion, 1, seconds, options, None).unwrap()
+    simulate(motion, 1, seconds, options, tier2_outlets::Fanout::new(0)).unwrap()
 }
 
 fn calibrated(name: &str) -> Garment {

@@ -4,7 +4,7 @@
 //! build measures (docs/results.md), so a regression of half as much again fails; where the
 //! thesis states a figure, it is asserted too.
 
-use tier2_daemon::commands::reproduce::tables;
+use tier2_sim::reproduce::tables;
 
 #[test]
 fn table_5_1_bike_wheel() {

@@ -13,9 +13,9 @@
 
 use std::time::{Duration, Instant};
 
-use tier2_daemon::network::keys::{self, Envelope};
-use tier2_daemon::network::publish::session_config;
-use tier2_daemon::record::unix_now_ns;
+use tier2_outlets::zenoh::keys::{self, Envelope};
+use tier2_outlets::zenoh::publish::session_config;
+use tier2_recording::clock::unix_now_ns;
 use zenoh::Wait;
 
 struct Message {

@@ -38,7 +38,7 @@ pub fn csv(bytes: &[u8]) {
 /// The suit config loader.
 pub fn config(bytes: &[u8]) {
     if let Ok(text) = std::str::from_utf8(bytes) {
-        let _ = tier2_daemon::config::SuitConfig::parse(text, Path::new("fuzz-suit.toml"));
+        let _ = tier2_pipeline::config::SuitConfig::parse(text, Path::new("fuzz-suit.toml"));
     }
 }
 
@@ -46,7 +46,7 @@ pub fn config(bytes: &[u8]) {
 /// calibration validates.
 pub fn calibration(bytes: &[u8]) {
     if let Ok(text) = std::str::from_utf8(bytes) {
-        let parsed = tier2_daemon::config::parse_calibration(text, Path::new("fuzz-calib.toml"));
+        let parsed = tier2_pipeline::config::parse_calibration(text, Path::new("fuzz-calib.toml"));
         if let Ok(set) = parsed {
             assert!(set.validate().is_ok(), "an accepted calibration validates");
         }
@@ -57,7 +57,7 @@ pub fn calibration(bytes: &[u8]) {
 /// are error statuses, at most 9 per request, subscriptions only on advertised channels; and
 /// the same bytes as a binary service call.
 pub fn live(bytes: &[u8]) {
-    use tier2_daemon::live::{handle_request_text, Subscriptions, STATUS_ERROR};
+    use tier2_outlets::live::{handle_request_text, Subscriptions, STATUS_ERROR};
     let channels: BTreeSet<u32> = (1..=40).collect();
     let text = String::from_utf8_lossy(bytes);
     let mut subs = Subscriptions::default();
@@ -74,8 +74,8 @@ pub fn live(bytes: &[u8]) {
         assert!(channels.contains(&channel) && !ids.is_empty());
     }
     // The same bytes as a binary client message: a service call, or a reason.
-    match tier2_daemon::live::service::parse_call(bytes) {
-        Ok(c) => assert_eq!(c.service_id, tier2_daemon::live::service::NPOSE_SERVICE_ID),
+    match tier2_outlets::live::service::parse_call(bytes) {
+        Ok(c) => assert_eq!(c.service_id, tier2_outlets::live::service::NPOSE_SERVICE_ID),
         Err(e) => assert!(!e.message.is_empty()),
     }
 }
@@ -83,7 +83,7 @@ pub fn live(bytes: &[u8]) {
 /// The recording reader, every channel wanted (`export`, `plot`, `replay`, `calibrate`), and
 /// `recover` on the same bytes: the rewritten file reads back whole.
 pub fn recording(bytes: &[u8]) {
-    use tier2_daemon::recording::{read_bytes, Want};
+    use tier2_recording::reader::{read_bytes, Want};
     let want = Want {
         orientation: true,
         truth: true,
@@ -94,10 +94,9 @@ pub fn recording(bytes: &[u8]) {
     };
     let _ = read_bytes(Path::new("fuzz.mcap"), bytes, want);
     let mut out = Cursor::new(Vec::new());
-    if let Ok(summary) = tier2_daemon::commands::recover::recover_bytes(bytes, &mut out) {
-        let again =
-            tier2_daemon::commands::recover::recover_bytes(out.get_ref(), Cursor::new(Vec::new()))
-                .expect("a recovered file is an MCAP file");
+    if let Ok(summary) = tier2_recording::recover::recover_bytes(bytes, &mut out) {
+        let again = tier2_recording::recover::recover_bytes(out.get_ref(), Cursor::new(Vec::new()))
+            .expect("a recovered file is an MCAP file");
         assert_eq!(
             again.total(),
             summary.total(),

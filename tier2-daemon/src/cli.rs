@@ -95,7 +95,7 @@ pub struct RecoverArgs {
 pub struct CalibrateArgs {
     /// What to calibrate.
     #[arg(value_enum)]
-    pub kind: crate::commands::calibrate::CalibrateKind,
+    pub kind: tier2_tools::calibrate::CalibrateKind,
     /// A tier2 MCAP recording or a raw capture of bridge bytes, of still poses.
     #[arg(long)]
     pub input: PathBuf,
@@ -109,7 +109,7 @@ pub struct CalibrateArgs {
     #[arg(long)]
     pub no_functional: bool,
     /// `body`: shortest still stretch taken for a pose, s.
-    #[arg(long, default_value_t = crate::commands::calibrate::body::DEFAULT_STILL_S)]
+    #[arg(long, default_value_t = tier2_tools::calibrate::body::DEFAULT_STILL_S)]
     pub still: f64,
     /// `body`: use the N-pose holding this time (s from the recording's first estimate)
     /// instead of the last one before the T-pose.
@@ -119,16 +119,16 @@ pub struct CalibrateArgs {
     #[arg(long, default_value = "calib.toml")]
     pub out: PathBuf,
     /// Accelerometer model: 6 (sensitivity, offset) or 9 (plus cross-axis terms).
-    #[arg(long, default_value_t = crate::commands::calibrate::DEFAULT_PARAMS)]
+    #[arg(long, default_value_t = tier2_tools::calibrate::DEFAULT_PARAMS)]
     pub params: u8,
     /// Still window, s.
-    #[arg(long, default_value_t = crate::commands::calibrate::DEFAULT_WINDOW_S)]
+    #[arg(long, default_value_t = tier2_tools::calibrate::DEFAULT_WINDOW_S)]
     pub window: f64,
     /// Largest 4x gyro standard deviation in a still window, counts.
-    #[arg(long, default_value_t = crate::commands::calibrate::DEFAULT_GYRO_SD)]
+    #[arg(long, default_value_t = tier2_tools::calibrate::DEFAULT_GYRO_SD)]
     pub gyro_sd: f64,
     /// Largest accelerometer standard deviation in a still window, counts.
-    #[arg(long, default_value_t = crate::commands::calibrate::DEFAULT_ACCEL_SD)]
+    #[arg(long, default_value_t = tier2_tools::calibrate::DEFAULT_ACCEL_SD)]
     pub accel_sd: f64,
     /// Packet rate of a capture without times, Hz (default: the announced rate, else 60).
     #[arg(long)]
@@ -140,7 +140,7 @@ pub struct CalibrateArgs {
 pub struct ExportArgs {
     /// Output format.
     #[arg(value_enum)]
-    pub format: crate::commands::export::ExportFormat,
+    pub format: tier2_tools::export::ExportFormat,
     /// A tier2 MCAP recording.
     pub input: PathBuf,
     /// File to write.
@@ -197,8 +197,8 @@ pub struct FuseArgs {
     #[arg(long)]
     pub rate: Option<f64>,
     /// Orientation filter.
-    #[arg(long, value_enum, default_value_t = crate::config::DEFAULT_FILTER)]
-    pub filter: crate::config::FilterKind,
+    #[arg(long, value_enum, default_value_t = FilterArg::of(tier2_pipeline::config::DEFAULT_FILTER))]
+    pub filter: FilterArg,
     /// Rate of the emulated compass for filters that need compass words, Hz.
     #[arg(long, default_value_t = 10.0)]
     pub compass_rate: f64,
@@ -237,6 +237,55 @@ pub struct JointArgs {
     /// Position of sensor b from the joint centre, in b's frame, m (`X,Y,Z`).
     #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, requires = "lever_a", allow_hyphen_values = true)]
     pub lever_b: Option<[f32; 3]>,
+}
+
+/// `--filter`: the orientation filters by name (`tier2_pipeline::config::FilterKind`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum FilterArg {
+    /// The thesis' filter (ch. 4): eq. 4.6 gyro mapping, compass overwrite, Kalman smoothing.
+    Thesis,
+    /// The quaternion filter: accelerometer inclination, magnetic-disturbance rejection, gyro
+    /// bias estimation.
+    Quaternion,
+}
+
+impl FilterArg {
+    /// The flag value of a filter.
+    pub fn of(kind: tier2_pipeline::config::FilterKind) -> FilterArg {
+        match kind {
+            tier2_pipeline::config::FilterKind::Thesis => FilterArg::Thesis,
+            tier2_pipeline::config::FilterKind::Quaternion => FilterArg::Quaternion,
+        }
+    }
+
+    /// The filter it names.
+    pub fn kind(self) -> tier2_pipeline::config::FilterKind {
+        match self {
+            FilterArg::Thesis => tier2_pipeline::config::FilterKind::Thesis,
+            FilterArg::Quaternion => tier2_pipeline::config::FilterKind::Quaternion,
+        }
+    }
+
+    /// The filter with default parameters.
+    pub fn with_defaults(self) -> tier2_pipeline::config::FilterChoice {
+        self.kind().with_defaults()
+    }
+}
+
+impl ZenohArgs {
+    /// The flags as the outlets' Zenoh publisher takes them.
+    pub fn parts(&self) -> (Option<&str>, &[String], &[String]) {
+        (
+            self.zenoh.as_deref(),
+            &self.zenoh_connect,
+            &self.zenoh_listen,
+        )
+    }
+
+    /// Whether any Zenoh flag is given.
+    pub fn is_given(&self) -> bool {
+        self.zenoh.is_some() || !self.zenoh_connect.is_empty() || !self.zenoh_listen.is_empty()
+    }
 }
 
 /// `--dof`: 1 (hinge), 2 (universal joint), 3 (ball joint).
@@ -280,11 +329,11 @@ pub struct SimulateArgs {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Motion script (`--motion list` prints them with what they are).
-    #[arg(long, value_enum, default_value_t = crate::commands::simulate::MotionChoice::Natural)]
-    pub motion: crate::commands::simulate::MotionChoice,
+    #[arg(long, value_enum, default_value_t = tier2_sim::simulate::MotionChoice::Natural)]
+    pub motion: tier2_sim::simulate::MotionChoice,
     /// Orientation filter (overrides the config).
     #[arg(long, value_enum)]
-    pub filter: Option<crate::config::FilterKind>,
+    pub filter: Option<FilterArg>,
     /// Recording to write.
     #[arg(long, default_value = "suit.mcap")]
     pub out: PathBuf,
@@ -308,7 +357,7 @@ pub struct SimulateArgs {
     /// How the boards sit on their segments (default: `random` on the worn whole-body motions,
     /// as a garment sits; `nominal` on the jigs and single boards).
     #[arg(long, value_enum)]
-    pub mounting: Option<crate::commands::simulate::body::MountingChoice>,
+    pub mounting: Option<tier2_sim::simulate::body::MountingChoice>,
     /// Do not calibrate the garment on its wearer first: the figure assumes every board sits
     /// as sewn (square). With `--mounting nominal`: the thesis' garment and stick figure.
     #[arg(long)]
@@ -324,24 +373,29 @@ pub struct SimulateArgs {
     pub body: bool,
     /// The magnetic environment: the earth's field alone, or indoors (steel in the floor and
     /// furniture along the walk, a phone in the right front pocket; drawn from the seed).
-    #[arg(long, value_enum, default_value_t = crate::commands::simulate::heading::MagneticChoice::Clean)]
-    pub magnetic: crate::commands::simulate::heading::MagneticChoice,
+    #[arg(long, value_enum, default_value_t = tier2_sim::simulate::heading::MagneticChoice::Clean)]
+    pub magnetic: tier2_sim::simulate::heading::MagneticChoice,
     /// With `--body`: also score the figure's headings kept these ways (comma-separated):
     /// `compass` (each board's own), `joints` (the torso's compass, limbs through their
     /// joints), `no-compass` (the torso's gyro and the joints; the absolute heading drifts).
     #[arg(long, value_enum, value_delimiter = ',', value_name = "MODE,...")]
-    pub heading: Vec<crate::commands::simulate::heading::HeadingChoice>,
-    /// Serve the Foxglove WebSocket protocol on ADDR:PORT and pace the simulation in real time.
+    pub heading: Vec<tier2_sim::simulate::heading::HeadingChoice>,
+    /// Pace the simulated garment in real time, as a worn one sends (for a person watching
+    /// `--live`, an avatar over `--vmc`, a studio over `--zenoh`); without it the garment runs
+    /// as fast as the pipeline and its peers take it.
+    #[arg(long)]
+    pub real_time: bool,
+    /// Serve the Foxglove WebSocket protocol on ADDR:PORT (add `--real-time` to watch).
     #[arg(long, value_name = "ADDR:PORT")]
     pub live: Option<String>,
     /// Allow `--live` to bind an address other than loopback.
     #[arg(long)]
     pub live_allow_remote: bool,
     /// Send the body as VMC protocol bundles (OSC/UDP) to HOST:PORT, e.g. VSeeFace on
-    /// 127.0.0.1:39539; paces the simulation in real time (overrides the config's network.vmc).
+    /// 127.0.0.1:39539 (overrides the config's network.vmc; add `--real-time` for an avatar).
     #[arg(long, value_name = "HOST:PORT")]
     pub vmc: Option<String>,
-    /// Publish through Zenoh (paces the simulation in real time).
+    /// Publish through Zenoh.
     #[command(flatten)]
     pub zenoh: ZenohArgs,
 }
@@ -412,7 +466,7 @@ pub struct ReplayArgs {
     pub config: Option<PathBuf>,
     /// Orientation filter (overrides the config).
     #[arg(long, value_enum)]
-    pub filter: Option<crate::config::FilterKind>,
+    pub filter: Option<FilterArg>,
     /// Recording to write.
     #[arg(long, default_value = "replay.mcap")]
     pub out: PathBuf,

@@ -1,27 +1,14 @@
 //! The Tier-2 daemon of the e-textile garment (thesis sec. 3.2, 4.2–4.8): bridge bytes in,
 //! per-sensor orientation, the stick figure and an MCAP recording out.
 //!
-//! `main.rs` only parses the command line; everything here takes its I/O as arguments so tests
-//! drive it with bytes from `sim-bus` and never need a real port.
+//! The `tier2` binary: the command line ([`cli`]) and thin commands ([`commands`]) that wire a
+//! source to the pipeline to its peers. The work is in the library crates under `crates/`, in
+//! the order of the flow: `tier2_pipeline` → `tier2_recording` → `tier2_outlets` →
+//! `tier2_tools` → `tier2_sim`. `main.rs` only parses the command line; everything here takes
+//! its I/O as arguments so tests drive it with bytes from `sim-bus` and never need a real port.
 
 pub mod cli;
 pub mod commands;
-pub mod config;
-pub mod figure;
-pub mod free_space;
-pub mod headings;
-pub mod live;
-pub mod messages;
-pub mod network;
-pub mod output;
-pub mod pipeline;
-pub mod record;
-pub mod recording;
-pub mod scene;
-pub mod schemas;
-pub mod source;
-pub mod status;
-pub mod tracker;
 
 /// `println!` that returns the write's error instead of panicking: a reader that has gone
 /// (`tier2 simulate --motion list | head -1`) must not make the binary panic; `main` ends
@@ -103,7 +90,7 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Replay(args) => {
-            let progress = commands::progress::Progress::spinner(&format!(
+            let progress = tier2_tools::progress::Progress::spinner(&format!(
                 "replaying {} into {}",
                 args.input.display(),
                 args.out.display()
@@ -131,17 +118,17 @@ pub fn run(cli: Cli) -> Result<()> {
                     anyhow::bail!("{}: {}", path.display(), fusion::InvalidQuaternionConfig);
                 }
                 match filter {
-                    config::FilterChoice::Quaternion(_) => {
-                        filter = config::FilterChoice::Quaternion(c)
+                    tier2_pipeline::config::FilterChoice::Quaternion(_) => {
+                        filter = tier2_pipeline::config::FilterChoice::Quaternion(c)
                     }
                     _ => anyhow::bail!("--quaternion-config needs --filter quaternion"),
                 }
             }
             // A spinner only when the output is a file (not the CSV on stdout).
             let progress = if args.out == "-" {
-                commands::progress::Progress::hidden()
+                tier2_tools::progress::Progress::hidden()
             } else {
-                commands::progress::Progress::spinner(&format!("fusing {}", args.imu))
+                tier2_tools::progress::Progress::spinner(&format!("fusing {}", args.imu))
             };
             let r = commands::fuse::fuse_command(
                 &args.imu,
@@ -170,7 +157,7 @@ pub fn run(cli: Cli) -> Result<()> {
             commands::joint::joint_command(&args.a, &args.b, &args.out, args.rate, dof, levers)
         }
         Command::Bench(args) => {
-            let progress = commands::progress::Progress::spinner("bench");
+            let progress = tier2_tools::progress::Progress::spinner("bench");
             let figures = commands::bench::bench(args.repeats, &mut |what| {
                 if progress.is_visible() {
                     progress.set_message(&format!("bench: {what}"));
@@ -190,9 +177,9 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Simulate(args) => commands::simulate::simulate_command(&args),
-        Command::Calibrate(args) if args.kind == commands::calibrate::CalibrateKind::Body => {
-            let (_, text) = commands::calibrate::body::calibrate_body(
-                &commands::calibrate::body::BodyCalibrateOptions {
+        Command::Calibrate(args) if args.kind == tier2_tools::calibrate::CalibrateKind::Body => {
+            let (_, text) = tier2_tools::calibrate::body::calibrate_body(
+                &tier2_tools::calibrate::body::BodyCalibrateOptions {
                     input: args.input,
                     config: args.config,
                     out: args.out,
@@ -208,22 +195,23 @@ pub fn run(cli: Cli) -> Result<()> {
             let sensor = args
                 .sensor
                 .with_context(|| format!("calibrate {:?} needs --sensor ID", args.kind))?;
-            let report = commands::calibrate::calibrate(&commands::calibrate::CalibrateOptions {
-                kind: args.kind,
-                input: args.input,
-                sensor,
-                out: args.out,
-                params: args.params,
-                window_s: args.window,
-                gyro_sd: args.gyro_sd,
-                accel_sd: args.accel_sd,
-                rate_hz: args.rate,
-            })?;
+            let report =
+                tier2_tools::calibrate::calibrate(&tier2_tools::calibrate::CalibrateOptions {
+                    kind: args.kind,
+                    input: args.input,
+                    sensor,
+                    out: args.out,
+                    params: args.params,
+                    window_s: args.window,
+                    gyro_sd: args.gyro_sd,
+                    accel_sd: args.accel_sd,
+                    rate_hz: args.rate,
+                })?;
             crate::out!("{}", report.text)?;
             Ok(())
         }
         Command::Export(args) => {
-            let n = commands::export::export(
+            let n = tier2_tools::export::export(
                 args.format,
                 &args.input,
                 &args.out,
@@ -233,9 +221,13 @@ pub fn run(cli: Cli) -> Result<()> {
             eprintln!("exported {n} frames to {}", args.out.display());
             Ok(())
         }
-        Command::Reproduce => commands::reproduce::reproduce_command(),
+        Command::Reproduce => {
+            let r = tier2_sim::reproduce::reproduce()?;
+            crate::out!("{}", r.render())?;
+            Ok(())
+        }
         Command::Recover(args) => {
-            let s = commands::recover::recover(&args.input, &args.output)?;
+            let s = tier2_recording::recover::recover(&args.input, &args.output)?;
             eprintln!(
                 "recovered {} messages into {}{}",
                 s.total(),
@@ -248,9 +240,13 @@ pub fn run(cli: Cli) -> Result<()> {
             );
             Ok(())
         }
+        #[cfg(feature = "zenoh")]
         Command::Studio(args) => commands::studio::studio_command(&args, shutdown_flag()?),
+        #[cfg(not(feature = "zenoh"))]
+        Command::Studio(_) => anyhow::bail!("{}", commands::peers::without_zenoh("tier2 studio")),
         Command::Plot(args) => {
-            let s = commands::plot::plot(&args.input, &args.out, &args.at, args.config.as_ref())?;
+            let s =
+                tier2_tools::plot::plot(&args.input, &args.out, &args.at, args.config.as_ref())?;
             for f in &s.files {
                 crate::outln!("{}", f.display())?;
             }

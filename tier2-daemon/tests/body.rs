@@ -16,9 +16,9 @@
 //! - the N-pose alone 3.1–11.5°: about each segment's long axis, the torso board's own mount
 //!   (its heading is taken from the board's z) shared by every limb.
 
-use tier2_daemon::commands::simulate::body::{calibrate_on_wearer, BodyOptions, MountingChoice};
-use tier2_daemon::commands::simulate::{calibrate_garment, GarmentOptions};
-use tier2_daemon::config::SuitConfig;
+use tier2_pipeline::config::SuitConfig;
+use tier2_sim::simulate::body::{calibrate_on_wearer, BodyOptions, MountingChoice};
+use tier2_sim::simulate::{calibrate_garment, GarmentOptions};
 
 /// (rms over the boards, worst board, N-pose rms) for `seed`, degrees.
 fn recovered(seed: u64, calibrated: bool) -> (f64, f64, f64) {
@@ -118,7 +118,7 @@ fn isb_angles_of_the_true_walk_are_the_skeletons_own() {
     use fusion::body::JointAngles;
     use sim_bus::truth::Motion;
     let walk = sim_bus::walk::Walk::default();
-    let q = |m: &sim_bus::math::Mat3| tier2_daemon::commands::simulate::to_quaternion(m);
+    let q = |m: &sim_bus::math::Mat3| tier2_sim::simulate::to_quaternion(m);
     let (mut knee, mut hip, mut hip_rms, mut n) = (0.0f64, 0.0f64, 0.0f64, 0u32);
     for k in 0..3000 {
         let t = 0.5 + k as f64 * 0.0217;
@@ -149,8 +149,8 @@ fn isb_angles_of_the_true_walk_are_the_skeletons_own() {
 /// ankles 0.5, 0.7 cm rms off the floor; pelvis 2.7, 5.0 cm off at the end.
 #[test]
 fn exercises_joint_angles_after_calibration() {
-    use tier2_daemon::commands::simulate::body::{body_report, BodyRun};
-    use tier2_daemon::commands::simulate::MotionChoice;
+    use tier2_sim::simulate::body::{body_report, BodyRun};
+    use tier2_sim::simulate::MotionChoice;
     for seed in [1u64, 2] {
         let body = BodyOptions {
             mounting: MountingChoice::Random,
@@ -182,8 +182,8 @@ fn exercises_joint_angles_after_calibration() {
 /// share of the joint-angle error grows (the truth stays the segments, not the slipped boards).
 #[test]
 fn slipping_boards_spoil_the_calibration_and_are_scored_against_the_segments() {
-    use tier2_daemon::commands::simulate::body::{body_report, BodyRun};
-    use tier2_daemon::commands::simulate::MotionChoice;
+    use tier2_sim::simulate::body::{body_report, BodyRun};
+    use tier2_sim::simulate::MotionChoice;
     let report = |mounting| {
         let body = BodyOptions {
             mounting,
@@ -208,7 +208,7 @@ fn slipping_boards_spoil_the_calibration_and_are_scored_against_the_segments() {
         report(MountingChoice::RandomSlipping),
     );
     println!("calibration only, fixed: {fixed:?}\nslipping: {slipping:?}");
-    let sum = |s: &tier2_daemon::commands::simulate::body::StageScore| {
+    let sum = |s: &tier2_sim::simulate::body::StageScore| {
         let j = &s.joints;
         j.knee_flexion_deg + j.hip_flexion_deg + j.elbow_flexion_deg + j.shoulder_elevation_deg
     };

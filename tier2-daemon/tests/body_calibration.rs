@@ -12,8 +12,8 @@ use std::path::{Path, PathBuf};
 use nalgebra::UnitQuaternion;
 use serde_json::Value;
 use sim_bus::{Garment, GarmentConfig};
-use tier2_daemon::commands::simulate::body::{BodyOptions, MountingChoice};
-use tier2_daemon::commands::simulate::{to_quaternion, MotionChoice};
+use tier2_sim::simulate::body::{BodyOptions, MountingChoice};
+use tier2_sim::simulate::{to_quaternion, MotionChoice};
 
 mod common;
 use common::{ok, s, tier2};
@@ -116,10 +116,10 @@ fn calibrate_body_from_a_recording_then_walk_with_the_file() {
 
     // The file is a calibration file the suit configuration reads (unknown keys refused).
     let text = std::fs::read_to_string(&calib).unwrap();
-    let set = tier2_daemon::config::parse_calibration(&text, &calib).unwrap();
+    let set = tier2_pipeline::config::parse_calibration(&text, &calib).unwrap();
     assert_eq!(set.segment.len(), 9);
     let truth = true_mounts();
-    let names = tier2_daemon::config::SEGMENT_NAMES;
+    let names = tier2_pipeline::config::SEGMENT_NAMES;
     let mut errs = Vec::new();
     for a in &set.segment {
         let i = names.iter().position(|(n, _)| *n == a.name).unwrap();

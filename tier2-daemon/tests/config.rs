@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use tier2_daemon::config::{ConfigError, FilterChoice, SuitConfig};
+use tier2_pipeline::config::{ConfigError, FilterChoice, SuitConfig};
 
 fn parse(text: &str) -> Result<SuitConfig, ConfigError> {
     SuitConfig::parse(text, Path::new("test-suit.toml"))

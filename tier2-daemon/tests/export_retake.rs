@@ -3,11 +3,11 @@
 //! alignment, and before it those of the alignment it started with.
 
 use nalgebra::{UnitQuaternion, Vector3};
-use tier2_daemon::commands::simulate::MotionChoice;
-use tier2_daemon::config::SuitConfig;
-use tier2_daemon::pipeline::Pipeline;
-use tier2_daemon::record::Recorder;
-use tier2_daemon::recording::{self, Want};
+use tier2_pipeline::config::SuitConfig;
+use tier2_pipeline::Pipeline;
+use tier2_recording::reader::{self, Want};
+use tier2_recording::writer::Recorder;
+use tier2_sim::simulate::MotionChoice;
 
 #[test]
 fn export_uses_the_re_taken_alignment_from_its_time_on() {
@@ -17,34 +17,32 @@ fn export_uses_the_re_taken_alignment_from_its_time_on() {
     // Square boards on a wearer standing with the arms 8° out and the elbows 10° bent (sim-bus
     // `StillPose`): the re-taken N-pose turns the arms' alignment by 8–13°.
     let reads = tests::garment_reads(MotionChoice::Still, 5, 7.0).unwrap();
-    let mut pipeline = Pipeline::new(
-        SuitConfig::default(),
-        1,
-        Some(Recorder::create(&mcap).unwrap()),
-    );
+    let mut pipeline = Pipeline::new(SuitConfig::default(), 1);
+    let mut out = tier2_outlets::Fanout::recording(Recorder::create(&mcap).unwrap());
     let mut retaken = None;
     for chunk in &reads {
-        pipeline.feed(chunk, &mut |_| {}).unwrap();
+        pipeline.feed(chunk, &mut out).unwrap();
         if retaken.is_none() && chunk.t_host_ns > 4_000_000_000 {
-            retaken = Some(pipeline.retake_npose("test").unwrap());
+            retaken = Some(pipeline.retake_npose("test", &mut out).unwrap());
         }
     }
     println!("{}", retaken.unwrap());
-    pipeline.finish().unwrap();
+    pipeline.finish(&mut out).unwrap();
+    out.finish().unwrap();
 
     let want = Want {
         orientation: true,
         calibration: true,
         ..Want::default()
     };
-    let rec = recording::read(&mcap, want).unwrap();
+    let rec = reader::read(&mcap, want).unwrap();
     assert_eq!(rec.calibration.len(), 2, "{:?}", rec.calibration);
     let retake_ns = rec.calibration[1].t_ns;
     let arm = rec.calibration[1].sensors[&1];
     assert!(arm.angle().to_degrees() > 4.0, "{arm:?}");
 
-    let frames = tier2_daemon::commands::export::export(
-        tier2_daemon::commands::export::ExportFormat::Csv,
+    let frames = tier2_tools::export::export(
+        tier2_tools::export::ExportFormat::Csv,
         &mcap,
         &csv,
         None,

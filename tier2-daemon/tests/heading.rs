@@ -8,10 +8,10 @@
 //! right thigh 7.28°. Datasheet chips, indoors: limbs 7.85° against 3.90°, hip rotation 10.11°
 //! against 3.05°.
 
-use tier2_daemon::commands::simulate::body::{body_report, BodyOptions, BodyRun};
-use tier2_daemon::commands::simulate::heading::{heading_report, HeadingChoice, MagneticChoice};
-use tier2_daemon::commands::simulate::{GarmentOptions, MotionChoice};
-use tier2_daemon::config::SuitConfig;
+use tier2_pipeline::config::SuitConfig;
+use tier2_sim::simulate::body::{body_report, BodyOptions, BodyRun};
+use tier2_sim::simulate::heading::{heading_report, HeadingChoice, MagneticChoice};
+use tier2_sim::simulate::{GarmentOptions, MotionChoice};
 
 #[test]
 fn joints_keep_the_limbs_together_indoors() {
@@ -44,8 +44,7 @@ fn joints_keep_the_limbs_together_indoors() {
     ];
     let indoor = run(MagneticChoice::Indoor, &all);
     let clean = run(MagneticChoice::Clean, &[HeadingChoice::Compass]);
-    let right_thigh =
-        |m: &tier2_daemon::commands::simulate::heading::HeadingScore| m.segment_heading_deg[7].1;
+    let right_thigh = |m: &tier2_sim::simulate::heading::HeadingScore| m.segment_heading_deg[7].1;
     let (compass, joints, free) = (&indoor.modes[0], &indoor.modes[1], &indoor.modes[2]);
     // The phone and the floor turn the compass-only thigh.
     assert!(right_thigh(compass) > 1.4 * right_thigh(&clean.modes[0]));

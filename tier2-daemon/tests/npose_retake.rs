@@ -7,7 +7,7 @@ use std::io::Write;
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
-use tier2_daemon::commands::simulate::MotionChoice;
+use tier2_sim::simulate::MotionChoice;
 
 #[test]
 fn npose_is_re_taken_on_stdin_and_sigusr1_and_the_recording_marks_it() {

@@ -3,7 +3,7 @@
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::Duration;
-use tier2_daemon::commands::simulate::MotionChoice;
+use tier2_sim::simulate::MotionChoice;
 
 fn tmp(name: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("tier2-process-{}", std::process::id()));

@@ -13,8 +13,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Mutex, OnceLock};
 
 use proptest::prelude::*;
-use tier2_daemon::commands::simulate::MotionChoice;
-use tier2_daemon::recording::{self, container, Recording, Want};
+use tier2_recording::reader::{self, container, Recording, Want};
+use tier2_sim::simulate::MotionChoice;
 
 mod common;
 
@@ -77,7 +77,7 @@ const ALL: Want = Want {
 fn read_measured(bytes: &[u8]) -> (Option<Recording>, usize) {
     let before = LIVE.load(Ordering::Relaxed);
     PEAK.store(before, Ordering::Relaxed);
-    let rec = recording::read_bytes(Path::new("mutated.mcap"), bytes, ALL).ok();
+    let rec = reader::read_bytes(Path::new("mutated.mcap"), bytes, ALL).ok();
     let peak = PEAK.load(Ordering::Relaxed).saturating_sub(before);
     (rec, peak)
 }
@@ -106,15 +106,17 @@ fn small_recording() -> &'static (PathBuf, Vec<u8>) {
     R.get_or_init(|| {
         let path = dir().join("small.mcap");
         let reads = tests::garment_reads(MotionChoice::Natural, 3, 2.5).unwrap();
-        let recorder = tier2_daemon::record::Recorder::create(&path).unwrap();
-        let mut config = tier2_daemon::config::SuitConfig::default();
+        let recorder = tier2_recording::writer::Recorder::create(&path).unwrap();
+        let mut config = tier2_pipeline::config::SuitConfig::default();
         config.recording.raw = true;
         config.recording.packets = true;
-        let mut pipeline = tier2_daemon::pipeline::Pipeline::new(config, 1, Some(recorder));
+        let mut pipeline = tier2_pipeline::Pipeline::new(config, 1);
+        let mut out = tier2_outlets::Fanout::recording(recorder);
         for chunk in &reads {
-            pipeline.feed(chunk, &mut |_| {}).unwrap();
+            pipeline.feed(chunk, &mut out).unwrap();
         }
-        pipeline.finish().unwrap();
+        pipeline.finish(&mut out).unwrap();
+        out.finish().unwrap();
         let bytes = std::fs::read(&path).unwrap();
         (path, bytes)
     })
@@ -132,7 +134,7 @@ fn counts(r: &Recording) -> (usize, usize, usize, usize) {
 fn good_counts() -> (usize, usize, usize, usize) {
     static C: OnceLock<(usize, usize, usize, usize)> = OnceLock::new();
     *C.get_or_init(|| {
-        counts(&recording::read_bytes(Path::new("good"), &small_recording().1, ALL).unwrap())
+        counts(&reader::read_bytes(Path::new("good"), &small_recording().1, ALL).unwrap())
     })
 }
 
@@ -174,7 +176,7 @@ fn the_small_recording_reads_whole() {
 #[test]
 fn one_flipped_bit_loses_at_most_its_chunk() {
     let (_, bytes) = small_recording();
-    let good = recording::read_bytes(Path::new("good"), bytes, ALL).unwrap();
+    let good = reader::read_bytes(Path::new("good"), bytes, ALL).unwrap();
     let index = chunks(bytes);
     let packets = |r: &Recording, keep: &dyn Fn(u64) -> bool| -> usize {
         r.packets
@@ -187,7 +189,7 @@ fn one_flipped_bit_loses_at_most_its_chunk() {
     for pos in (8..bytes.len()).step_by(sparse(61)) {
         let mut bad = bytes.clone();
         bad[pos] ^= 1 << (pos % 8);
-        let rec = recording::read_bytes(Path::new("bad"), &bad, ALL).unwrap();
+        let rec = reader::read_bytes(Path::new("bad"), &bad, ALL).unwrap();
         let hit = index
             .iter()
             .find(|c| (c.0..c.0 + c.1).contains(&pos))
@@ -218,7 +220,7 @@ fn a_truncated_recording_keeps_what_precedes_the_cut() {
             .map_while(Result::ok)
             .filter(|m| m.channel.topic.ends_with("/packet"))
             .count();
-        let rec = recording::read_bytes(Path::new("cut"), &bytes[..cut], ALL).unwrap();
+        let rec = reader::read_bytes(Path::new("cut"), &bytes[..cut], ALL).unwrap();
         let ours: usize = rec.packets.values().map(Vec::len).sum();
         assert!(
             ours >= theirs,

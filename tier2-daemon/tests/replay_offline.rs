@@ -9,10 +9,10 @@ use std::path::{Path, PathBuf};
 
 use tier2_daemon::cli::ReplayArgs;
 use tier2_daemon::commands::replay::replay;
-use tier2_daemon::commands::simulate::{simulate, GarmentOptions, MotionChoice, SimOptions};
-use tier2_daemon::config::FilterKind;
-use tier2_daemon::record::Recorder;
-use tier2_daemon::recording::{self, OrientationTrack, Want};
+use tier2_pipeline::config::FilterKind;
+use tier2_recording::reader::{self, OrientationTrack, Want};
+use tier2_recording::writer::Recorder;
+use tier2_sim::simulate::{simulate, GarmentOptions, MotionChoice, SimOptions};
 
 mod common;
 
@@ -24,7 +24,7 @@ fn args(input: &Path, out: &Path, offline: bool, filter: Option<FilterKind>) -> 
     ReplayArgs {
         input: input.to_path_buf(),
         config: None,
-        filter,
+        filter: filter.map(tier2_daemon::cli::FilterArg::of),
         out: out.to_path_buf(),
         offline,
     }
@@ -65,10 +65,10 @@ fn offline_replay_beats_online_on_the_yardstick() {
         2,
         40.0,
         ideal,
-        Some(Recorder::create(&original).unwrap()),
+        tier2_outlets::Fanout::recording(Recorder::create(&original).unwrap()),
     )
     .unwrap();
-    let truth = recording::read(
+    let truth = reader::read(
         &original,
         Want {
             truth: true,
@@ -84,7 +84,7 @@ fn offline_replay_beats_online_on_the_yardstick() {
         let out = d.join(format!("replay-{offline}.mcap"));
         let summary = replay(&args(&original, &out, offline, None)).unwrap();
         assert!(summary.counters.estimates > 1000, "{:?}", summary.counters);
-        let est = recording::read(
+        let est = reader::read(
             &out,
             Want {
                 orientation: true,
@@ -115,7 +115,7 @@ fn offline_replay_refuses_the_thesis_filter() {
         1,
         3.0,
         SimOptions::default(),
-        Some(Recorder::create(&original).unwrap()),
+        tier2_outlets::Fanout::recording(Recorder::create(&original).unwrap()),
     )
     .unwrap();
     let out = d.join("replay-thesis.mcap");

@@ -1,6 +1,10 @@
 //! `tier2 studio` with three simulated suits as processes on loopback: all three recorded into
 //! one file and live, one suit killed and restarted mid-run rejoins without restarting the
 //! studio, and no suit's local recording loses anything to the network.
+//!
+//! Needs the `zenoh` feature (`cargo test -p tier2-daemon --features zenoh`; CI runs it).
+
+#![cfg(feature = "zenoh")]
 
 use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader};

@@ -13,7 +13,7 @@ use fusion::calibration::{AccelCalibration, CalibrationSet, SensorCalibration};
 use protocol::SensorId;
 use sim_bus::calibration_poses::CalibrationPoses;
 use sim_bus::{Garment, GarmentConfig};
-use tier2_daemon::commands::calibrate::{CalibrateKind, CalibrateOptions, CalibrationReport};
+use tier2_tools::calibrate::{CalibrateKind, CalibrateOptions, CalibrationReport};
 
 mod common;
 use common::{ok, s, tier2};
@@ -58,7 +58,7 @@ fn calibrate(kind: &str, input: &str, sensor: &str, out: &str) -> String {
 
 /// The same through the library: the report with everything the fit found.
 fn calibrate_lib(kind: CalibrateKind, input: &Path, sensor: u8, out: &Path) -> CalibrationReport {
-    tier2_daemon::commands::calibrate::calibrate(&CalibrateOptions::new(
+    tier2_tools::calibrate::calibrate(&CalibrateOptions::new(
         kind,
         input.to_path_buf(),
         sensor,
@@ -352,7 +352,7 @@ fn calibration_recovers_the_simulated_boards() {
     // The suit config reads the file.
     let suit = dir().join("suit.toml");
     std::fs::write(&suit, "[calibration]\nfile = \"calib.toml\"\n").unwrap();
-    let config = tier2_daemon::config::SuitConfig::load(&suit).unwrap();
+    let config = tier2_pipeline::config::SuitConfig::load(&suit).unwrap();
     assert_eq!(config.calibration, set);
 
     // A raw capture of the same bytes gives the same gyro fit (times from the announced rate).
@@ -858,7 +858,7 @@ fn svg_size(path: &Path) -> (u32, u32) {
 
 #[test]
 fn plots_are_svg_figures_of_the_expected_size() {
-    use tier2_daemon::commands::plot::{LIMB_FIGURE_SIZE, STICK_FIGURE_SIZE};
+    use tier2_tools::plot::{LIMB_FIGURE_SIZE, STICK_FIGURE_SIZE};
     let out = dir().join("figs");
     let listed = ok(&[
         "plot",
@@ -960,8 +960,8 @@ fn in_memory_calibration_matches_the_command() {
     ] {
         calibrate_lib(kind, rec, 3, &out);
     }
-    let (packets, _) = tier2_daemon::commands::calibrate::read_packets(rec).unwrap();
-    let set = tier2_daemon::commands::calibrate::calibrate_set(&packets, [3]).unwrap();
+    let (packets, _) = tier2_tools::calibrate::read_packets(rec).unwrap();
+    let set = tier2_tools::calibrate::calibrate_set(&packets, [3]).unwrap();
     let id = SensorId::new(3).unwrap();
     assert_eq!(set.get(id), load_set(&out).get(id));
     assert_ne!(set.get(id), Some(&SensorCalibration::datasheet(id)));

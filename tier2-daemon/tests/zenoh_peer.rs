@@ -3,6 +3,10 @@
 //!
 //! Without python3 or eclipse-zenoh the test says why and passes as skipped — unless
 //! `REQUIRE_PEERS=1` (as `.ci/run` sets it), when that is a failure.
+//!
+//! Needs the `zenoh` feature (`cargo test -p tier2-daemon --features zenoh`; CI runs it).
+
+#![cfg(feature = "zenoh")]
 
 use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};

@@ -9,12 +9,12 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use fusion::ImuSample;
 
-use crate::commands::simulate::{run_garment, MotionChoice};
-use crate::config::{FilterKind, SuitConfig};
-use crate::pipeline::Pipeline;
-use crate::record::Recorder;
-use crate::source::Chunk;
-use clap::ValueEnum;
+use tier2_outlets::Fanout;
+use tier2_pipeline::config::{FilterKind, SuitConfig};
+use tier2_pipeline::source::Chunk;
+use tier2_pipeline::{Event, Pipeline, Sink, SinkError};
+use tier2_recording::writer::Recorder;
+use tier2_sim::simulate::{run_garment, MotionChoice};
 
 /// One bench run's figures, by name.
 pub type Figures = BTreeMap<String, f64>;
@@ -82,7 +82,7 @@ pub fn bench(repeats: usize, progress: &mut dyn FnMut(&str)) -> Result<Figures> 
 
     // Filters: calibrated samples of sensor 1 (a limb) from the stream, fed in a loop.
     let samples = samples_of(&bytes, 1);
-    for kind in FilterKind::value_variants() {
+    for kind in &FilterKind::ALL {
         let name = kind.name();
         progress(&format!("filter {name}"));
         let choice = kind.with_defaults();
@@ -107,12 +107,14 @@ pub fn bench(repeats: usize, progress: &mut dyn FnMut(&str)) -> Result<Figures> 
     let mut pps = Vec::new();
     for r in 0..repeats {
         let out = dir.join(format!("bench-{r}.mcap"));
-        let mut p = Pipeline::new(SuitConfig::default(), 1, Some(Recorder::create(&out)?));
+        let mut p = Pipeline::new(SuitConfig::default(), 1);
+        let mut rec = Fanout::recording(Recorder::create(&out)?);
         let start = Instant::now();
         for c in &stream {
-            p.feed(c, &mut |_| {})?;
+            p.feed(c, &mut rec)?;
         }
-        p.finish()?;
+        p.finish(&mut rec)?;
+        rec.finish()?;
         pps.push(packets as f64 / start.elapsed().as_secs_f64());
         let _ = std::fs::remove_file(&out);
     }
@@ -127,7 +129,7 @@ pub fn bench(repeats: usize, progress: &mut dyn FnMut(&str)) -> Result<Figures> 
     progress("VMC out on loopback");
     let mut vmc = Vec::new();
     for _ in 0..repeats {
-        vmc.push(crate::network::vmc::loopback_figures(5000)?);
+        vmc.push(tier2_outlets::vmc::loopback_figures(5000)?);
     }
     f.insert(
         "vmc_bundles_per_s".into(),
@@ -166,7 +168,26 @@ fn samples_of(bytes: &[u8], sensor: u8) -> Vec<ImuSample> {
 /// Feed the stream frame by frame (each frame's last byte arriving alone), timing each frame
 /// from the feed call to its estimate leaving the tracker, recording on.
 fn latency(bytes: &[u8], out: &std::path::Path) -> Result<(f64, f64)> {
-    let mut p = Pipeline::new(SuitConfig::default(), 1, Some(Recorder::create(out)?));
+    /// The recording, and when the first estimate of the frame left its tracker.
+    struct Timed {
+        rec: Fanout,
+        begin: Instant,
+        seen: Option<std::time::Duration>,
+    }
+    impl Sink for Timed {
+        fn emit(&mut self, event: Event<'_>) -> std::result::Result<(), SinkError> {
+            if matches!(event, Event::Estimate { .. }) {
+                self.seen = Some(self.begin.elapsed());
+            }
+            self.rec.emit(event)
+        }
+    }
+    let mut p = Pipeline::new(SuitConfig::default(), 1);
+    let mut timed = Timed {
+        rec: Fanout::recording(Recorder::create(out)?),
+        begin: Instant::now(),
+        seen: None,
+    };
     let mut times = Vec::new();
     let mut start = 0;
     let mut t_ns = 0u64;
@@ -181,14 +202,15 @@ fn latency(bytes: &[u8], out: &std::path::Path) -> Result<(f64, f64)> {
         };
         start = i + 1;
         t_ns += 1_850_000; // 540 packets/s
-        let begin = Instant::now();
-        let mut seen = None;
-        p.feed(&frame, &mut |_| seen = Some(begin.elapsed()))?;
-        if let Some(d) = seen {
+        timed.begin = Instant::now();
+        timed.seen = None;
+        p.feed(&frame, &mut timed)?;
+        if let Some(d) = timed.seen {
             times.push(d.as_secs_f64() * 1e6);
         }
     }
-    p.finish()?;
+    p.finish(&mut timed)?;
+    timed.rec.finish()?;
     let _ = std::fs::remove_file(out);
     times.sort_by(|a, b| a.total_cmp(b));
     let pick = |q: f64| times[((times.len() - 1) as f64 * q) as usize];
@@ -199,19 +221,21 @@ fn latency(bytes: &[u8], out: &std::path::Path) -> Result<(f64, f64)> {
 /// into a recording (the simulation generating the bytes runs alongside).
 fn memory_over(seconds: f64, out: &std::path::Path) -> Result<(f64, f64, f64)> {
     let motion = MotionChoice::Natural.motion().context("natural motion")?;
-    let mut p = Pipeline::new(SuitConfig::default(), 1, Some(Recorder::create(out)?));
+    let mut p = Pipeline::new(SuitConfig::default(), 1);
+    let mut rec = Fanout::recording(Recorder::create(out)?);
     let start = rss_mib().unwrap_or(f64::NAN);
     let mut max = start;
     let mut n = 0u64;
     run_garment(&*motion, 12, seconds, &Default::default(), &mut |c, _| {
-        p.feed(c, &mut |_| {})?;
+        p.feed(c, &mut rec)?;
         n += 1;
         if n % 1000 == 0 {
             max = max.max(rss_mib().unwrap_or(f64::NAN));
         }
         Ok(())
     })?;
-    p.finish()?;
+    p.finish(&mut rec)?;
+    rec.finish()?;
     let end = rss_mib().unwrap_or(f64::NAN);
     let _ = std::fs::remove_file(out);
     Ok((start, end, max.max(end)))

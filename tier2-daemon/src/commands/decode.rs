@@ -6,7 +6,7 @@ use std::io::{Read, Write};
 use anyhow::{Context, Result};
 use protocol::{Decoder, Packet};
 
-use crate::messages::{frame_name, PacketMsg};
+use tier2_recording::messages::{frame_name, PacketMsg};
 
 /// Decode `input` and write lines to `out`; counters go to `out` too, after the frames.
 pub fn decode(input: &mut dyn Read, out: &mut dyn Write, json: bool) -> Result<()> {

@@ -8,12 +8,14 @@ use std::path::Path;
 
 use anyhow::{bail, Context, Result};
 
+use tier2_outlets::Fanout;
+use tier2_pipeline::config::SuitConfig;
+use tier2_pipeline::source::Chunk;
+use tier2_pipeline::{Pipeline, PipelineCounters};
+use tier2_recording::reader::{self, Want};
+use tier2_recording::writer::{Recorder, RecordingSummary};
+
 use crate::cli::ReplayArgs;
-use crate::config::SuitConfig;
-use crate::pipeline::{Pipeline, PipelineCounters};
-use crate::record::{Recorder, RecordingSummary};
-use crate::recording::{self, Want};
-use crate::source::Chunk;
 
 /// Bytes per second of a 115200-baud 8N1 link: the pace assigned to a capture without times.
 pub const LINK_BYTES_PER_S: f64 = 11_520.0;
@@ -31,10 +33,10 @@ pub fn raw_capture_chunks(bytes: &[u8]) -> Vec<Chunk> {
         .collect()
 }
 
-/// The raw channel of a tier2 MCAP recording, in recorded order ([`crate::recording`]: a
+/// The raw channel of a tier2 MCAP recording, in recorded order ([`tier2_recording::reader`]: a
 /// damaged or cut-short file yields what its intact chunks hold). `path` names it in errors.
 pub fn mcap_raw_chunks(path: &Path, bytes: &[u8]) -> Result<Vec<Chunk>> {
-    let rec = recording::read_bytes(
+    let rec = tier2_tools::progress::read_recording_bytes(
         path,
         bytes,
         Want {
@@ -82,7 +84,7 @@ pub fn replay(args: &ReplayArgs) -> Result<ReplaySummary> {
         std::fs::read(&args.input)
             .with_context(|| format!("cannot read {}", args.input.display()))?
     };
-    let from_recording = bytes.starts_with(recording::container::MAGIC);
+    let from_recording = bytes.starts_with(reader::container::MAGIC);
     let chunks = if from_recording {
         mcap_raw_chunks(&args.input, &bytes)?
     } else {
@@ -98,17 +100,19 @@ pub fn replay(args: &ReplayArgs) -> Result<ReplaySummary> {
     } else {
         Recorder::create(&args.out)?
     };
+    let mut out = Fanout::recording(recorder);
     let pipeline = if args.offline {
-        offline::replay_offline(config, sources, &chunks, recorder)?
+        offline::replay_offline(config, sources, &chunks, &mut out)?
     } else {
-        let mut pipeline = Pipeline::new(config, sources, Some(recorder));
+        let mut pipeline = Pipeline::new(config, sources);
         for chunk in &chunks {
-            pipeline.feed(chunk, &mut |_| {})?;
+            pipeline.feed(chunk, &mut out)?;
         }
         pipeline
     };
     let counters = *pipeline.counters();
-    let recording = pipeline.finish()?;
+    pipeline.finish(&mut out)?;
+    let recording = out.finish()?;
     Ok(ReplaySummary {
         counters,
         recording,

@@ -4,11 +4,10 @@
 //!
 //! Re-taking the N-pose without a restart (the garment slipped, or was put on again): the line
 //! `npose` on stdin, SIGUSR1 (`systemctl kill -s USR1 tier2`), or a call of the live view's
-//! service `npose` (`--live`, [`crate::live::service`]) makes the pipeline take the
-//! last two seconds as an N-pose ([`Pipeline::retake_npose`]); the recording marks it on
-//! `/body/calibration`, and a refusal (someone moved) is logged with the reason.
+//! service `npose` (`--live`) queue the same request ([`tier2_pipeline::control`]); the loop
+//! serves it between chunks ([`Pipeline::retake_npose`]), the recording marks it on
+//! `/body/calibration` with who asked, and a refusal (someone moved) is logged with the reason.
 
-use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::RecvTimeoutError;
 use std::sync::Arc;
@@ -17,12 +16,16 @@ use std::time::{Duration, Instant};
 use anyhow::Result;
 use tracing::info;
 
+use tier2_outlets::status::StatusLine;
+use tier2_outlets::Fanout;
+use tier2_pipeline::config::SuitConfig;
+use tier2_pipeline::control::ControlQueue;
+use tier2_pipeline::source::{self, SourceEvent};
+use tier2_pipeline::{Pipeline, PipelineCounters};
+use tier2_recording::writer::{Recorder, RecordingSummary};
+
 use crate::cli::RunArgs;
-use crate::config::SuitConfig;
-use crate::pipeline::{Pipeline, PipelineCounters};
-use crate::record::{Recorder, RecordingSummary};
-use crate::source::{self, SourceEvent};
-use crate::status::StatusLine;
+use crate::commands::peers;
 
 /// What a finished run did.
 #[derive(Debug, Clone, PartialEq)]
@@ -64,21 +67,23 @@ pub fn run(args: &RunArgs, shutdown: Arc<AtomicBool>) -> Result<RunSummary> {
         }
         rotation.max_duration_ns = Some((min * 60e9) as u64);
     }
-    let mut recorder = Recorder::with_rotation(&out, rotation)?;
-    let live = crate::live::LiveServer::serve_recording(
-        args.live.as_deref(),
-        args.live_allow_remote,
-        &mut recorder,
-    )?;
-    let npose_service = live.as_ref().map(crate::live::LiveServer::offer_npose);
-    let zenoh = crate::network::publish::attach(&args.zenoh, &config, &mut recorder)?;
+    let recorder = Recorder::with_rotation(&out, rotation)?;
     info!(out = %recorder.path().display(), ports = args.ports.len(), "recording");
-    let vmc = crate::network::vmc::open(args.vmc.as_deref(), &config.network)?;
-    let mut pipeline = Pipeline::new(config, args.ports.len(), Some(recorder));
-    if let Some(sink) = vmc {
-        info!(target = %sink.target(), "sending VMC");
-        pipeline.set_vmc(sink);
-    }
+    let mut fanout = Fanout::recording(recorder);
+    let controls = ControlQueue::new();
+    let peers = peers::attach(
+        &mut fanout,
+        &config,
+        peers::PeerArgs {
+            live: args.live.as_deref(),
+            live_allow_remote: args.live_allow_remote,
+            vmc: args.vmc.as_deref(),
+            zenoh: &args.zenoh,
+        },
+        &controls,
+    )?;
+    crate::commands::requests::listen(controls.controls())?;
+    let mut pipeline = Pipeline::new(config, args.ports.len());
 
     let epoch = Instant::now();
     let (tx, rx) = source::queue();
@@ -104,22 +109,17 @@ pub fn run(args: &RunArgs, shutdown: Arc<AtomicBool>) -> Result<RunSummary> {
         .duration
         .map(|s| epoch + Duration::from_secs_f64(s.max(0.0)));
     let mut status = StatusLine::new();
-    let mut on_estimate = |_: &crate::tracker::Estimate| {};
-    let requests = npose_requests()?;
     loop {
         let stop =
             shutdown.load(Ordering::Relaxed) || deadline.is_some_and(|d| Instant::now() >= d);
         if stop {
             break;
         }
-        for source in requests.take() {
-            let _logged = retake_npose(&mut pipeline, source);
-        }
-        answer_npose_calls(npose_service.as_ref(), &mut pipeline);
+        controls.serve(&mut pipeline, &mut fanout);
         match rx.recv_timeout(Duration::from_millis(100)) {
-            Ok(SourceEvent::Data(chunk)) => pipeline.feed(&chunk, &mut on_estimate)?,
+            Ok(SourceEvent::Data(chunk)) => pipeline.feed(&chunk, &mut fanout)?,
             Ok(SourceEvent::Ended { .. }) => {}
-            Err(RecvTimeoutError::Timeout) => pipeline.tick_idle()?,
+            Err(RecvTimeoutError::Timeout) => pipeline.tick_idle(&mut fanout)?,
             Err(RecvTimeoutError::Disconnected) => break,
         }
         pipeline.source_bytes_dropped = readers
@@ -149,7 +149,7 @@ pub fn run(args: &RunArgs, shutdown: Arc<AtomicBool>) -> Result<RunSummary> {
     while let Ok(event) = rx.try_recv() {
         if let SourceEvent::Data(chunk) = event {
             if Instant::now() < drain_until {
-                pipeline.feed(&chunk, &mut on_estimate)?;
+                pipeline.feed(&chunk, &mut fanout)?;
             } else {
                 unprocessed += 1;
                 unprocessed_bytes += chunk.bytes.len();
@@ -165,12 +165,9 @@ pub fn run(args: &RunArgs, shutdown: Arc<AtomicBool>) -> Result<RunSummary> {
     }
     status.finish();
     let counters = *pipeline.counters();
-    if let Some(v) = pipeline.vmc_stats() {
-        info!(?v, "VMC out");
-    }
-    let recording = pipeline.finish()?;
-    crate::network::publish::finish(zenoh);
-    drop(live);
+    pipeline.finish(&mut fanout)?;
+    let recording = fanout.finish()?;
+    peers.finish();
     info!(
         packets = counters.packets,
         estimates = counters.estimates,
@@ -183,82 +180,4 @@ pub fn run(args: &RunArgs, shutdown: Arc<AtomicBool>) -> Result<RunSummary> {
         bytes_dropped: dropped,
         opens,
     })
-}
-
-/// Re-take the N-pose for `source`, logging what came of it.
-pub fn retake_npose(pipeline: &mut Pipeline, source: &str) -> std::result::Result<String, String> {
-    let result = pipeline.retake_npose(source);
-    match &result {
-        Ok(done) => info!(source, "{done}"),
-        Err(why) => tracing::warn!(source, "N-pose not re-taken: {why}"),
-    }
-    result
-}
-
-/// Make the live view's `npose` calls made since the last look, and answer each.
-pub fn answer_npose_calls(service: Option<&crate::live::NposeService>, pipeline: &mut Pipeline) {
-    for call in service.into_iter().flat_map(|s| s.calls()) {
-        call.answer(retake_npose(pipeline, NPOSE_LIVE_SOURCE));
-    }
-}
-
-/// What `/body/calibration` names as the source of a re-take asked for in the live view.
-pub const NPOSE_LIVE_SOURCE: &str = "live view";
-
-/// Requests to re-take the N-pose: SIGUSR1, and `npose` lines on stdin.
-pub struct NposeRequests {
-    signal: Arc<AtomicBool>,
-    stdin: Arc<AtomicBool>,
-}
-
-impl NposeRequests {
-    /// The sources that asked since the last call.
-    pub fn take(&self) -> Vec<&'static str> {
-        let mut out = Vec::new();
-        if self.signal.swap(false, Ordering::Relaxed) {
-            out.push("SIGUSR1");
-        }
-        if self.stdin.swap(false, Ordering::Relaxed) {
-            out.push("stdin");
-        }
-        out
-    }
-}
-
-/// Listen for N-pose requests. The stdin reader is a detached thread that ends at end of
-/// input (a service's stdin is /dev/null); other lines are answered with a warning.
-pub fn npose_requests() -> Result<NposeRequests> {
-    let signal = Arc::new(AtomicBool::new(false));
-    signal_hook::flag::register(signal_hook::consts::SIGUSR1, signal.clone())?;
-    let stdin = Arc::new(AtomicBool::new(false));
-    let flag = stdin.clone();
-    std::thread::Builder::new()
-        .name("stdin commands".into())
-        .spawn(move || {
-            use std::io::BufRead;
-            for line in std::io::stdin().lock().lines() {
-                let Ok(line) = line else { break };
-                match line.trim() {
-                    "npose" | "n-pose" => flag.store(true, Ordering::Relaxed),
-                    "" => {}
-                    other => tracing::warn!(
-                        "unknown command {:?} on stdin (known: npose)",
-                        other.chars().take(40).collect::<String>()
-                    ),
-                }
-            }
-        })?;
-    Ok(NposeRequests { signal, stdin })
-}
-
-/// MCAP files start with these magic bytes.
-pub const MCAP_MAGIC: &[u8] = b"\x89MCAP0\r\n";
-
-/// True when `path` starts like an MCAP file.
-pub fn is_mcap(path: &Path) -> std::io::Result<bool> {
-    use std::io::Read;
-    let mut head = [0u8; 8];
-    let mut f = std::fs::File::open(path)?;
-    let n = f.read(&mut head)?;
-    Ok(n == 8 && head == MCAP_MAGIC)
 }

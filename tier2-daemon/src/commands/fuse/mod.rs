@@ -17,8 +17,8 @@ use anyhow::{bail, Context, Result};
 use fusion::{CompassEmulatorConfig, ImuSample, OrientationEstimator, WithCompassEmulation};
 use nalgebra::UnitQuaternion;
 
-use crate::config::FilterChoice;
 pub use imu_log::{read_imu_log, ImuLogError, ImuRow};
+use tier2_pipeline::config::FilterChoice;
 
 /// A step between two rows longer than this many nominal sample periods is a gap: the filter
 /// restarts after it instead of integrating the gyro across it.

@@ -16,10 +16,10 @@ use anyhow::{bail, Result};
 use fusion::{ImuSample, OrientationEstimator, QuaternionFilter, SampleError};
 use nalgebra::UnitQuaternion;
 
-use crate::config::{FilterChoice, SuitConfig};
-use crate::pipeline::Pipeline;
-use crate::record::Recorder;
-use crate::source::Chunk;
+use tier2_outlets::Fanout;
+use tier2_pipeline::config::{FilterChoice, SuitConfig};
+use tier2_pipeline::source::Chunk;
+use tier2_pipeline::Pipeline;
 
 /// One sensor's samples from the first pass and the online filter's verdict on each.
 #[derive(Default)]
@@ -93,13 +93,13 @@ pub fn replay_offline(
     config: SuitConfig,
     sources: usize,
     chunks: &[Chunk],
-    recorder: Recorder,
+    out: &mut Fanout,
 ) -> Result<Pipeline> {
     if !matches!(config.filter, FilterChoice::Quaternion(_)) {
         bail!("--offline needs the quaternion filter (the thesis filter has no smoother)");
     }
     let takes: Mutex<Takes> = Mutex::new(BTreeMap::new());
-    let mut first = Pipeline::with_estimators(config.clone(), sources, None, &mut |p, cal| {
+    let mut first = Pipeline::with_estimators(config.clone(), sources, &mut |p, cal| {
         let c = config.filter.quaternion_config_for(cal).unwrap_or_default();
         let take = Arc::new(Mutex::new(Take::default()));
         takes
@@ -112,7 +112,7 @@ pub fn replay_offline(
         })
     });
     for chunk in chunks {
-        first.feed(chunk, &mut |_| {})?;
+        first.feed(chunk, &mut ())?;
     }
     drop(first);
     let takes = takes.into_inner().unwrap_or_else(|e| e.into_inner());
@@ -137,7 +137,7 @@ pub fn replay_offline(
             },
         );
     }
-    let mut second = Pipeline::with_estimators(config, sources, Some(recorder), &mut |p, _| {
+    let mut second = Pipeline::with_estimators(config, sources, &mut |p, _| {
         Box::new(playbacks.remove(&p.id.get()).unwrap_or(Playback {
             smoothed: Vec::new(),
             refused: Vec::new(),
@@ -146,7 +146,7 @@ pub fn replay_offline(
         }))
     });
     for chunk in chunks {
-        second.feed(chunk, &mut |_| {})?;
+        second.feed(chunk, out)?;
     }
     Ok(second)
 }

@@ -29,11 +29,15 @@ use serde_json::Value;
 use zenoh::Wait;
 
 use crate::cli::StudioArgs;
-use crate::network::keys::{self, Envelope};
-use crate::network::publish::session_config;
-use crate::record::{unix_now_ns, Recorder};
-use crate::schemas;
 use performer::{Performer, PerformerSummary};
+use tier2_outlets::live::LiveServer;
+use tier2_outlets::zenoh::keys::{self, Envelope};
+use tier2_outlets::zenoh::publish::session_config;
+use tier2_outlets::Fanout;
+use tier2_pipeline::Sink;
+use tier2_recording::clock::unix_now_ns;
+use tier2_recording::schemas;
+use tier2_recording::writer::Recorder;
 
 /// Samples that may wait for the recorder: two seconds of a dozen suits.
 pub const QUEUE_CAPACITY: usize = 32_768;
@@ -96,12 +100,8 @@ pub fn studio(args: &StudioArgs, shutdown: Arc<AtomicBool>) -> Result<StudioSumm
             args.spacing
         );
     }
-    let mut recorder = Recorder::create_keeping_times(&args.out)?;
-    let live = crate::live::LiveServer::serve_recording(
-        args.live.as_deref(),
-        args.live_allow_remote,
-        &mut recorder,
-    )?;
+    let mut recorder = Fanout::recording(Recorder::create_keeping_times(&args.out)?);
+    let live = LiveServer::serve(args.live.as_deref(), args.live_allow_remote, &mut recorder)?;
     let config =
         session_config(&args.connect, &args.listen).map_err(|e| anyhow::anyhow!("zenoh: {e}"))?;
     let session = zenoh::open(config)
@@ -183,7 +183,7 @@ pub fn studio(args: &StudioArgs, shutdown: Arc<AtomicBool>) -> Result<StudioSumm
         let event = match rx.recv_timeout(Duration::from_millis(100)) {
             Ok(e) => e,
             Err(RecvTimeoutError::Timeout) => {
-                recorder.maybe_flush(last_t)?;
+                recorder.emit(tier2_pipeline::Event::Idle { t_ns: last_t })?;
                 continue;
             }
             Err(RecvTimeoutError::Disconnected) => break,
@@ -265,14 +265,16 @@ pub fn studio(args: &StudioArgs, shutdown: Arc<AtomicBool>) -> Result<StudioSumm
                 let mut metadata = BTreeMap::new();
                 metadata.insert("config".to_string(), text);
                 metadata.insert("received_unix_ns".to_string(), unix_now_ns().to_string());
-                recorder.metadata(&format!("tier2.suit.{suit}"), metadata)?;
+                recorder.metadata(&format!("tier2.suit.{suit}"), &metadata)?;
             }
         }
     }
     drop(subscribers);
     drop(watchers);
     let _ = session.close().wait();
-    let recording = recorder.finish()?;
+    let recording = recorder
+        .finish()?
+        .context("the studio's recording was not kept")?;
     drop(live);
     let mut performers: Vec<PerformerSummary> =
         performers.values().map(Performer::summary).collect();

@@ -30,7 +30,9 @@ pub fn place_transforms(tf: &mut Value, suit: &str, offset: [f64; 3]) {
     };
     for t in transforms {
         prefix(t, "child_frame_id", suit);
-        if t.get("parent_frame_id").and_then(Value::as_str) == Some(crate::record::WORLD_FRAME) {
+        if t.get("parent_frame_id").and_then(Value::as_str)
+            == Some(tier2_recording::scene::WORLD_FRAME)
+        {
             if let Some(p) = t.get_mut("translation") {
                 shift(p, offset);
             }
@@ -57,14 +59,24 @@ fn shift(p: &mut Value, offset: [f64; 3]) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::pipeline::{body_frame, Pipeline};
-    use crate::scene::foxglove_body;
+    use tier2_pipeline::figure::stick_figure;
+    use tier2_pipeline::Pipeline;
+    use tier2_recording::scene::foxglove_body;
 
     #[test]
     fn a_suit_figure_is_renamed_and_moved_whole() {
-        let p = Pipeline::new(Default::default(), 1, None);
-        let frame = body_frame(&fusion::body::Body::new(p.config().body), &[None; 9]);
-        let (scene, tf) = foxglove_body(crate::messages::Time::from_ns(1), &frame, "", [1.0; 4]);
+        let p = Pipeline::new(Default::default(), 1);
+        let frame = stick_figure(
+            &fusion::body::Body::new(p.config().body),
+            &[None; 9],
+            nalgebra::Vector3::zeros(),
+        );
+        let (scene, tf) = foxglove_body(
+            tier2_recording::messages::Time::from_ns(1),
+            &frame,
+            "",
+            [1.0; 4],
+        );
         let mut scene = serde_json::to_value(&scene).unwrap();
         let mut tf = serde_json::to_value(&tf).unwrap();
         let before = (scene.clone(), tf.clone());

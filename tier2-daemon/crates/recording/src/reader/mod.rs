@@ -1,0 +1,383 @@
+//! Reading a tier2 MCAP recording back, typed: orientation estimates, ground truth, the
+//! packets as [`protocol::Packet`]s, the raw bridge bytes and the stick figure, per sensor, in
+//! time order. The one reader of `tier2 export`, `plot`, `replay` and `calibrate`.
+//!
+//! Nothing in the file is trusted ([`container`]): a damaged chunk, record or message is
+//! skipped and counted in [`Damage`], and what precedes and follows it is read; a recording cut
+//! short yields its complete chunks. Only a file that cannot be read or is not MCAP at all is
+//! an error.
+
+pub mod container;
+mod payload;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use nalgebra::UnitQuaternion;
+use protocol::Packet;
+
+use crate::topics;
+
+/// Why a recording could not be read at all.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordingError {
+    /// The file could not be read.
+    #[error("cannot read {}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What the system said.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The file does not start with the MCAP magic.
+    #[error("{} is not an MCAP recording (no MCAP magic at its start)", path.display())]
+    NotMcap {
+        /// The file.
+        path: PathBuf,
+    },
+}
+
+/// Which channels to load (the others are skipped without parsing).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Want {
+    /// `/sensor/N/orientation`.
+    pub orientation: bool,
+    /// `/truth/sensor/N/orientation`.
+    pub truth: bool,
+    /// `/sensor/N/packet`.
+    pub packets: bool,
+    /// `/raw`.
+    pub raw: bool,
+    /// `/body/scene` and `/truth/body/scene`.
+    pub scene: bool,
+    /// `/body/calibration`.
+    pub calibration: bool,
+}
+
+/// What was skipped while reading.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Damage {
+    /// Chunks not used: inconsistent header, beyond the size caps, not decompressing to their
+    /// declared size, or a CRC mismatch.
+    pub chunks: usize,
+    /// Records not used: a length past the end of the file, an opcode that is no record, a
+    /// message naming no known channel, a record that does not parse.
+    pub records: usize,
+    /// Messages on a wanted channel whose payload is not that channel's message.
+    pub messages: usize,
+    /// Bytes of the file passed over (skipped chunks, and the gaps resynchronised across).
+    pub bytes: u64,
+    /// The file ends inside a record (a recording cut short).
+    pub truncated: bool,
+}
+
+impl Damage {
+    /// Nothing was skipped.
+    pub fn is_none(&self) -> bool {
+        *self == Damage::default()
+    }
+}
+
+impl std::fmt::Display for Damage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "skipped {} damaged chunks, {} records and {} messages ({} bytes)",
+            self.chunks, self.records, self.messages, self.bytes
+        )?;
+        if self.truncated {
+            f.write_str("; the file is cut short")?;
+        }
+        Ok(())
+    }
+}
+
+/// One orientation message.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OrientationSample {
+    /// Sample time, ns.
+    pub t_ns: u64,
+    /// Board → ENU.
+    pub board: UnitQuaternion<f32>,
+    /// Limb vector (segment x axis), ENU.
+    pub limb: [f32; 3],
+}
+
+/// A sensor's orientation channel.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct OrientationTrack {
+    /// Segment name as recorded (e.g. `left_forearm`).
+    pub segment: String,
+    /// Samples in time order.
+    pub samples: Vec<OrientationSample>,
+}
+
+/// A packet and when it arrived.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TimedPacket {
+    /// Arrival time, ns; `None` for packets decoded from raw bytes (a capture file, or a
+    /// recording's `/raw` channel), whose times are the chunks', not the packets'.
+    pub t_ns: Option<u64>,
+    /// The packet.
+    pub packet: Packet,
+}
+
+/// One `/raw` message: bridge bytes as they arrived.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RawChunk {
+    /// Arrival time, ns.
+    pub t_ns: u64,
+    /// Source (serial port) index.
+    pub source: usize,
+    /// The bytes.
+    pub bytes: Vec<u8>,
+}
+
+/// One stick figure: the line list's point pairs (ENU, m).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneFrame {
+    /// Time, ns.
+    pub t_ns: u64,
+    /// Limb segments as (start, end).
+    pub segments: Vec<([f32; 3], [f32; 3])>,
+    /// Torso box centre.
+    pub torso_center: [f32; 3],
+    /// Torso box orientation.
+    pub torso: UnitQuaternion<f32>,
+    /// Torso box size.
+    pub torso_size: [f32; 3],
+}
+
+/// A change of the boards' alignment to their segments (`/body/calibration`: the one in force
+/// at the start, and each N-pose re-take; the repeats between are dropped).
+#[derive(Debug, Clone, PartialEq)]
+pub struct AlignmentChange {
+    /// When it took effect (`taken_at`), ns.
+    pub t_ns: u64,
+    /// Who asked: `configuration`, or the re-take's requester (`stdin`, `SIGUSR1`, …).
+    pub source: String,
+    /// The stages it came from.
+    pub stage: String,
+    /// `board_to_segment` per sensor id.
+    pub sensors: BTreeMap<u8, UnitQuaternion<f32>>,
+}
+
+/// What was read.
+#[derive(Debug, Clone, Default)]
+pub struct Recording {
+    /// The file.
+    pub path: PathBuf,
+    /// Estimates per sensor id.
+    pub orientation: BTreeMap<u8, OrientationTrack>,
+    /// Truth per sensor id (simulated recordings).
+    pub truth: BTreeMap<u8, OrientationTrack>,
+    /// Packets per sensor id, in time order.
+    pub packets: BTreeMap<u8, Vec<TimedPacket>>,
+    /// Raw bridge bytes, in recorded order.
+    pub raw: Vec<RawChunk>,
+    /// Estimated figures.
+    pub scene: Vec<SceneFrame>,
+    /// True figures.
+    pub truth_scene: Vec<SceneFrame>,
+    /// The boards' alignments, in time order, one per change.
+    pub calibration: Vec<AlignmentChange>,
+    /// What was skipped.
+    pub damage: Damage,
+}
+
+impl Recording {
+    /// The packets of the `/raw` channel, decoded per source (each source is its own byte
+    /// stream); times are `None`.
+    pub fn packets_from_raw(&self) -> BTreeMap<u8, Vec<TimedPacket>> {
+        let sources: std::collections::BTreeSet<usize> =
+            self.raw.iter().map(|c| c.source).collect();
+        let mut out: BTreeMap<u8, Vec<TimedPacket>> = BTreeMap::new();
+        for source in sources {
+            let mut decoder = protocol::Decoder::new();
+            for chunk in self.raw.iter().filter(|c| c.source == source) {
+                push_decoded(&mut out, &mut decoder, &chunk.bytes);
+            }
+        }
+        out
+    }
+}
+
+fn push_decoded(
+    out: &mut BTreeMap<u8, Vec<TimedPacket>>,
+    decoder: &mut protocol::Decoder,
+    bytes: &[u8],
+) {
+    for packet in decoder.feed(bytes).flatten() {
+        out.entry(packet.header().sensor.get())
+            .or_default()
+            .push(TimedPacket { t_ns: None, packet });
+    }
+}
+
+/// Packets decoded from raw bridge bytes (a capture file), per sensor. Frames that do not
+/// decode are skipped (the decoder resynchronises); times are `None`.
+pub fn packets_from_bytes(bytes: &[u8]) -> BTreeMap<u8, Vec<TimedPacket>> {
+    let mut out = BTreeMap::new();
+    let mut decoder = protocol::Decoder::new();
+    for chunk in bytes.chunks(64 * 1024) {
+        push_decoded(&mut out, &mut decoder, chunk);
+    }
+    out
+}
+
+/// The sensor id in `/sensor/N/<leaf>` (or `/truth/sensor/N/<leaf>`).
+fn sensor_of(topic: &str, prefix: &str, leaf: &str) -> Option<u8> {
+    topic
+        .strip_prefix(prefix)?
+        .strip_suffix(leaf)?
+        .parse::<u8>()
+        .ok()
+}
+
+/// Read the channels `want` names from the tier2 recording at `path`.
+pub fn read(path: &Path, want: Want) -> Result<Recording, RecordingError> {
+    read_with_progress(path, want, &mut |_| {})
+}
+
+/// As [`read`], telling `progress` every 4096 messages how many it has read.
+pub fn read_with_progress(
+    path: &Path,
+    want: Want,
+    progress: &mut dyn FnMut(u64),
+) -> Result<Recording, RecordingError> {
+    let bytes = std::fs::read(path).map_err(|source| RecordingError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    read_bytes_with_progress(path, &bytes, want, progress)
+}
+
+/// Read the channels `want` names from a recording's `bytes` (`path` names it in errors and
+/// in [`Recording::path`]).
+pub fn read_bytes(path: &Path, bytes: &[u8], want: Want) -> Result<Recording, RecordingError> {
+    read_bytes_with_progress(path, bytes, want, &mut |_| {})
+}
+
+/// As [`read_bytes`], telling `progress` every 4096 messages how many it has read.
+pub fn read_bytes_with_progress(
+    path: &Path,
+    bytes: &[u8],
+    want: Want,
+    progress: &mut dyn FnMut(u64),
+) -> Result<Recording, RecordingError> {
+    if !bytes.starts_with(container::MAGIC) {
+        return Err(RecordingError::NotMcap {
+            path: path.to_path_buf(),
+        });
+    }
+    let mut rec = Recording {
+        path: path.to_path_buf(),
+        ..Recording::default()
+    };
+    let mut n = 0u64;
+    let mut bad_messages = 0usize;
+    let damage = container::walk(bytes, &mut |msg: container::RawMessage<'_>| {
+        if n % 4096 == 0 {
+            progress(n);
+        }
+        n += 1;
+        if !take(&mut rec, want, msg) {
+            bad_messages += 1;
+        }
+    });
+    rec.damage = Damage {
+        messages: bad_messages,
+        ..damage
+    };
+    if !rec.damage.is_none() {
+        tracing::warn!(file = %path.display(), "damaged recording: {}; using the rest", rec.damage);
+    }
+    for track in rec.orientation.values_mut().chain(rec.truth.values_mut()) {
+        track.samples.sort_by_key(|s| s.t_ns);
+    }
+    for p in rec.packets.values_mut() {
+        p.sort_by_key(|s| s.t_ns);
+    }
+    rec.scene.sort_by_key(|s| s.t_ns);
+    rec.truth_scene.sort_by_key(|s| s.t_ns);
+    rec.calibration.sort_by_key(|c| c.t_ns);
+    rec.calibration.dedup_by_key(|c| c.t_ns);
+    Ok(rec)
+}
+
+/// Files `msg` into `rec` if `want` asks for its channel; `false` if it is on a wanted
+/// channel but is not that channel's message.
+fn take(rec: &mut Recording, want: Want, msg: container::RawMessage<'_>) -> bool {
+    let (topic, t) = (msg.topic, msg.log_time);
+    let orientation = sensor_of(topic, "/sensor/", "/orientation")
+        .filter(|_| want.orientation)
+        .map(|id| (&mut rec.orientation, id, false))
+        .or_else(|| {
+            sensor_of(topic, "/truth/sensor/", "/orientation")
+                .filter(|_| want.truth)
+                .map(|id| (&mut rec.truth, id, true))
+        });
+    if let Some((map, id, truth)) = orientation {
+        // The message's own sensor id and filter must be its channel's.
+        let Some((segment, sample)) = payload::orientation(id, truth, t, msg.data) else {
+            return false;
+        };
+        let track = map.entry(id).or_default();
+        if track.segment.is_empty() {
+            track.segment = segment;
+        }
+        track.samples.push(sample);
+        return true;
+    }
+    if want.packets {
+        if let Some(id) = sensor_of(topic, "/sensor/", "/packet") {
+            // The packet's own id must be its channel's.
+            let Some(packet) = payload::packet(msg.data).filter(|p| p.header().sensor.get() == id)
+            else {
+                return false;
+            };
+            rec.packets.entry(id).or_default().push(TimedPacket {
+                t_ns: Some(t),
+                packet,
+            });
+            return true;
+        }
+    }
+    if want.raw && topic == topics::RAW {
+        let Some((source, bytes)) = payload::raw(msg.data) else {
+            return false;
+        };
+        rec.raw.push(RawChunk {
+            t_ns: t,
+            source,
+            bytes,
+        });
+        return true;
+    }
+    if want.calibration && topic == topics::BODY_CALIBRATION {
+        let Some(change) = payload::body_calibration(msg.data) else {
+            return false;
+        };
+        rec.calibration.push(change);
+        return true;
+    }
+    if want.scene && (topic == topics::BODY_SCENE || topic == topics::TRUTH_SCENE) {
+        let Ok(frame) = payload::scene(t, msg.data) else {
+            return false;
+        };
+        if let Some(f) = frame {
+            if topic == topics::BODY_SCENE {
+                rec.scene.push(f);
+            } else {
+                rec.truth_scene.push(f);
+            }
+        }
+    }
+    true
+}
+
+/// Nanoseconds → seconds.
+pub fn secs(t_ns: u64) -> f64 {
+    t_ns as f64 * 1e-9
+}

@@ -1,0 +1,349 @@
+//! `tier2 calibrate accel|gyro|compass`: the thesis' calibration procedures (sec. 3.4, 5.4) from
+//! a recording of still poses — a tier2 MCAP recording (its `/sensor/N/packet` channel, or its
+//! `/raw` channel re-decoded) or a raw capture of bridge bytes.
+//!
+//! Read ([`crate::recording`]) → detect and fit ([`fusion::calibration::procedure`]: still
+//! stretches, then [`fit_accel`](fusion::calibration::procedure::fit_accel),
+//! [`fit_gyro`](fusion::calibration::procedure::fit_gyro) or
+//! [`fit_compass`](fusion::calibration::procedure::fit_compass)) → merge into `--out` (a
+//! [`CalibrationSet`] TOML, `[[sensor]]` tables, which the suit config reads through
+//! `[calibration] file = ...`: only this sensor's part is replaced, other sensors and parts
+//! are kept) → print ([`report`]).
+//!
+//! [`calibrate_set`] runs the whole procedure in memory (packets in, a set out), as
+//! `tier2 simulate --calibrated` does.
+
+pub mod body;
+mod report;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use fusion::calibration::procedure::{
+    self, AccelModel, CalibrationKind, ProcedureError, ProcedureSettings, SensorFit, SensorSeries,
+};
+use fusion::calibration::{CalibrationSet, SensorCalibration};
+use protocol::SensorId;
+
+use crate::progress::Progress;
+use tier2_recording::reader::{self, TimedPacket, Want};
+
+/// What to calibrate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum CalibrateKind {
+    /// ADXL345 sensitivity and offset per axis.
+    Accel,
+    /// LPR530AL zero-rate levels, and the sensitivity per board axis from the turns between
+    /// the poses (needs `accel` first).
+    Gyro,
+    /// HMC6343 pitch/roll misalignment against the board.
+    Compass,
+    /// Every board's rotation to its segment, from the wearer's N-pose (and T-pose, and
+    /// functional movements) in the recording (`--sensor` not needed).
+    Body,
+}
+
+impl CalibrateKind {
+    /// The procedure's kind.
+    pub fn procedure(self) -> CalibrationKind {
+        match self {
+            CalibrateKind::Accel => CalibrationKind::Accel,
+            CalibrateKind::Gyro => CalibrationKind::Gyro,
+            CalibrateKind::Compass => CalibrationKind::Compass,
+            // `body` is no sensor procedure; `calibrate` refuses it before asking.
+            CalibrateKind::Body => CalibrationKind::Accel,
+        }
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            CalibrateKind::Accel => "accel",
+            CalibrateKind::Gyro => "gyro",
+            CalibrateKind::Compass => "compass",
+            CalibrateKind::Body => "body",
+        }
+    }
+}
+
+/// Default still window, s (`--window`).
+pub const DEFAULT_WINDOW_S: f64 = 1.0;
+/// Default largest 4× gyro standard deviation in a still window, counts (`--gyro-sd`).
+pub const DEFAULT_GYRO_SD: f64 = 1.5;
+/// Default largest accelerometer standard deviation in a still window, counts (`--accel-sd`).
+pub const DEFAULT_ACCEL_SD: f64 = 3.0;
+/// Default accelerometer model parameters (`--params`).
+pub const DEFAULT_PARAMS: u8 = 6;
+
+/// Options of a calibration run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CalibrateOptions {
+    /// What.
+    pub kind: CalibrateKind,
+    /// The recording or capture.
+    pub input: PathBuf,
+    /// Sensor id.
+    pub sensor: u8,
+    /// Calibration file to merge into.
+    pub out: PathBuf,
+    /// Accelerometer model parameters, 6 or 9.
+    pub params: u8,
+    /// Still window, s.
+    pub window_s: f64,
+    /// Largest gyro standard deviation in a still window, counts.
+    pub gyro_sd: f64,
+    /// Largest accelerometer standard deviation in a still window, counts.
+    pub accel_sd: f64,
+    /// Packet rate for captures without times, Hz (default: the announced rate, else 60).
+    pub rate_hz: Option<f64>,
+}
+
+impl CalibrateOptions {
+    /// `tier2 calibrate KIND --input INPUT --sensor SENSOR --out OUT` with every other option
+    /// at its default.
+    pub fn new(kind: CalibrateKind, input: PathBuf, sensor: u8, out: PathBuf) -> CalibrateOptions {
+        CalibrateOptions {
+            kind,
+            input,
+            sensor,
+            out,
+            params: DEFAULT_PARAMS,
+            window_s: DEFAULT_WINDOW_S,
+            gyro_sd: DEFAULT_GYRO_SD,
+            accel_sd: DEFAULT_ACCEL_SD,
+            rate_hz: None,
+        }
+    }
+
+    /// The procedure's settings, if the options are valid.
+    pub fn settings(&self) -> Result<ProcedureSettings> {
+        if !(self.window_s.is_finite() && self.window_s > 0.0) {
+            bail!("--window must be a positive number of seconds");
+        }
+        let Some(accel_model) = AccelModel::with_parameters(self.params) else {
+            bail!("--params must be 6 or 9, got {}", self.params);
+        };
+        Ok(ProcedureSettings {
+            window_s: self.window_s,
+            gyro_sd: self.gyro_sd,
+            accel_sd: self.accel_sd,
+            accel_model,
+        })
+    }
+}
+
+/// The result of a run (also printed).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CalibrationReport {
+    /// The new entry for the sensor.
+    pub entry: SensorCalibration,
+    /// Still stretches found.
+    pub stretches: usize,
+    /// Everything the fit found.
+    pub fit: SensorFit,
+    /// The sensor's samples and rates.
+    pub series: SensorSeries,
+    /// The text printed.
+    pub text: String,
+}
+
+/// Every sensor's packets in `path` (a tier2 recording or a raw capture), and where in the
+/// file they came from.
+pub fn read_packets(path: &Path) -> Result<(BTreeMap<u8, Vec<TimedPacket>>, &'static str)> {
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    if !bytes.starts_with(reader::container::MAGIC) {
+        return Ok((
+            reader::packets_from_bytes(&bytes),
+            "the raw capture's frames",
+        ));
+    }
+    let want = Want {
+        packets: true,
+        raw: true,
+        ..Want::default()
+    };
+    let rec = crate::progress::read_recording_bytes(path, &bytes, want)?;
+    if !rec.packets.is_empty() {
+        return Ok((rec.packets, "its /sensor/N/packet channels"));
+    }
+    if rec.raw.is_empty() {
+        bail!(
+            "{} has neither /sensor/N/packet nor /raw messages: nothing to calibrate from",
+            path.display()
+        );
+    }
+    Ok((rec.packets_from_raw(), "its /raw channel"))
+}
+
+/// The procedure's error with the sensor, the file and the options that matter.
+fn explain(e: ProcedureError, opts: &CalibrateOptions, series: Option<&SensorSeries>) -> String {
+    let (sensor, file) = (opts.sensor, opts.input.display());
+    match e {
+        ProcedureError::NoDataPackets => format!("sensor {sensor} has no data packets in {file}"),
+        ProcedureError::NoStillStretches { samples } => format!(
+            "no still stretches found for sensor {sensor} in {file} ({samples} samples at \
+             {:.1} Hz): no {:.1} s window with gyro sd <= {} counts and accel sd <= {} counts; \
+             hold each pose still longer, or raise --gyro-sd/--accel-sd",
+            series.map_or(f64::NAN, |s| s.packet_rate_hz),
+            opts.window_s,
+            opts.gyro_sd,
+            opts.accel_sd
+        ),
+        ProcedureError::TooFewPoses { .. } | ProcedureError::CompassFit { .. } => {
+            format!("sensor {sensor} in {file}: {e}")
+        }
+        ProcedureError::Fit(fit) => format!(
+            "the {} fit for sensor {sensor} in {file} failed: {fit}",
+            match opts.kind {
+                CalibrateKind::Accel => "accelerometer",
+                CalibrateKind::Gyro => "gyro",
+                CalibrateKind::Compass | CalibrateKind::Body => "compass",
+            }
+        ),
+        ProcedureError::Invalid(_) | ProcedureError::BadRate { .. } => {
+            format!("sensor {sensor}: {e}")
+        }
+    }
+}
+
+/// One sensor's series from every sensor's packets.
+fn series_of(
+    packets: &BTreeMap<u8, Vec<TimedPacket>>,
+    opts: &CalibrateOptions,
+    source: &str,
+) -> Result<SensorSeries> {
+    let Some(mine) = packets.get(&opts.sensor) else {
+        let present: Vec<String> = packets.keys().map(|k| k.to_string()).collect();
+        bail!(
+            "sensor {} is not in {} ({}: sensors present: {})",
+            opts.sensor,
+            opts.input.display(),
+            source,
+            if present.is_empty() {
+                "none".to_string()
+            } else {
+                present.join(", ")
+            }
+        );
+    };
+    SensorSeries::new(mine.iter().map(|p| (p.t_ns, &p.packet)), opts.rate_hz)
+        .map_err(|e| anyhow::anyhow!(explain(e, opts, None)))
+}
+
+/// Run a calibration: fit, print, merge into `opts.out`.
+pub fn calibrate(opts: &CalibrateOptions) -> Result<CalibrationReport> {
+    if opts.kind == CalibrateKind::Body {
+        bail!("`calibrate body` calibrates every board at once: see commands::calibrate::body");
+    }
+    let id = SensorId::new(opts.sensor)
+        .with_context(|| format!("--sensor {} is not a sensor id 0..=15", opts.sensor))?;
+    let settings = opts.settings()?;
+    // Read (and check) the file first: a bad --out is reported before any work.
+    let mut set = load_set(&opts.out)?;
+    let previous = set.get_or_datasheet(id);
+    let (packets, source) = read_packets(&opts.input)?;
+    let series = series_of(&packets, opts, source)?;
+    let progress = Progress::spinner("finding still stretches and fitting");
+    let fit = procedure::calibrate(&series, &previous, opts.kind.procedure(), &settings);
+    progress.finish();
+    let fit = fit.map_err(|e| anyhow::anyhow!(explain(e, opts, Some(&series))))?;
+    let mut text = report::text(opts, &series, &previous, &fit);
+    set.insert(fit.entry);
+    save_set(&opts.out, &set)?;
+    report::wrote(&mut text, opts.sensor, opts.kind.name(), &opts.out, &set);
+    Ok(CalibrationReport {
+        entry: fit.entry,
+        stretches: fit.stretches.len(),
+        fit,
+        series,
+        text,
+    })
+}
+
+/// The whole procedure in memory, as `tier2 calibrate` with its defaults would run it on a
+/// fresh file: for each of `sensors`, the accelerometer, the gyros, then the compass (which
+/// use the accelerometer's fit), from `packets` (every sensor's, as [`read_packets`] gives).
+pub fn calibrate_set(
+    packets: &BTreeMap<u8, Vec<TimedPacket>>,
+    sensors: impl IntoIterator<Item = u8>,
+) -> Result<CalibrationSet> {
+    let settings = ProcedureSettings::default();
+    let mut set = CalibrationSet::default();
+    for sensor in sensors {
+        let id = SensorId::new(sensor).with_context(|| format!("{sensor} is not a sensor id"))?;
+        let Some(mine) = packets.get(&sensor) else {
+            bail!("no packets from sensor {sensor} to calibrate it");
+        };
+        let series = SensorSeries::new(mine.iter().map(|p| (p.t_ns, &p.packet)), None)
+            .with_context(|| format!("sensor {sensor}"))?;
+        for kind in [
+            CalibrationKind::Accel,
+            CalibrationKind::Gyro,
+            CalibrationKind::Compass,
+        ] {
+            let previous = set.get_or_datasheet(id);
+            let fit = procedure::calibrate(&series, &previous, kind, &settings)
+                .with_context(|| format!("calibrating sensor {sensor} ({kind:?})"))?;
+            set.insert(fit.entry);
+        }
+    }
+    Ok(set)
+}
+
+/// The calibration file at `path` (empty if there is none), checked as the suit config checks
+/// it (`config::parse_calibration`: unknown keys, ids, duplicates, unusable sensitivities), so
+/// a file `run` would refuse is not merged into and overwritten.
+pub fn load_set(path: &Path) -> Result<CalibrationSet> {
+    if !path.exists() {
+        return Ok(CalibrationSet::default());
+    }
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read the calibration file {}", path.display()))?;
+    tier2_pipeline::config::parse_calibration(&text, path).map_err(|e| {
+        anyhow::anyhow!("{e}\n(not a calibration file tier2 accepts; not overwriting it)")
+    })
+}
+
+/// Write `set` to `path` (through a temporary file beside it).
+pub fn save_set(path: &Path, set: &CalibrationSet) -> Result<()> {
+    let text = toml::to_string(set).context("cannot serialise the calibration")?;
+    let header = "# Sensor calibration written by `tier2 calibrate` (fusion::calibration::CalibrationSet).\n\
+                  # Read by the suit config with [calibration] file = \"<this file>\".\n";
+    let tmp = path.with_extension("toml.tmp");
+    std::fs::write(&tmp, format!("{header}{text}"))
+        .with_context(|| format!("cannot write {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("cannot replace {}", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A typo key in the file `--out` names was accepted (and the file overwritten without
+    /// it) before `load_set` used the suit config's calibration check (issue 15).
+    #[test]
+    fn a_calibration_file_with_an_unknown_key_is_refused_not_overwritten() {
+        let dir = std::env::temp_dir().join(format!("tier2-load-set-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("calib.toml");
+        let mut set = CalibrationSet::default();
+        set.insert(SensorCalibration::datasheet(SensorId::new(3).unwrap()));
+        let good = toml::to_string(&set).unwrap();
+        std::fs::write(&file, &good).unwrap();
+        assert_eq!(load_set(&file).unwrap(), set);
+        let typo = good.replacen(
+            "[sensor.accel]",
+            "[sensor.accel]\noffest_mg = [0.0, 0.0, 0.0]",
+            1,
+        );
+        assert_ne!(typo, good);
+        std::fs::write(&file, &typo).unwrap();
+        let e = load_set(&file).unwrap_err().to_string();
+        assert!(e.contains("unknown key") && e.contains("offest_mg"), "{e}");
+        assert!(
+            e.contains("calib.toml") && e.contains("not overwriting"),
+            "{e}"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
