@@ -2,7 +2,9 @@
 //! over `embedded-hal` 1.0 so the same code runs on a real board, in QEMU and against `sim-bus`.
 //! `#![no_std]`, no heap: a [`Node`] is a plain value the board keeps in `main`'s frame.
 //!
-//! - [`adxl345`], [`hmc6343`], [`lpr530al`]: the board's devices, one driver each;
+//! - [`adxl345`], [`hmc6343`], [`lpr530al`]: the thesis board's devices, one driver each;
+//! - [`lsm6dsox`], [`mmc5983ma`]: the current parts that replace them (issue 29,
+//!   `docs/hardware.md`);
 //! - [`adc`]: the converter trait the analog gyros are read through;
 //! - [`node`]: the tick loop that turns readings into packets on the Tier-2 link;
 //! - [`time`]: the clock trait its tick budget reads.
@@ -20,6 +22,8 @@ pub mod adc;
 pub mod adxl345;
 pub mod hmc6343;
 pub mod lpr530al;
+pub mod lsm6dsox;
+pub mod mmc5983ma;
 pub mod node;
 pub mod time;
 
