@@ -9,6 +9,8 @@ use crate::indoor_field::IndoorField;
 use crate::lpr530al::{
     AdcConfig, GyroChannel, Lpr530, Lpr530ErrorSpec, Lpr530Errors, Lpr530Pair, SimAdcError,
 };
+use crate::lsm6dsox::{self, Lsm6dsox, Lsm6dsoxErrorSpec, Lsm6dsoxErrors};
+use crate::mmc5983ma::{Mmc5983ma, Mmc5983maErrorSpec, Mmc5983maErrors};
 use crate::rng::{self, Rng};
 use crate::truth::{BoardInputs, BodyState, MagneticEnvironment, Motion, Mount};
 use core::cell::{Cell, RefCell};
@@ -61,6 +63,23 @@ pub struct BoardFaults {
     pub gyro_b: FaultKnobs,
     /// HMC6343.
     pub compass: FaultKnobs,
+    /// LSM6DSOX (fitted with [`ChipSet::Lsm6dsoxMmc5983ma`]).
+    pub imu: FaultKnobs,
+    /// MMC5983MA (fitted with [`ChipSet::Lsm6dsoxMmc5983ma`]).
+    pub mag: FaultKnobs,
+}
+
+/// Which parts are soldered on the board (issue 29: the thesis' gyros and compass are no longer
+/// made). The parts of the other set are not fitted: their addresses are never acknowledged
+/// and the gyro ADC reports an error, as [`FaultKnobs::absent`] makes them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum ChipSet {
+    /// ADXL345 at [`BoardConfig::adxl_address`], two LPR530AL on the ADC, HMC6343 at 0x19.
+    #[default]
+    Thesis,
+    /// LSM6DSOX at [`BoardConfig::imu_address`] and MMC5983MA at 0x30, both on the sensor bus
+    /// (`docs/hardware.md`).
+    Lsm6dsoxMmc5983ma,
 }
 
 /// One board's configuration.
@@ -87,6 +106,14 @@ pub struct BoardConfig {
     pub compass_eeprom: Option<[u8; 0x20]>,
     /// ADC.
     pub adc: AdcConfig,
+    /// The parts fitted: [`ChipSet::Thesis`].
+    pub chips: ChipSet,
+    /// LSM6DSOX address: 0x6A (SDO/SA0 low, the breakout as shipped).
+    pub imu_address: u8,
+    /// LSM6DSOX error distribution.
+    pub imu_spec: Lsm6dsoxErrorSpec,
+    /// MMC5983MA error distribution.
+    pub mag_spec: Mmc5983maErrorSpec,
     /// Perfect sensors (errors `ideal()`), for tests that need exact readings.
     pub ideal: bool,
     /// Faults.
@@ -112,6 +139,10 @@ impl BoardConfig {
             compass_spec: Hmc6343ErrorSpec::default(),
             compass_eeprom: None,
             adc: AdcConfig::default(),
+            chips: ChipSet::Thesis,
+            imu_address: lsm6dsox::ADDRESS,
+            imu_spec: Lsm6dsoxErrorSpec::default(),
+            mag_spec: Mmc5983maErrorSpec::default(),
             ideal: false,
             faults: BoardFaults::default(),
             phase_ns: None,
@@ -139,6 +170,14 @@ pub struct Board {
     pub compass: RefCell<Hmc6343>,
     /// The gyros and ADC.
     pub gyros: RefCell<Lpr530Pair>,
+    /// The parts fitted.
+    pub chips: ChipSet,
+    /// LSM6DSOX address.
+    pub imu_address: u8,
+    /// The LSM6DSOX (absent unless [`ChipSet::Lsm6dsoxMmc5983ma`]).
+    pub imu: RefCell<Lsm6dsox>,
+    /// The MMC5983MA (absent unless [`ChipSet::Lsm6dsoxMmc5983ma`]).
+    pub mag: RefCell<Mmc5983ma>,
     pub(crate) period_ns: u64,
     pub(crate) next_tick: Cell<u64>,
     pub(crate) ticks: Cell<u64>,
@@ -182,6 +221,30 @@ impl Board {
                 Hmc6343Errors::draw(&cfg.compass_spec, &mut r),
             )
         };
+        // The current parts draw from their own stream, so adding them left every thesis-part
+        // draw (and every figure measured with them) as it was.
+        let mut r2 = Rng::new(rng::derive(bseed, 0xE8));
+        let (ie, me) = if cfg.ideal {
+            (Lsm6dsoxErrors::ideal(), Mmc5983maErrors::ideal())
+        } else {
+            (
+                Lsm6dsoxErrors::draw(&cfg.imu_spec, &mut r2),
+                Mmc5983maErrors::draw(&cfg.mag_spec, &mut r2),
+            )
+        };
+        let mut faults = cfg.faults;
+        match cfg.chips {
+            ChipSet::Thesis => {
+                faults.imu.absent = true;
+                faults.mag.absent = true;
+            }
+            ChipSet::Lsm6dsoxMmc5983ma => {
+                faults.accel.absent = true;
+                faults.gyro_a.absent = true;
+                faults.gyro_b.absent = true;
+                faults.compass.absent = true;
+            }
+        }
         let nominal = NS_PER_S as f64 / tick_hz.max(1e-3);
         let ppm = cfg.clock_ppm.unwrap_or_else(|| r.normal() * 30.0);
         let period_ns = libm::round(nominal * (1.0 + ppm * 1e-6)).max(1.0) as u64;
@@ -201,22 +264,31 @@ impl Board {
             adxl: RefCell::new(Adxl345::new(
                 cfg.adxl_address,
                 ae,
-                cfg.faults.accel,
+                faults.accel,
                 rng::derive(bseed, 1),
             )),
             compass: RefCell::new(Hmc6343::with_eeprom(
                 ce,
-                cfg.faults.compass,
+                faults.compass,
                 rng::derive(bseed, 2),
                 0,
                 cfg.compass_eeprom.unwrap_or(FACTORY_EEPROM),
             )),
             gyros: RefCell::new(Lpr530Pair::new(
-                Lpr530::new(ge_a, cfg.faults.gyro_a, rng::derive(bseed, 3)),
-                Lpr530::new(ge_b, cfg.faults.gyro_b, rng::derive(bseed, 4)),
+                Lpr530::new(ge_a, faults.gyro_a, rng::derive(bseed, 3)),
+                Lpr530::new(ge_b, faults.gyro_b, rng::derive(bseed, 4)),
                 adc,
                 rng::derive(bseed, 5),
             )),
+            chips: cfg.chips,
+            imu_address: cfg.imu_address,
+            imu: RefCell::new(Lsm6dsox::new(
+                cfg.imu_address,
+                ie,
+                faults.imu,
+                rng::derive(bseed, 6),
+            )),
+            mag: RefCell::new(Mmc5983ma::new(me, faults.mag, rng::derive(bseed, 7))),
             period_ns,
             next_tick: Cell::new(phase),
             ticks: Cell::new(0),

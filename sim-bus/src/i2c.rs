@@ -1,5 +1,6 @@
 //! The board-local sensor bus: an [`embedded_hal::i2c::I2c`] that routes by address to one
-//! board's ADXL345 and HMC6343 models, and accounts bus time on the board's clock.
+//! board's ADXL345 and HMC6343 models (or, on a [`crate::board::ChipSet::Lsm6dsoxMmc5983ma`]
+//! board, its LSM6DSOX and MMC5983MA), and accounts bus time on the board's clock.
 //!
 //! Bus time: a START, then per operation the address byte and each data byte at 9 bits (8 +
 //! ACK), a repeated START (1 bit) between operations, and a STOP (1 bit); at the configured bus
@@ -131,6 +132,32 @@ impl embedded_hal::i2c::I2c for SensorBus<'_> {
                     return nack(clock);
                 }
                 t += bits_ns(10 + 9 * len as u64, hz); // address, data, next (re)START
+            }
+            clock.advance_ns(full_ns);
+            Ok(())
+        } else if address == board.imu_address {
+            let mut dev = board.imu.borrow_mut();
+            if !dev.faults.admit() {
+                return nack(clock);
+            }
+            for op in operations.iter_mut() {
+                match op {
+                    Operation::Write(b) => dev.write(now, b, &mut inputs),
+                    Operation::Read(b) => dev.read(now, b, &mut inputs),
+                }
+            }
+            clock.advance_ns(full_ns);
+            Ok(())
+        } else if address == crate::mmc5983ma::ADDRESS {
+            let mut dev = board.mag.borrow_mut();
+            if !dev.faults.admit() {
+                return nack(clock);
+            }
+            for op in operations.iter_mut() {
+                match op {
+                    Operation::Write(b) => dev.write(now, b, &mut inputs),
+                    Operation::Read(b) => dev.read(now, b, &mut inputs),
+                }
             }
             clock.advance_ns(full_ns);
             Ok(())

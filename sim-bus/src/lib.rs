@@ -8,6 +8,8 @@
 //! # Module map
 //! - [`adxl345`], [`lpr530al`], [`hmc6343`]: register/command-level device models with seeded,
 //!   datasheet-typical error models ([`adxl345::Adxl345ErrorSpec`] …) and [`fault::FaultKnobs`].
+//! - [`lsm6dsox`], [`mmc5983ma`]: the current parts that replace them (issue 29), fitted on a
+//!   board with [`board::ChipSet::Lsm6dsoxMmc5983ma`].
 //! - [`i2c`]: the board's sensor bus ([`i2c::SensorBus`], an `embedded_hal::i2c::I2c`),
 //!   bus-time accounting, [`i2c::SimI2cError`].
 //! - [`link`]: the shared multi-master Tier-2 bus ([`link::LinkBus`] per master), the
@@ -48,6 +50,8 @@
 //! # The simulated board
 //! - Sensor I²C at 400 kHz: ADXL345 at 0x53, its axes = board axes; HMC6343 at 0x19, its level
 //!   frame = board axes; both up to a seeded solder tilt. Anything else NACKs its address.
+//!   With [`board::ChipSet::Lsm6dsoxMmc5983ma`] instead: LSM6DSOX at 0x6A and MMC5983MA at
+//!   0x30, square to the board up to their own tilt, and no ADXL345, HMC6343 or analog gyros.
 //! - Gyros: LPR530AL chip A gives board x and z ([`lpr530al::GyroChannel`] `AX*`, `AZ*`),
 //!   chip B (turned +90° about z) board y and z (`BY*`, `BZ*`), through a 10-bit ADC on
 //!   3.3 V; each conversion takes 12 µs of board time.
@@ -99,5 +103,5 @@ pub mod truth;
 pub mod walk;
 pub mod wearer;
 
-pub use board::{Board, BoardConfig, BoardFaults, GyroPairAdc, Scene, TruthSource};
+pub use board::{Board, BoardConfig, BoardFaults, ChipSet, GyroPairAdc, Scene, TruthSource};
 pub use garment::{Garment, GarmentConfig, NodeHandles, RunStats, SimNode};
