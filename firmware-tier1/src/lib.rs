@@ -5,6 +5,7 @@
 //! - [`adxl345`], [`hmc6343`], [`lpr530al`]: the thesis board's devices, one driver each;
 //! - [`lsm6dsox`], [`mmc5983ma`]: the current parts that replace them (issue 29,
 //!   `docs/hardware.md`);
+//! - [`detect`]: which of those parts a board carries, probed at boot;
 //! - [`adc`]: the converter trait the analog gyros are read through;
 //! - [`node`]: the tick loop that turns readings into packets on the Tier-2 link;
 //! - [`time`]: the clock trait its tick budget reads.
@@ -20,6 +21,7 @@
 
 pub mod adc;
 pub mod adxl345;
+pub mod detect;
 pub mod hmc6343;
 pub mod lpr530al;
 pub mod lsm6dsox;
