@@ -6,14 +6,15 @@
 //!   to consecutive registers; reads auto-increment; a read transaction takes one snapshot.
 //! - Outputs `0x00..=0x06`: 18-bit unsigned words (131 072 at zero field, 16 384 counts/G),
 //!   bits 17:10 and 9:2 in two bytes per axis, bits 1:0 of all three in `XYZout2`. The field
-//!   saturates at ±8 G (0 and 262 143). `Tout` 0x07 reads 125 (25 °C at 0.8 °C/LSB from
-//!   −75 °C) after a temperature measurement.
+//!   saturates at ±8 G (0 and 262 143). `Tout` 0x07 reads 128 (25 °C at 200/255 °C per LSB
+//!   from −75 °C) after a temperature measurement.
 //! - `Status` 0x08: Meas_M_Done (bit 0) set when a measurement completes, cleared by writing 1
 //!   to it; Meas_T_Done (bit 1) likewise; OTP_Rd_Done (bit 4) always set (power-up is over at
 //!   t = 0).
 //! - Internal Control 0–3 (0x09–0x0C) are **write-only**: they read 0x00, as on the part. IC0:
 //!   TM_M starts one measurement, done one measurement time later (8 / 4 / 2 / 0.5 ms by BW);
-//!   TM_T likewise for temperature; SET and RESET flip the sensing direction; Auto_SR_en.
+//!   TM_T sets `Tout` and Meas_T_Done at once (its conversion time is not modelled); SET and
+//!   RESET flip the sensing direction; Auto_SR_en.
 //!   IC1: BW, SW_RST (back to power-up state; the part's 10 ms boot is not modelled). IC2:
 //!   Cm_freq and Cmm_en start continuous measurement at `start + k / rate`, k ≥ 1 (a rate the
 //!   bandwidth cannot keep up with runs at the bandwidth's pace instead); Prd_set, En_prd_set
@@ -298,7 +299,7 @@ impl Mmc5983ma {
                     self.one_shot_done_at = Some(now + self.measurement_ns());
                 }
                 if v & 2 != 0 {
-                    self.out[reg::TOUT as usize] = 125;
+                    self.out[reg::TOUT as usize] = 128; // 25 °C
                     self.status |= MEAS_T_DONE;
                 }
             }

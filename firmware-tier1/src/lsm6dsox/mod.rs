@@ -20,8 +20,12 @@
 //! - Offsets (Table 2, typical): zero-g level ±20 mg; zero-rate level ±1 °/s.
 //! - Noise density, high-performance mode (Table 2, typical): accel 70 µg/√Hz at ±2 g (larger at
 //!   higher full scales); gyro 3.8 m°/s/√Hz, independent of ODR and full scale. At 104 Hz with
-//!   the ODR/2 bandwidth that is about 0.5 mg and 0.03 °/s rms — 0.001 and 0.03 of one thesis
-//!   sensor LSB respectively. Values to be re-checked against the PDF (see `docs/hardware.md`).
+//!   the ODR/2 bandwidth that is about 0.5 mg and 0.03 °/s rms, against the ADXL345's 3.9 mg
+//!   and the LPR530AL's ≈ 0.5 °/s (`docs/hardware.md`).
+//! - `CTRL8_XL.XL_FS_MODE` (left at its reset 0) keeps FS_XL 01 meaning ±16 g; set, 01 means
+//!   ±2 g. The register codes above agree with ST's own `lsm6dsox_reg.h`
+//!   (github.com/STMicroelectronics/lsm6dsox-pid); the Table 2 figures are from the datasheet
+//!   and still to be re-checked against the PDF.
 //! - `BDU` keeps a word's two bytes from one sample; without it a read straddling an update can
 //!   mix bytes of two samples. This driver sets it.
 //!

@@ -26,6 +26,9 @@
 //!   pulses flip the sensing direction; their difference cancels the offset), which Auto_SR_en
 //!   does in hardware.
 //!
+//! The register map, bit positions and codes agree with SparkFun's MMC5983MA library (the
+//! breakout's vendor); the noise figure is the datasheet's headline value.
+//!
 //! Chip axes: as printed on the breakout, mounted square to the board (docs/frames.md).
 //!
 //! ```

@@ -7,7 +7,7 @@
 pub const XOUT0: u8 = 0x00;
 /// The two least significant bits of X, Y and Z: X in bits 7:6, Y in 5:4, Z in 3:2.
 pub const XYZOUT2: u8 = 0x06;
-/// Temperature output (about 0.8 °C/LSB, 0 at −75 °C).
+/// Temperature output (200/255 °C per LSB, 0 at −75 °C).
 pub const TOUT: u8 = 0x07;
 /// Status: Meas_M_Done (bit 0), Meas_T_Done (bit 1), OTP_Rd_Done (bit 4).
 pub const STATUS: u8 = 0x08;
