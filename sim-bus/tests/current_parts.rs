@@ -104,3 +104,35 @@ fn drawn_parts_err_by_about_their_datasheet_figures() {
         g.board(1).unwrap().adxl.borrow().errors
     );
 }
+
+#[test]
+fn hostile_transactions_never_panic_and_a_reset_restores_the_parts() {
+    use sim_bus::rng::Rng;
+    let g = garment(false);
+    let h = g.node(1).unwrap();
+    let mut bus = h.sensor_bus;
+    let mut r = Rng::new(29);
+    for i in 0..20_000u64 {
+        let address = if r.next_u64() % 2 == 0 { 0x6A } else { 0x30 };
+        let len = (r.next_u64() % 20) as usize;
+        let bytes: Vec<u8> = (0..len).map(|_| r.next_u64() as u8).collect();
+        let mut buf = vec![0u8; (r.next_u64() % 40) as usize];
+        let _ = match r.next_u64() % 3 {
+            0 => bus.write(address, &bytes),
+            1 => bus.read(address, &mut buf),
+            _ => bus.write_read(address, &bytes, &mut buf),
+        };
+        h.clock.advance_ns(i % 7 * 100_000);
+    }
+    // Whatever was written, a software reset brings each part back to its power-up state.
+    bus.write(0x6A, &[0x12, 0x01]).unwrap(); // CTRL3_C.SW_RESET
+    bus.write(0x30, &[0x0A, 0x80]).unwrap(); // Internal Control 1.SW_RST
+    let mut b = [0u8; 2];
+    bus.write_read(0x6A, &[0x0F], &mut b).unwrap();
+    assert_eq!(b[0], 0x6C);
+    bus.write_read(0x6A, &[0x12], &mut b[..1]).unwrap();
+    assert_eq!(b[0], 0x04);
+    bus.write_read(0x30, &[0x2F], &mut b[..1]).unwrap();
+    assert_eq!(b[0], 0x30);
+    assert_eq!(g.board(1).unwrap().mag.borrow().control(), [0; 4]);
+}
