@@ -5,9 +5,9 @@
 use std::path::PathBuf;
 
 use tier2_pipeline::config::{FilterKind, SuitConfig};
+use tier2_sim::simulate::calibrated::calibrate_garment;
 use tier2_sim::simulate::{
-    calibrate_garment, simulate, CompassEeproms, GarmentOptions, MotionChoice, SimOptions,
-    SimSummary,
+    simulate, CompassEeproms, GarmentOptions, MotionChoice, SimOptions, SimSummary,
 };
 
 fn scratch(name: &str) -> PathBuf {

@@ -9,26 +9,7 @@
 
 pub mod cli;
 pub mod commands;
-
-/// `println!` that returns the write's error instead of panicking: a reader that has gone
-/// (`tier2 simulate --motion list | head -1`) must not make the binary panic; `main` ends
-/// quietly on a broken pipe.
-#[macro_export]
-macro_rules! outln {
-    ($($arg:tt)*) => {{
-        use std::io::Write as _;
-        writeln!(std::io::stdout().lock(), $($arg)*)
-    }};
-}
-
-/// `print!` as [`outln!`].
-#[macro_export]
-macro_rules! out {
-    ($($arg:tt)*) => {{
-        use std::io::Write as _;
-        write!(std::io::stdout().lock(), $($arg)*)
-    }};
-}
+pub mod print;
 
 /// Whether `e` comes from writing to a reader that has gone (a closed pipe): not a failure of
 /// the command, which `main` then ends quietly.
@@ -168,10 +149,10 @@ pub fn run(cli: Cli) -> Result<()> {
             progress.finish();
             let figures = figures?;
             if args.json {
-                crate::outln!("{}", serde_json::to_string(&figures)?)?;
+                crate::print::outln!("{}", serde_json::to_string(&figures)?)?;
             } else {
                 for (k, v) in &figures {
-                    crate::outln!("{k:<32} {v:>16.1}")?;
+                    crate::print::outln!("{k:<32} {v:>16.1}")?;
                 }
             }
             Ok(())
@@ -188,7 +169,7 @@ pub fn run(cli: Cli) -> Result<()> {
                     npose_at: args.npose_at,
                 },
             )?;
-            crate::out!("{text}")?;
+            crate::print::out!("{text}")?;
             Ok(())
         }
         Command::Calibrate(args) => {
@@ -207,7 +188,7 @@ pub fn run(cli: Cli) -> Result<()> {
                     accel_sd: args.accel_sd,
                     rate_hz: args.rate,
                 })?;
-            crate::out!("{}", report.text)?;
+            crate::print::out!("{}", report.text)?;
             Ok(())
         }
         Command::Export(args) => {
@@ -223,7 +204,7 @@ pub fn run(cli: Cli) -> Result<()> {
         }
         Command::Reproduce => {
             let r = tier2_sim::reproduce::reproduce()?;
-            crate::out!("{}", r.render())?;
+            crate::print::out!("{}", r.render())?;
             Ok(())
         }
         Command::Recover(args) => {
@@ -248,7 +229,7 @@ pub fn run(cli: Cli) -> Result<()> {
             let s =
                 tier2_tools::plot::plot(&args.input, &args.out, &args.at, args.config.as_ref())?;
             for f in &s.files {
-                crate::outln!("{}", f.display())?;
+                crate::print::outln!("{}", f.display())?;
             }
             for (id, rms, max) in &s.errors {
                 eprintln!("sensor {id}: error angle rms {rms:.2}°, max {max:.2}°");

@@ -18,7 +18,8 @@
 
 use tier2_pipeline::config::SuitConfig;
 use tier2_sim::simulate::body::{calibrate_on_wearer, BodyOptions, MountingChoice};
-use tier2_sim::simulate::{calibrate_garment, GarmentOptions};
+use tier2_sim::simulate::calibrated::calibrate_garment;
+use tier2_sim::simulate::GarmentOptions;
 
 /// (rms over the boards, worst board, N-pose rms) for `seed`, degrees.
 fn recovered(seed: u64, calibrated: bool) -> (f64, f64, f64) {

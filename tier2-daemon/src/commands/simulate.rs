@@ -18,9 +18,8 @@ use tier2_pipeline::config::{segment_name, SuitConfig};
 use tier2_pipeline::control::ControlQueue;
 use tier2_recording::writer::Recorder;
 use tier2_sim::simulate::body::{BodyOptions, BodyRun, MountingChoice};
-use tier2_sim::simulate::{
-    calibrate_garment, placements, simulate, MotionChoice, SimOptions, SimSummary,
-};
+use tier2_sim::simulate::calibrated::calibrate_garment;
+use tier2_sim::simulate::{placements, simulate, MotionChoice, SimOptions, SimSummary};
 
 use crate::cli::SimulateArgs;
 use crate::commands::peers;
@@ -69,7 +68,7 @@ pub fn simulate_command(args: &SimulateArgs) -> Result<()> {
                 .and_then(|v| v.get_help().map(|h| h.to_string()))
             {
                 if *m != MotionChoice::List {
-                    crate::outln!("{:<18} {}", m.name(), help.trim_end_matches('.'))?;
+                    crate::print::outln!("{:<18} {}", m.name(), help.trim_end_matches('.'))?;
                 }
             }
         }
@@ -82,20 +81,20 @@ pub fn simulate_command(args: &SimulateArgs) -> Result<()> {
         heading,
     } = run(args)?;
     if args.json {
-        crate::outln!("{}", serde_json::to_string(&s)?)?;
+        crate::print::outln!("{}", serde_json::to_string(&s)?)?;
         if let Some(b) = &body {
-            crate::outln!("{}", serde_json::to_string(b)?)?;
+            crate::print::outln!("{}", serde_json::to_string(b)?)?;
         }
         if let Some(h) = &heading {
-            crate::outln!("{}", serde_json::to_string(h)?)?;
+            crate::print::outln!("{}", serde_json::to_string(h)?)?;
         }
     } else {
-        crate::out!("{}", s.table(calibration_note.as_deref()))?;
+        crate::print::out!("{}", s.table(calibration_note.as_deref()))?;
         if let Some(b) = &body {
-            crate::out!("{}", b.table())?;
+            crate::print::out!("{}", b.table())?;
         }
         if let Some(h) = &heading {
-            crate::out!("{}", h.table())?;
+            crate::print::out!("{}", h.table())?;
         }
     }
     Ok(())

@@ -274,7 +274,7 @@ impl Fanout {
             Event::Diagnostics(d) => {
                 let msg = DiagnosticsMsg {
                     timestamp: self.time(d.t_ns),
-                    counters: d,
+                    counters: std::borrow::Cow::Borrowed(d),
                 };
                 self.write(topics::DIAGNOSTICS, schemas::DIAGNOSTICS, d.t_ns, &msg)
             }

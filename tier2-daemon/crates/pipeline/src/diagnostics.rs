@@ -76,11 +76,25 @@ pub fn fault_names(f: &protocol::Faults) -> Vec<String> {
     .collect()
 }
 
+/// The compass frames by their lower-case names, as recorded.
+pub const COMPASS_FRAMES: [(protocol::CompassFrame, &str); 3] = [
+    (protocol::CompassFrame::Level, "level"),
+    (protocol::CompassFrame::UprightSideways, "upright_sideways"),
+    (protocol::CompassFrame::UprightFront, "upright_front"),
+];
+
 /// Lower-case name of a compass frame, as recorded.
 pub fn frame_name(frame: protocol::CompassFrame) -> &'static str {
-    match frame {
-        protocol::CompassFrame::Level => "level",
-        protocol::CompassFrame::UprightSideways => "upright_sideways",
-        protocol::CompassFrame::UprightFront => "upright_front",
-    }
+    COMPASS_FRAMES
+        .iter()
+        .find(|(f, _)| *f == frame)
+        .map_or("level", |(_, n)| n)
+}
+
+/// The compass frame of a recorded name.
+pub fn frame_from_name(name: &str) -> Option<protocol::CompassFrame> {
+    COMPASS_FRAMES
+        .iter()
+        .find(|(_, n)| *n == name)
+        .map(|(f, _)| *f)
 }

@@ -2,89 +2,123 @@
 //! torso, one line list for the limbs) and `foxglove.FrameTransforms` (one frame per segment).
 //! Field names and types are those of Foxglove's published schemas (`schemas/foxglove/`).
 
-use serde::Serialize;
+use std::borrow::Cow;
+
+use serde::{Deserialize, Serialize};
 
 use crate::messages::{Quat, Time, Vec3};
 use tier2_pipeline::figure::BodyFrame;
 
-#[derive(Serialize)]
-struct Color {
-    r: f32,
-    g: f32,
-    b: f32,
-    a: f32,
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub(crate) struct Color {
+    pub(crate) r: f32,
+    pub(crate) g: f32,
+    pub(crate) b: f32,
+    pub(crate) a: f32,
 }
 
-#[derive(Serialize)]
-struct Pose {
-    position: Vec3,
-    orientation: Quat,
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub(crate) struct Pose {
+    pub(crate) position: Vec3,
+    pub(crate) orientation: Quat,
 }
 
-#[derive(Serialize)]
-struct Cube {
-    pose: Pose,
-    size: Vec3,
-    color: Color,
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub(crate) struct Cube {
+    pub(crate) pose: Pose,
+    pub(crate) size: Vec3,
+    pub(crate) color: Color,
 }
 
-#[derive(Serialize)]
-struct Line {
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub(crate) struct Line {
     #[serde(rename = "type")]
-    kind: u8,
-    pose: Pose,
-    thickness: f32,
-    scale_invariant: bool,
-    points: Vec<Vec3>,
-    color: Color,
-    colors: Vec<Color>,
-    indices: Vec<u32>,
+    pub(crate) kind: u8,
+    pub(crate) pose: Pose,
+    pub(crate) thickness: f32,
+    pub(crate) scale_invariant: bool,
+    pub(crate) points: Vec<Vec3>,
+    pub(crate) color: Color,
+    pub(crate) colors: Vec<Color>,
+    pub(crate) indices: Vec<u32>,
 }
 
-#[derive(Serialize)]
-struct KeyValue {
-    key: String,
-    value: String,
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub(crate) struct KeyValue {
+    pub(crate) key: String,
+    pub(crate) value: String,
 }
 
-#[derive(Serialize)]
-struct Entity {
-    timestamp: Time,
-    frame_id: &'static str,
-    id: String,
-    lifetime: Time,
-    frame_locked: bool,
-    metadata: Vec<KeyValue>,
-    arrows: [(); 0],
-    cubes: Vec<Cube>,
-    spheres: [(); 0],
-    cylinders: [(); 0],
-    lines: Vec<Line>,
-    triangles: [(); 0],
-    texts: [(); 0],
-    models: [(); 0],
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub(crate) struct Entity {
+    pub(crate) timestamp: Time,
+    pub(crate) frame_id: Cow<'static, str>,
+    pub(crate) id: String,
+    pub(crate) lifetime: Time,
+    pub(crate) frame_locked: bool,
+    pub(crate) metadata: Vec<KeyValue>,
+    pub(crate) arrows: [(); 0],
+    pub(crate) cubes: Vec<Cube>,
+    pub(crate) spheres: [(); 0],
+    pub(crate) cylinders: [(); 0],
+    pub(crate) lines: Vec<Line>,
+    pub(crate) triangles: [(); 0],
+    pub(crate) texts: [(); 0],
+    pub(crate) models: [(); 0],
 }
 
 /// `foxglove.SceneUpdate`.
-#[derive(Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct SceneUpdate {
-    deletions: [(); 0],
-    entities: Vec<Entity>,
+    pub(crate) deletions: [(); 0],
+    pub(crate) entities: Vec<Entity>,
 }
 
-#[derive(Serialize)]
-struct Transform {
-    timestamp: Time,
-    parent_frame_id: &'static str,
-    child_frame_id: String,
-    translation: Vec3,
-    rotation: Quat,
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub(crate) struct Transform {
+    pub(crate) timestamp: Time,
+    pub(crate) parent_frame_id: Cow<'static, str>,
+    pub(crate) child_frame_id: String,
+    pub(crate) translation: Vec3,
+    pub(crate) rotation: Quat,
 }
 
 /// `foxglove.FrameTransforms`.
-#[derive(Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct FrameTransforms {
-    transforms: Vec<Transform>,
+    pub(crate) transforms: Vec<Transform>,
+}
+
+impl SceneUpdate {
+    /// The stick figure this scene draws (read back from a recording): the first entity's
+    /// torso box and line list; `None` without them or with a torso orientation that is no
+    /// rotation.
+    pub fn figure(&self, t_ns: u64) -> Option<crate::reader::SceneFrame> {
+        let e = self.entities.first()?;
+        let cube = e.cubes.first()?;
+        let q = nalgebra::Quaternion::new(
+            cube.pose.orientation.w,
+            cube.pose.orientation.x,
+            cube.pose.orientation.y,
+            cube.pose.orientation.z,
+        );
+        let n = q.norm();
+        if !(n.is_finite() && n > 1e-6) {
+            return None;
+        }
+        let v = |p: &Vec3| [p.x, p.y, p.z];
+        Some(crate::reader::SceneFrame {
+            t_ns,
+            segments: e
+                .lines
+                .iter()
+                .flat_map(|l| l.points.chunks_exact(2).map(|p| (v(&p[0]), v(&p[1]))))
+                .collect(),
+            torso_center: v(&cube.pose.position),
+            torso: nalgebra::UnitQuaternion::from_quaternion(q),
+            torso_size: v(&cube.size),
+        })
+    }
 }
 
 /// The world frame every figure is drawn in.
@@ -115,7 +149,7 @@ pub fn foxglove_body(
     }
     let entity = Entity {
         timestamp,
-        frame_id: WORLD_FRAME,
+        frame_id: Cow::Borrowed(WORLD_FRAME),
         id: format!("{prefix}body"),
         lifetime: Time { sec: 0, nsec: 0 },
         frame_locked: false,
@@ -155,7 +189,7 @@ pub fn foxglove_body(
     let mut transforms = Vec::with_capacity(body.limbs.len() + 1);
     transforms.push(Transform {
         timestamp,
-        parent_frame_id: WORLD_FRAME,
+        parent_frame_id: Cow::Borrowed(WORLD_FRAME),
         child_frame_id: format!("{prefix}torso"),
         translation: Vec3::from(body.torso_center),
         rotation: Quat::from(body.torso_orientation),
@@ -163,7 +197,7 @@ pub fn foxglove_body(
     for limb in &body.limbs {
         transforms.push(Transform {
             timestamp,
-            parent_frame_id: WORLD_FRAME,
+            parent_frame_id: Cow::Borrowed(WORLD_FRAME),
             child_frame_id: format!("{prefix}{}", limb.name),
             translation: Vec3::from(limb.start),
             rotation: Quat::from(limb.orientation),

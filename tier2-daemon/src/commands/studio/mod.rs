@@ -365,11 +365,11 @@ fn process_cpu_s() -> Option<f64> {
 pub fn studio_command(args: &StudioArgs, shutdown: Arc<AtomicBool>) -> Result<()> {
     let s = studio(args, shutdown)?;
     if args.json {
-        crate::outln!("{}", serde_json::to_string(&s).context("summary as JSON")?)?;
+        crate::print::outln!("{}", serde_json::to_string(&s).context("summary as JSON")?)?;
         return Ok(());
     }
     for p in &s.performers {
-        crate::outln!(
+        crate::print::outln!(
             "{:<16} {:>8} messages  {:>6} missed  {} restarts  network p50 {} µs p99 {} µs",
             p.suit,
             p.messages,
@@ -379,7 +379,7 @@ pub fn studio_command(args: &StudioArgs, shutdown: Arc<AtomicBool>) -> Result<()
             p.network_p99_us.map_or("-".into(), |v| format!("{v:.0}"))
         )?;
     }
-    crate::outln!(
+    crate::print::outln!(
         "{} into {} ({} dropped by the studio, {} refused)",
         s.messages.values().sum::<u64>(),
         s.out,

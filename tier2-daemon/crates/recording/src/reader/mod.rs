@@ -8,13 +8,16 @@
 //! an error.
 
 pub mod container;
-mod payload;
+mod decode;
+mod track;
+
+pub use container::Damage;
+pub use track::{
+    AlignmentChange, OrientationSample, OrientationTrack, RawChunk, SceneFrame, TimedPacket,
+};
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-
-use nalgebra::UnitQuaternion;
-use protocol::Packet;
 
 use crate::topics;
 
@@ -53,114 +56,6 @@ pub struct Want {
     pub scene: bool,
     /// `/body/calibration`.
     pub calibration: bool,
-}
-
-/// What was skipped while reading.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct Damage {
-    /// Chunks not used: inconsistent header, beyond the size caps, not decompressing to their
-    /// declared size, or a CRC mismatch.
-    pub chunks: usize,
-    /// Records not used: a length past the end of the file, an opcode that is no record, a
-    /// message naming no known channel, a record that does not parse.
-    pub records: usize,
-    /// Messages on a wanted channel whose payload is not that channel's message.
-    pub messages: usize,
-    /// Bytes of the file passed over (skipped chunks, and the gaps resynchronised across).
-    pub bytes: u64,
-    /// The file ends inside a record (a recording cut short).
-    pub truncated: bool,
-}
-
-impl Damage {
-    /// Nothing was skipped.
-    pub fn is_none(&self) -> bool {
-        *self == Damage::default()
-    }
-}
-
-impl std::fmt::Display for Damage {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "skipped {} damaged chunks, {} records and {} messages ({} bytes)",
-            self.chunks, self.records, self.messages, self.bytes
-        )?;
-        if self.truncated {
-            f.write_str("; the file is cut short")?;
-        }
-        Ok(())
-    }
-}
-
-/// One orientation message.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct OrientationSample {
-    /// Sample time, ns.
-    pub t_ns: u64,
-    /// Board → ENU.
-    pub board: UnitQuaternion<f32>,
-    /// Limb vector (segment x axis), ENU.
-    pub limb: [f32; 3],
-}
-
-/// A sensor's orientation channel.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct OrientationTrack {
-    /// Segment name as recorded (e.g. `left_forearm`).
-    pub segment: String,
-    /// Samples in time order.
-    pub samples: Vec<OrientationSample>,
-}
-
-/// A packet and when it arrived.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct TimedPacket {
-    /// Arrival time, ns; `None` for packets decoded from raw bytes (a capture file, or a
-    /// recording's `/raw` channel), whose times are the chunks', not the packets'.
-    pub t_ns: Option<u64>,
-    /// The packet.
-    pub packet: Packet,
-}
-
-/// One `/raw` message: bridge bytes as they arrived.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct RawChunk {
-    /// Arrival time, ns.
-    pub t_ns: u64,
-    /// Source (serial port) index.
-    pub source: usize,
-    /// The bytes.
-    pub bytes: Vec<u8>,
-}
-
-/// One stick figure: the line list's point pairs (ENU, m).
-#[derive(Debug, Clone, PartialEq)]
-pub struct SceneFrame {
-    /// Time, ns.
-    pub t_ns: u64,
-    /// Limb segments as (start, end).
-    pub segments: Vec<([f32; 3], [f32; 3])>,
-    /// Torso box centre.
-    pub torso_center: [f32; 3],
-    /// Torso box orientation.
-    pub torso: UnitQuaternion<f32>,
-    /// Torso box size.
-    pub torso_size: [f32; 3],
-}
-
-/// A change of the boards' alignment to their segments (`/body/calibration`: the one in force
-/// at the start, and each N-pose re-take; the repeats between are dropped).
-#[derive(Debug, Clone, PartialEq)]
-pub struct AlignmentChange {
-    /// When it took effect (`taken_at`), ns.
-    pub t_ns: u64,
-    /// Who asked: `configuration`, or the re-take's requester (`stdin`, `SIGUSR1`, …).
-    pub source: String,
-    /// The stages it came from.
-    pub stage: String,
-    /// `board_to_segment` per sensor id.
-    pub sensors: BTreeMap<u8, UnitQuaternion<f32>>,
 }
 
 /// What was read.
@@ -320,7 +215,7 @@ fn take(rec: &mut Recording, want: Want, msg: container::RawMessage<'_>) -> bool
         });
     if let Some((map, id, truth)) = orientation {
         // The message's own sensor id and filter must be its channel's.
-        let Some((segment, sample)) = payload::orientation(id, truth, t, msg.data) else {
+        let Some((segment, sample)) = decode::orientation(id, truth, t, msg.data) else {
             return false;
         };
         let track = map.entry(id).or_default();
@@ -333,7 +228,7 @@ fn take(rec: &mut Recording, want: Want, msg: container::RawMessage<'_>) -> bool
     if want.packets {
         if let Some(id) = sensor_of(topic, "/sensor/", "/packet") {
             // The packet's own id must be its channel's.
-            let Some(packet) = payload::packet(msg.data).filter(|p| p.header().sensor.get() == id)
+            let Some(packet) = decode::packet(msg.data).filter(|p| p.header().sensor.get() == id)
             else {
                 return false;
             };
@@ -345,7 +240,7 @@ fn take(rec: &mut Recording, want: Want, msg: container::RawMessage<'_>) -> bool
         }
     }
     if want.raw && topic == topics::RAW {
-        let Some((source, bytes)) = payload::raw(msg.data) else {
+        let Some((source, bytes)) = decode::raw(msg.data) else {
             return false;
         };
         rec.raw.push(RawChunk {
@@ -356,14 +251,14 @@ fn take(rec: &mut Recording, want: Want, msg: container::RawMessage<'_>) -> bool
         return true;
     }
     if want.calibration && topic == topics::BODY_CALIBRATION {
-        let Some(change) = payload::body_calibration(msg.data) else {
+        let Some(change) = decode::body_calibration(msg.data) else {
             return false;
         };
         rec.calibration.push(change);
         return true;
     }
     if want.scene && (topic == topics::BODY_SCENE || topic == topics::TRUTH_SCENE) {
-        let Ok(frame) = payload::scene(t, msg.data) else {
+        let Ok(frame) = decode::scene(t, msg.data) else {
             return false;
         };
         if let Some(f) = frame {

@@ -1,4 +1,3 @@
-
 use super::*;
 use crate::clock::utc_string;
 use crate::free_space::FLOOR_BYTES;

@@ -29,7 +29,6 @@ use fusion::body::{Body, Segment};
 use nalgebra::{UnitQuaternion, Vector3};
 use sim_bus::{Garment, GarmentConfig};
 
-pub use calibrated::{calibrate_garment, GarmentCalibration};
 pub use garment::{placements, run_garment, to_quaternion};
 pub use motion::MotionChoice;
 pub use sim_garment::stream::{CompassEeproms, GarmentOptions, GarmentRun, LineNoise, SimGarment};
@@ -263,13 +262,13 @@ fn record_truth(
         &OrientationMsg {
             timestamp: r.time(t_ns),
             sensor: id,
-            segment: segment_name(placement.segment),
-            filter: "truth",
+            segment: segment_name(placement.segment).into(),
+            filter: "truth".into(),
             orientation: Quat::from(board_q),
             heading_deg: hpr.heading.to_degrees(),
             pitch_deg: hpr.pitch.to_degrees(),
             roll_deg: hpr.roll.to_degrees(),
-            frame: frame_name(protocol::CompassFrame::Level),
+            frame: frame_name(protocol::CompassFrame::Level).into(),
             limb: Vec3::from([limb.x, limb.y, limb.z]),
         },
     )?;

@@ -13,7 +13,7 @@ use fusion::calibration::{
     DATASHEET_SENSITIVITY_MG,
 };
 
-use super::CalibrateOptions;
+use super::options::CalibrateOptions;
 
 /// The report of `fit` (everything but the closing "wrote" line).
 pub fn text(

@@ -3,9 +3,7 @@
 //! as it decompresses; the resynchronisation test after damage.
 
 use super::cursor::{record_at, Cursor};
-use super::format::{
-    op, CHUNK_FIXED, MAX_CHUNK_BYTES, MAX_RATIO, RATIO_FLOOR_BYTES, RECORD_PREFIX,
-};
+use super::format::{op, MAX_CHUNK_BYTES, MAX_RATIO, RATIO_FLOOR_BYTES};
 
 /// A chunk's header fields and its compressed records.
 pub(super) struct Chunk<'a> {

@@ -3,8 +3,6 @@
 
 use std::collections::BTreeMap;
 
-use super::format::RECORD_PREFIX;
-
 /// Little-endian fields off a byte slice; every read checks the bytes are there.
 pub(super) struct Cursor<'a> {
     pub(super) bytes: &'a [u8],

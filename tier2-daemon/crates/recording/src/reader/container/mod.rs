@@ -10,18 +10,54 @@
 
 use std::collections::{BTreeMap, HashMap};
 
-use super::Damage;
-
 mod chunk;
 mod cursor;
 mod format;
 #[cfg(test)]
 mod tests;
 
-use chunk::{chunk_prefix, decompress, parse_chunk, plausible_chunk, ChunkFault};
+use chunk::{chunk_prefix, decompress, parse_chunk, plausible_chunk};
 use cursor::{record_at, Cursor};
 use format::{op, CHUNK_FIXED, MESSAGE_FIXED, RECORD_PREFIX};
 pub use format::{MAGIC, MAX_CHUNK_BYTES, MAX_RATIO, RATIO_FLOOR_BYTES};
+
+/// What was skipped while reading.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Damage {
+    /// Chunks not used: inconsistent header, beyond the size caps, not decompressing to their
+    /// declared size, or a CRC mismatch.
+    pub chunks: usize,
+    /// Records not used: a length past the end of the file, an opcode that is no record, a
+    /// message naming no known channel, a record that does not parse.
+    pub records: usize,
+    /// Messages on a wanted channel whose payload is not that channel's message.
+    pub messages: usize,
+    /// Bytes of the file passed over (skipped chunks, and the gaps resynchronised across).
+    pub bytes: u64,
+    /// The file ends inside a record (a recording cut short).
+    pub truncated: bool,
+}
+
+impl Damage {
+    /// Nothing was skipped.
+    pub fn is_none(&self) -> bool {
+        *self == Damage::default()
+    }
+}
+
+impl std::fmt::Display for Damage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "skipped {} damaged chunks, {} records and {} messages ({} bytes)",
+            self.chunks, self.records, self.messages, self.bytes
+        )?;
+        if self.truncated {
+            f.write_str("; the file is cut short")?;
+        }
+        Ok(())
+    }
+}
 
 /// A schema record.
 #[derive(Debug, Clone, PartialEq, Eq)]

@@ -1,6 +1,7 @@
 //! The container walker against damaged, cut and hostile files.
 
 use super::*;
+use chunk::ChunkFault;
 
 /// A recording written by the mcap crate itself (zstd chunks, as `tier2 run` writes).
 fn written(messages: usize, compression: Option<mcap::Compression>) -> Vec<u8> {
