@@ -38,21 +38,21 @@ python3 "$here/mcap_indexed.py" "$work/sim.mcap" --min-channels 30 --validate
 
 echo "-- live server"
 p=$(port)
-(cd "$work" && exec "$tier2" simulate --live "127.0.0.1:$p" --duration 14 --out live.mcap > /dev/null 2>&1) &
+(cd "$work" && exec "$tier2" simulate --real-time --live "127.0.0.1:$p" --duration 14 --out live.mcap > /dev/null 2>&1) &
 wait_port "$p"
 node "$here/live.mjs" "ws://127.0.0.1:$p" 6 30
 wait
 
 echo "-- live service npose"
 p=$(port)
-(cd "$work" && exec "$tier2" simulate --motion still --live "127.0.0.1:$p" --duration 8 --out npose.mcap > /dev/null 2>&1) &
+(cd "$work" && exec "$tier2" simulate --motion still --real-time --live "127.0.0.1:$p" --duration 8 --out npose.mcap > /dev/null 2>&1) &
 wait_port "$p"
 node "$here/npose_service.mjs" "ws://127.0.0.1:$p" 4
 wait
 
 echo "-- killed recording"
 p=$(port)
-(cd "$work" && exec "$tier2" simulate --live "127.0.0.1:$p" --duration 60 --out killed.mcap > /dev/null 2>&1) &
+(cd "$work" && exec "$tier2" simulate --real-time --live "127.0.0.1:$p" --duration 60 --out killed.mcap > /dev/null 2>&1) &
 victim=$!
 wait_port "$p"
 sleep 4

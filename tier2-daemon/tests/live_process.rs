@@ -20,6 +20,7 @@ fn simulate_live_serves_the_stick_figure() {
             "simulate",
             "--duration",
             "5",
+            "--real-time",
             "--live",
             "127.0.0.1:0",
             "--out",

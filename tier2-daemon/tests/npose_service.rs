@@ -56,7 +56,7 @@ fn npose_is_re_taken_through_the_live_views_service() {
     let mut child = Command::new(env!("CARGO_BIN_EXE_tier2"))
         .args(["simulate", "--motion", "still", "--duration", "7"])
         .args(["--mounting", "nominal", "--uncalibrated"])
-        .args(["--live", "127.0.0.1:0", "--out"])
+        .args(["--real-time", "--live", "127.0.0.1:0", "--out"])
         .arg(&out)
         .env("NO_COLOR", "1")
         .stdout(Stdio::null())

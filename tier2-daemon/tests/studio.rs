@@ -25,7 +25,13 @@ fn tmp(name: &str) -> PathBuf {
 
 fn suit(name: &str, seconds: f64, endpoint: &str) -> Child {
     Command::new(env!("CARGO_BIN_EXE_tier2"))
-        .args(["simulate", "--json", "--duration", &seconds.to_string()])
+        .args([
+            "simulate",
+            "--json",
+            "--real-time",
+            "--duration",
+            &seconds.to_string(),
+        ])
         .args(["--zenoh", name, "--zenoh-connect", endpoint])
         .arg("--out")
         .arg(tmp(&format!("{name}-{seconds}.mcap")))
@@ -44,7 +50,13 @@ fn summary(out: Output) -> serde_json::Value {
 fn offline(seconds: f64) -> serde_json::Value {
     summary(
         Command::new(env!("CARGO_BIN_EXE_tier2"))
-            .args(["simulate", "--json", "--duration", &seconds.to_string()])
+            .args([
+                "simulate",
+                "--json",
+                "--real-time",
+                "--duration",
+                &seconds.to_string(),
+            ])
             .arg("--out")
             .arg(tmp(&format!("offline-{seconds}.mcap")))
             .output()
@@ -248,7 +260,13 @@ fn a_network_nobody_answers_costs_the_local_recording_nothing() {
     let seconds = 2.0;
     let start = Instant::now();
     let out = Command::new(env!("CARGO_BIN_EXE_tier2"))
-        .args(["simulate", "--json", "--duration", &seconds.to_string()])
+        .args([
+            "simulate",
+            "--json",
+            "--real-time",
+            "--duration",
+            &seconds.to_string(),
+        ])
         .args(["--zenoh", "alone", "--zenoh-connect", &endpoint])
         .arg("--out")
         .arg(tmp("alone.mcap"))

@@ -41,7 +41,7 @@ fn python_osc_receives_one_well_formed_bundle_per_body_frame_in_real_time() {
     let seconds = 4.0;
     let sim = Command::new(env!("CARGO_BIN_EXE_tier2"))
         .args(["simulate", "--json", "--duration", &seconds.to_string()])
-        .args(["--vmc", &format!("127.0.0.1:{port}")])
+        .args(["--real-time", "--vmc", &format!("127.0.0.1:{port}")])
         .arg("--out")
         .arg(dir.join("vmc.mcap"))
         .output()

@@ -37,7 +37,13 @@ fn eclipse_zenoh_receives_the_poses_and_reads_the_configuration() {
     let dir = scratch_dir("zenoh-peer");
     let seconds = 4.0;
     let sim = Command::new(env!("CARGO_BIN_EXE_tier2"))
-        .args(["simulate", "--json", "--duration", &seconds.to_string()])
+        .args([
+            "simulate",
+            "--json",
+            "--real-time",
+            "--duration",
+            &seconds.to_string(),
+        ])
         .args(["--zenoh", &suit, "--zenoh-connect", &endpoint])
         .arg("--out")
         .arg(dir.join("zenoh.mcap"))

@@ -256,6 +256,26 @@ pub fn loopback_figures(n: usize) -> std::io::Result<(f64, f64, f64)> {
     Ok((rate, at(0.5), at(0.99)))
 }
 
+/// The VMC peer of the fan-out: one bundle per placed body; its counts logged at the end.
+impl crate::Outlet for VmcSink {
+    fn event(
+        &mut self,
+        event: &tier2_pipeline::Event<'_>,
+    ) -> Result<(), tier2_pipeline::SinkError> {
+        if let tier2_pipeline::Event::Body(b) = event {
+            self.send(b.t_ns as f64 * 1e-9, &b.segments, &b.dims);
+        }
+        Ok(())
+    }
+
+    fn finish(
+        self: Box<Self>,
+    ) -> Result<Option<tier2_recording::writer::RecordingSummary>, tier2_pipeline::SinkError> {
+        tracing::info!(target = %self.target, stats = ?self.stats, "VMC out");
+        Ok(None)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -345,25 +365,5 @@ mod tests {
     fn a_bad_target_names_itself() {
         let e = VmcSink::open("no-port-here").unwrap_err().to_string();
         assert!(e.contains("no-port-here"), "{e}");
-    }
-}
-
-/// The VMC peer of the fan-out: one bundle per placed body; its counts logged at the end.
-impl crate::Outlet for VmcSink {
-    fn event(
-        &mut self,
-        event: &tier2_pipeline::Event<'_>,
-    ) -> Result<(), tier2_pipeline::SinkError> {
-        if let tier2_pipeline::Event::Body(b) = event {
-            self.send(b.t_ns as f64 * 1e-9, &b.segments, &b.dims);
-        }
-        Ok(())
-    }
-
-    fn finish(
-        self: Box<Self>,
-    ) -> Result<Option<tier2_recording::writer::RecordingSummary>, tier2_pipeline::SinkError> {
-        tracing::info!(target = %self.target, stats = ?self.stats, "VMC out");
-        Ok(None)
     }
 }

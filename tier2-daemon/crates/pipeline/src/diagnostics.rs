@@ -72,7 +72,8 @@ pub fn fault_names(f: &protocol::Faults) -> Vec<String> {
         (f.compass, "compass"),
     ]
     .into_iter()
-    .filter_map(|(on, n)| on.then(|| n.to_string()))
+    .filter(|(on, _)| *on)
+    .map(|(_, n)| n.to_string())
     .collect()
 }
 

@@ -3,16 +3,16 @@
 //! no file format, network or command line: the recording and the outlets sit above it.
 //!
 //! In the order of the flow:
-//! - [`config`]: the suit (`suit.toml`): placements, proportions, filter, calibration;
-//! - [`source`]: byte sources (serial ports) and the chunks they give;
-//! - [`tracker`]: one sensor's samples into its filter, its health;
-//! - [`headings`]: limb headings carried through the joints (`[body] heading`);
-//! - [`figure`]: the placed body, built in one place;
-//! - [`npose`]: the boards' alignment and its re-take;
-//! - [`control`]: requests from outside (the N-pose re-take), one queue for every source;
-//! - [`diagnostics`]: counters;
-//! - [`pipeline`]: the whole of it, chunk by chunk;
-//! - [`sink`]: what leaves it.
+//! - [`config`] — the suit (`suit.toml`): placements, proportions, filter, calibration;
+//! - [`source`] — byte sources (serial ports) and the chunks they give;
+//! - [`tracker`] — one sensor's samples into its filter, its health;
+//! - [`headings`] — limb headings carried through the joints (`[body] heading`);
+//! - [`figure`] — the placed body, built in one place;
+//! - [`npose`] — the boards' alignment and its re-take;
+//! - [`control`] — requests from outside (the N-pose re-take), one queue for every source;
+//! - [`diagnostics`] — counters;
+//! - [`pipeline`] — the whole of it, chunk by chunk;
+//! - [`sink`] — what leaves it.
 
 pub mod config;
 pub mod control;

@@ -84,11 +84,11 @@ pub struct AnnounceMsg {
 }
 
 /// The packet kinds by name.
-const KINDS: [&'static str; 3] = ["half", "full", "announce"];
+const KINDS: [&str; 3] = ["half", "full", "announce"];
 /// The fault flags by name, in the header's order (accel, gyro A, gyro B, compass).
-const FAULT_NAMES: [&'static str; 4] = ["accel", "gyro_a", "gyro_b", "compass"];
+const FAULT_NAMES: [&str; 4] = ["accel", "gyro_a", "gyro_b", "compass"];
 /// The saturation flags by name, in the header's order (A x, A z, B y, B z).
-const SATURATION_NAMES: [&'static str; 4] = ["a_x", "a_z", "b_y", "b_z"];
+const SATURATION_NAMES: [&str; 4] = ["a_x", "a_z", "b_y", "b_z"];
 /// The gyro chips by name.
 const CHIPS: [(GyroChip, &str); 2] = [(GyroChip::A, "A"), (GyroChip::B, "B")];
 /// The accelerometer ranges by name.

@@ -23,11 +23,11 @@ pub use options::{
 };
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use anyhow::{bail, Context, Result};
 use fusion::calibration::procedure::{
-    self, AccelModel, CalibrationKind, ProcedureError, ProcedureSettings, SensorFit, SensorSeries,
+    self, CalibrationKind, ProcedureError, ProcedureSettings, SensorFit, SensorSeries,
 };
 use fusion::calibration::{CalibrationSet, SensorCalibration};
 use protocol::SensorId;

@@ -4,12 +4,12 @@
 use std::io::Write;
 
 use anyhow::Result;
-use fusion::body::{BodyDimensions, Joint, Segment};
+use fusion::body::{BodyDimensions, Segment};
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 
 use tier2_pipeline::figure::{ankle_height, rest_orientation};
 
-use super::frames::{joint_name, place, Frames};
+use super::frames::{place, Frames};
 use crate::progress::Progress;
 
 /// ENU → BVH (X east, Y up, Z south).

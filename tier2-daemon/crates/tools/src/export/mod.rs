@@ -60,17 +60,12 @@ pub use frames::{
 };
 pub use tier2_pipeline::figure::rest_orientation;
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
-use fusion::body::{Body, BodyDimensions, Joint, Segment};
-use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 
-use crate::progress::Progress;
-use tier2_pipeline::config::{SuitConfig, SEGMENT_NAMES};
-use tier2_pipeline::figure::{ankle_height, Figure, Placed};
-use tier2_recording::reader::{Recording, Want};
+use tier2_pipeline::config::SuitConfig;
+use tier2_recording::reader::Want;
 
 /// Output format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -131,6 +126,8 @@ pub fn export(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use fusion::body::{Body, BodyDimensions, Joint};
+    use nalgebra::{UnitQuaternion, Vector3};
 
     #[test]
     fn bvh_rest_pose_stands_on_the_floor() {
