@@ -1,6 +1,12 @@
 //! The garment's nine segments and the stick figure's joints: the identities the simulated
 //! world (sim-bus) and the estimator (fusion) both index by. Segment frames: `docs/frames.md`.
 
+/// How many segments the garment has.
+pub const SEGMENT_COUNT: usize = 9;
+
+/// One value per segment, indexed by [`Segment::index`].
+pub type PerSegment<T> = [T; SEGMENT_COUNT];
+
 /// One of the garment's nine segments (board index = segment index in simulation and in the default suit).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Segment {
@@ -26,7 +32,7 @@ pub enum Segment {
 
 impl Segment {
     /// All nine, torso first, each limb after its parent.
-    pub const ALL: [Segment; 9] = [
+    pub const ALL: PerSegment<Segment> = [
         Segment::Torso,
         Segment::LeftUpperArm,
         Segment::LeftForearm,
@@ -46,6 +52,26 @@ impl Segment {
     /// The segment with this index, if there is one.
     pub fn from_index(i: usize) -> Option<Segment> {
         Segment::ALL.get(i).copied()
+    }
+
+    /// Its snake-case name, as `suit.toml`, the recordings and the exports write it.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Segment::Torso => "torso",
+            Segment::LeftUpperArm => "left_upper_arm",
+            Segment::LeftForearm => "left_forearm",
+            Segment::RightUpperArm => "right_upper_arm",
+            Segment::RightForearm => "right_forearm",
+            Segment::LeftThigh => "left_thigh",
+            Segment::LeftShin => "left_shin",
+            Segment::RightThigh => "right_thigh",
+            Segment::RightShin => "right_shin",
+        }
+    }
+
+    /// The segment of a [`Segment::name`].
+    pub fn from_name(name: &str) -> Option<Segment> {
+        Segment::ALL.into_iter().find(|s| s.name() == name)
     }
 
     /// The segment this one hangs from (`None` for the torso, the root).
@@ -111,3 +137,16 @@ pub enum Joint {
 
 /// Number of [`Joint`]s.
 pub const JOINT_COUNT: usize = 14;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_round_trip() {
+        for s in Segment::ALL {
+            assert_eq!(Segment::from_name(s.name()), Some(s));
+        }
+        assert_eq!(Segment::from_name("tail"), None);
+    }
+}

@@ -16,6 +16,7 @@
 //! - the N-pose alone 3.1–11.5°: about each segment's long axis, the torso board's own mount
 //!   (its heading is taken from the board's z) shared by every limb.
 
+use fusion::body::PerSegment;
 use tier2_pipeline::config::SuitConfig;
 use tier2_sim::simulate::body::{calibrate_on_wearer, BodyOptions, MountingChoice};
 use tier2_sim::simulate::calibrated::calibrate_garment;
@@ -45,7 +46,7 @@ fn recovered(seed: u64, calibrated: bool) -> (f64, f64, f64) {
         std::fs::remove_dir_all(&dir).ok();
     }
     let (a, truth) = calibrate_on_wearer(seed, &body, &garment, &config).unwrap();
-    let err = |b2s: &[nalgebra::UnitQuaternion<f32>; 9]| -> Vec<f64> {
+    let err = |b2s: &PerSegment<nalgebra::UnitQuaternion<f32>>| -> Vec<f64> {
         (0..9)
             .map(|i| f64::from(b2s[i].angle_to(&truth[i]).to_degrees()))
             .collect()
@@ -123,7 +124,7 @@ fn isb_angles_of_the_true_walk_are_the_skeletons_own() {
     let (mut knee, mut hip, mut hip_rms, mut n) = (0.0f64, 0.0f64, 0.0f64, 0u32);
     for k in 0..3000 {
         let t = 0.5 + k as f64 * 0.0217;
-        let s: [nalgebra::UnitQuaternion<f32>; 9] =
+        let s: PerSegment<nalgebra::UnitQuaternion<f32>> =
             core::array::from_fn(|i| q(&walk.body(i, t).rotation));
         let a = JointAngles::from_segments(&s);
         let pose = walk.pose(t);

@@ -7,6 +7,7 @@
 //! `cargo test -p tier2-daemon --release --test body_calibration -- --nocapture` prints the
 //! figures.
 
+use fusion::body::PerSegment;
 use std::path::{Path, PathBuf};
 
 use nalgebra::UnitQuaternion;
@@ -25,7 +26,7 @@ fn dir() -> PathBuf {
 const SEED: u64 = 3;
 
 /// The true board-to-segment rotations of the seed's crooked garment, by segment.
-fn true_mounts() -> [UnitQuaternion<f32>; 9] {
+fn true_mounts() -> PerSegment<UnitQuaternion<f32>> {
     let body = BodyOptions {
         mounting: MountingChoice::Random,
         wearer_height_m: None,
@@ -119,7 +120,7 @@ fn calibrate_body_from_a_recording_then_walk_with_the_file() {
     let set = tier2_pipeline::config::parse_calibration(&text, &calib).unwrap();
     assert_eq!(set.segment.len(), 9);
     let truth = true_mounts();
-    let names = tier2_pipeline::config::SEGMENT_NAMES;
+    let names = fusion::body::Segment::ALL.map(|s| (s.name(), s));
     let mut errs = Vec::new();
     for a in &set.segment {
         let i = names.iter().position(|(n, _)| *n == a.name).unwrap();

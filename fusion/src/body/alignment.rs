@@ -81,6 +81,43 @@ pub fn segment_axes(board_to_segment: &UnitQuaternion<f32>) -> Matrix3<f32> {
     board_to_segment.inverse().to_rotation_matrix().into_inner()
 }
 
+/// The segment's orientation (segment → ENU) of a board orientation (board → ENU) and the
+/// board's `board_to_segment`: the board's rotation with its mounting undone. The one place the
+/// tracker, the headings, export and plot take a board to its segment.
+pub fn segment_orientation(
+    board: &UnitQuaternion<f32>,
+    board_to_segment: &UnitQuaternion<f32>,
+) -> UnitQuaternion<f32> {
+    board * board_to_segment.inverse()
+}
+
+/// One board over a still pose: the inputs [`npose`] and [`tpose_arms`] take from it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StillPose {
+    /// The sum of its up directions (ENU z in board axes) over the pose.
+    pub up: Vector3<f32>,
+    /// Its middle orientation (board → ENU).
+    pub middle: UnitQuaternion<f32>,
+    /// The largest angle any orientation of the pose is from the middle one, radians (how
+    /// still it was held).
+    pub moved: f32,
+}
+
+/// The still pose of a board from its orientations over the pose, in time order; `None`
+/// without any. The one stillness test of an orientation stretch (the N-pose re-take, the body
+/// calibration's poses, the simulated calibration script): callers refuse a pose whose
+/// `moved` exceeds their bound.
+pub fn still_pose(boards: &[UnitQuaternion<f32>]) -> Option<StillPose> {
+    let middle = *boards.get(boards.len() / 2)?;
+    let mut up = Vector3::zeros();
+    let mut moved = 0.0f32;
+    for q in boards {
+        up += q.inverse() * Vector3::z();
+        moved = moved.max(q.angle_to(&middle));
+    }
+    Some(StillPose { up, middle, moved })
+}
+
 /// N-pose alignment (module docs). `up`: the mean specific force of each board over the still
 /// pose, board axes (any scale); `boards`: the filter's board orientations then (board → ENU),
 /// both indexed by [`Segment::index`].
@@ -278,6 +315,27 @@ pub fn hinge_axes(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_still_pose_sums_the_up_directions_and_measures_how_far_it_moved() {
+        let tilt = |deg: f32| UnitQuaternion::from_euler_angles(deg.to_radians(), 0.0, 0.0);
+        let boards = [tilt(0.0), tilt(2.0), tilt(4.0), tilt(1.0), tilt(-3.0)];
+        let p = still_pose(&boards).unwrap();
+        assert_eq!(p.middle, tilt(4.0));
+        assert!(
+            (p.moved.to_degrees() - 7.0).abs() < 1e-3,
+            "{}",
+            p.moved.to_degrees()
+        );
+        let want: Vector3<f32> = boards.iter().map(|q| q.inverse() * Vector3::z()).sum();
+        assert!((p.up - want).norm() < 1e-6);
+        assert_eq!(still_pose(&[]), None);
+        // Undoing the mounting: a board turned by its mounting gives the segment back.
+        let seg = tilt(30.0);
+        let b2s = UnitQuaternion::from_euler_angles(0.0, 0.3, -0.2);
+        let board = seg * b2s;
+        assert!(segment_orientation(&board, &b2s).angle_to(&seg) < 1e-6);
+    }
 
     fn angle(a: &UnitQuaternion<f32>, b: &UnitQuaternion<f32>) -> f32 {
         a.angle_to(b).to_degrees()

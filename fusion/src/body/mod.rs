@@ -32,7 +32,7 @@ pub mod root;
 pub use isb::{JointAngles, ShoulderAngles, ZxyAngles};
 
 use frames::anthropometry::WINTER;
-pub use frames::segment::{Joint, Segment, JOINT_COUNT};
+pub use frames::segment::{Joint, PerSegment, Segment, JOINT_COUNT, SEGMENT_COUNT};
 
 /// Segment lengths and torso box, m.
 ///

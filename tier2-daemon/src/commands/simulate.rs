@@ -7,6 +7,7 @@
 
 use anyhow::{Context, Result};
 use clap::ValueEnum;
+use fusion::body::PerSegment;
 use fusion::body::Segment;
 use fusion::calibration::SegmentAlignment;
 use nalgebra::UnitQuaternion;
@@ -14,7 +15,7 @@ use sim_bus::{Garment, GarmentConfig};
 
 use sim_garment::stream::GarmentOptions;
 use tier2_outlets::Fanout;
-use tier2_pipeline::config::{segment_name, SuitConfig};
+use tier2_pipeline::config::SuitConfig;
 use tier2_pipeline::control::ControlQueue;
 use tier2_recording::writer::Recorder;
 use tier2_sim::simulate::body::{BodyOptions, BodyRun, MountingChoice};
@@ -32,14 +33,14 @@ pub const ON_WEARER_STAGE: &str = "N-pose + T-pose + functional";
 /// `stage`, for the simulated garment's sensor `i` on segment `i`.
 fn set_alignment(
     config: &mut SuitConfig,
-    board_to_segment: &[UnitQuaternion<f32>; 9],
+    board_to_segment: &PerSegment<UnitQuaternion<f32>>,
     stage: &str,
 ) {
     for (i, s) in Segment::ALL.iter().enumerate() {
         let q = board_to_segment[i];
         config.calibration.insert_alignment(SegmentAlignment {
             id: protocol::SensorId::from_nibble(i as u8),
-            name: segment_name(*s).to_string(),
+            name: s.name().to_string(),
             stage: stage.to_string(),
             board_to_segment: [q.w, q.i, q.j, q.k],
         });

@@ -4,7 +4,6 @@
 use std::io::{IsTerminal, Write};
 use std::time::{Duration, Instant};
 
-use tier2_pipeline::config::segment_name;
 use tier2_pipeline::Pipeline;
 
 /// Renders the status line at a bounded rate.
@@ -85,7 +84,7 @@ pub fn render(p: &Pipeline) -> String {
             protocol::CompassFrame::UprightSideways => "S",
             protocol::CompassFrame::UprightFront => "U",
         };
-        let name = segment_name(place.segment);
+        let name = place.segment.name();
         let short: String = name.split('_').filter_map(|w| w.chars().next()).collect();
         if h.packets == 0 {
             parts.push(format!("{}:{short} --", place.id.get()));

@@ -13,6 +13,7 @@
 //! rotation `q·rest⁻¹` (its rotation away from the T-pose), then `parent⁻¹·child`.
 
 use fusion::body::Segment;
+use fusion::body::{PerSegment, SEGMENT_COUNT};
 use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
 
 /// An ENU vector in Unity axes.
@@ -53,8 +54,10 @@ pub fn t_pose(segment: Segment) -> UnitQuaternion<f32> {
 /// Each segment's bone rotation local to its parent bone, in ENU (convert with [`rotation`]).
 /// A segment not yet seen holds its T-pose relative to its parent; a missing torso stands
 /// upright facing north.
-pub fn local_rotations(segments: &[Option<UnitQuaternion<f32>>; 9]) -> [UnitQuaternion<f32>; 9] {
-    let mut world = [UnitQuaternion::identity(); 9];
+pub fn local_rotations(
+    segments: &PerSegment<Option<UnitQuaternion<f32>>>,
+) -> PerSegment<UnitQuaternion<f32>> {
+    let mut world = [UnitQuaternion::identity(); SEGMENT_COUNT];
     for s in Segment::ALL {
         let parent = s
             .parent()
@@ -64,7 +67,7 @@ pub fn local_rotations(segments: &[Option<UnitQuaternion<f32>>; 9]) -> [UnitQuat
             None => parent,
         };
     }
-    let mut local = [UnitQuaternion::identity(); 9];
+    let mut local = [UnitQuaternion::identity(); SEGMENT_COUNT];
     for s in Segment::ALL {
         let parent = s
             .parent()
@@ -127,7 +130,7 @@ mod tests {
 
     #[test]
     fn t_pose_is_identity_and_a_raised_left_arm_points_forward_in_unity() {
-        let mut segments: [Option<UnitQuaternion<f32>>; 9] = [None; 9];
+        let mut segments: PerSegment<Option<UnitQuaternion<f32>>> = [None; SEGMENT_COUNT];
         for s in Segment::ALL {
             segments[s.index()] = Some(t_pose(s));
         }

@@ -10,6 +10,7 @@
 //! The socket is non-blocking: a full send buffer or an unreachable peer costs that bundle and
 //! a counter, never the pipeline's time.
 
+use fusion::body::{PerSegment, SEGMENT_COUNT};
 use std::io::ErrorKind;
 use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};
 
@@ -68,7 +69,7 @@ pub const BONES: [(&str, Option<Segment>); 11] = [
 /// pipeline holds them.
 pub fn bundle(
     t_s: f64,
-    segments: &[Option<UnitQuaternion<f32>>; 9],
+    segments: &PerSegment<Option<UnitQuaternion<f32>>>,
     dims: &BodyDimensions,
 ) -> OscBundle {
     let local = unity::local_rotations(segments);
@@ -193,7 +194,7 @@ impl VmcSink {
     pub fn send(
         &mut self,
         t_s: f64,
-        segments: &[Option<UnitQuaternion<f32>>; 9],
+        segments: &PerSegment<Option<UnitQuaternion<f32>>>,
         dims: &BodyDimensions,
     ) {
         let packet = OscPacket::Bundle(bundle(t_s, segments, dims));
@@ -232,7 +233,7 @@ pub fn loopback_figures(n: usize) -> std::io::Result<(f64, f64, f64)> {
     let target = peer.local_addr()?.to_string();
     let mut sink = VmcSink::open(&target).map_err(std::io::Error::other)?;
     let dims = BodyDimensions::default();
-    let mut segments = [None; 9];
+    let mut segments = [None; SEGMENT_COUNT];
     for s in Segment::ALL {
         segments[s.index()] = Some(unity::t_pose(s));
     }
@@ -319,7 +320,7 @@ mod tests {
 
     #[test]
     fn bundle_round_trips_through_rosc_with_every_bone() {
-        let segments = [Some(UnitQuaternion::from_euler_angles(0.1, 0.2, 0.3)); 9];
+        let segments = [Some(UnitQuaternion::from_euler_angles(0.1, 0.2, 0.3)); SEGMENT_COUNT];
         let b = bundle(1.5, &segments, &BodyDimensions::default());
         let bytes = rosc::encoder::encode(&OscPacket::Bundle(b)).unwrap();
         let (rest, packet) = rosc::decoder::decode_udp(&bytes).unwrap();
@@ -354,7 +355,11 @@ mod tests {
         drop(probe);
         let mut sink = VmcSink::open(&target).unwrap();
         for i in 0..20 {
-            sink.send(f64::from(i), &[None; 9], &BodyDimensions::default());
+            sink.send(
+                f64::from(i),
+                &[None; SEGMENT_COUNT],
+                &BodyDimensions::default(),
+            );
         }
         let s = sink.stats();
         assert_eq!(s.bundles + s.would_block + s.send_errors, 20);

@@ -10,13 +10,12 @@
 //! place the placed body is built ([`Figure::place`], [`stick_figure`]).
 
 use fusion::body::root::{Foot, RootEstimate, RootTracker};
+use fusion::body::PerSegment;
 use fusion::body::{Body, BodyDimensions, Joint, JointAngles, Segment};
 use nalgebra::{UnitQuaternion, Vector3};
 
-use crate::config::segment_name;
-
 /// Segment orientations by [`Segment::index`] (segment → ENU); `None` where not known yet.
-pub type Segments = [Option<UnitQuaternion<f32>>; 9];
+pub type Segments = PerSegment<Option<UnitQuaternion<f32>>>;
 
 /// One segment of the stick figure, in the world frame (ENU, metres).
 #[derive(Debug, Clone, PartialEq)]
@@ -87,7 +86,7 @@ pub fn stick_figure(body: &Body, segments: &Segments, center: Vector3<f32>) -> B
             .filter_map(|&seg| {
                 let (a, b) = seg.joints()?;
                 Some(SegmentPose {
-                    name: segment_name(seg),
+                    name: seg.name(),
                     start: at(a),
                     end: at(b),
                     orientation: segments[seg.index()].unwrap_or_else(UnitQuaternion::identity),
@@ -166,7 +165,11 @@ impl Figure {
     }
 
     /// The figure for the segments known at `t_ns` (segment → ENU, by [`Segment::index`]).
-    pub fn update(&mut self, t_ns: u64, segments: &[Option<UnitQuaternion<f32>>; 9]) -> Placed {
+    pub fn update(
+        &mut self,
+        t_ns: u64,
+        segments: &PerSegment<Option<UnitQuaternion<f32>>>,
+    ) -> Placed {
         let d = self.body.dims;
         let standing = Vector3::new(
             0.0,
@@ -177,7 +180,7 @@ impl Figure {
             .iter()
             .copied()
             .collect::<Option<Vec<_>>>()
-            .and_then(|v| <[UnitQuaternion<f32>; 9]>::try_from(v).ok())
+            .and_then(|v| <PerSegment<UnitQuaternion<f32>>>::try_from(v).ok())
         else {
             // Part of the garment silent: no angles, the figure stands on the floor.
             return Placed {

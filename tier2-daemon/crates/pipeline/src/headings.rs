@@ -6,6 +6,7 @@
 
 use fusion::body::heading::{BoardReading, BoardSites, HeadingKeeper, HeadingMode, KEEPER_JOINTS};
 use fusion::body::{BodyDimensions, Segment};
+use fusion::body::{PerSegment, SEGMENT_COUNT};
 use fusion::joint::LeverArms;
 use nalgebra::UnitQuaternion;
 
@@ -26,16 +27,16 @@ const RETAKE_RAD: f32 = 1e-3;
 /// Gathers the nine boards' estimates into garment ticks.
 #[derive(Debug, Clone, Default)]
 pub struct TickAssembler {
-    latest: [Option<(u64, BoardReading)>; 9],
+    latest: PerSegment<Option<(u64, BoardReading)>>,
     /// Boards with a sample since the last tick: a tick takes each board's sample once.
-    fresh: [bool; 9],
+    fresh: PerSegment<bool>,
 }
 
 impl TickAssembler {
     /// Take one estimate; once every segment's board has a sample since the last tick, return
     /// the tick: the nine sample times (ns) and readings by [`Segment::index`]. Estimates
     /// without a sample (faulty gyro chip) are not taken.
-    pub fn push(&mut self, est: &Estimate) -> Option<([u64; 9], [BoardReading; 9])> {
+    pub fn push(&mut self, est: &Estimate) -> Option<(PerSegment<u64>, PerSegment<BoardReading>)> {
         let i = est.segment.index();
         let s = est.sample?;
         self.latest[i] = Some((
@@ -50,7 +51,7 @@ impl TickAssembler {
         if !self.fresh.iter().all(|f| *f) {
             return None;
         }
-        self.fresh = [false; 9];
+        self.fresh = [false; SEGMENT_COUNT];
         let all: Vec<(u64, BoardReading)> = self.latest.iter().copied().collect::<Option<_>>()?;
         Some((
             core::array::from_fn(|k| all[k].0),
@@ -66,11 +67,11 @@ pub struct LiveHeadings {
     ticks: TickAssembler,
     last_tick_ns: Option<u64>,
     /// Per segment: segment = board ⊗ this (the mounting undone, as the trackers do).
-    board_to_segment_inv: [UnitQuaternion<f32>; 9],
+    board_to_segment_inv: PerSegment<UnitQuaternion<f32>>,
     /// The figure's proportions, for the lever arms after a re-take.
     body: BodyDimensions,
     /// The latest kept segment orientations and their tick time.
-    kept: Option<(u64, [UnitQuaternion<f32>; 9])>,
+    kept: Option<(u64, PerSegment<UnitQuaternion<f32>>)>,
     /// Ticks the joint estimators refused (out-of-range samples), skipped.
     pub refused_ticks: u64,
 }
@@ -83,7 +84,7 @@ impl LiveHeadings {
         if config.heading == HeadingMode::Compass {
             return None;
         }
-        let mut b2s = [None; 9];
+        let mut b2s = [None; SEGMENT_COUNT];
         for p in &config.sensors {
             b2s[p.segment.index()] = Some(p.board_to_segment);
         }
@@ -95,7 +96,7 @@ impl LiveHeadings {
             );
             return None;
         };
-        let b2s: [UnitQuaternion<f32>; 9] = core::array::from_fn(|i| b2s[i]);
+        let b2s: PerSegment<UnitQuaternion<f32>> = core::array::from_fn(|i| b2s[i]);
         let levers = BoardSites::GARMENT.lever_arms(&config.body, &b2s);
         // The keeper's configuration is a constant that validates.
         let keeper =
@@ -161,7 +162,7 @@ impl LiveHeadings {
     }
 
     /// The segment orientations to draw the body with at `t_ns`, if a recent tick was kept.
-    pub fn segments(&self, t_ns: u64) -> Option<[Option<UnitQuaternion<f32>>; 9]> {
+    pub fn segments(&self, t_ns: u64) -> Option<PerSegment<Option<UnitQuaternion<f32>>>> {
         let (t, seg) = self.kept?;
         (t_ns.saturating_sub(t) <= STALE_NS).then(|| seg.map(Some))
     }
@@ -195,7 +196,7 @@ mod tests {
             ..SuitConfig::default()
         };
         let mut live = LiveHeadings::new(&config).unwrap();
-        let mut b2s = [UnitQuaternion::identity(); 9];
+        let mut b2s = [UnitQuaternion::identity(); SEGMENT_COUNT];
         for p in &config.sensors {
             b2s[p.segment.index()] = p.board_to_segment;
         }

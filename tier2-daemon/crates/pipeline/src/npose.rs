@@ -3,13 +3,13 @@
 //! the wearer standing straight with the arms hanging, give every board's alignment again
 //! (`fusion::body::alignment::npose`, headings from the torso's facing).
 
+use fusion::body::{PerSegment, SEGMENT_COUNT};
 use std::collections::VecDeque;
 
+use fusion::body::alignment::still_pose;
 use fusion::body::Segment;
 use nalgebra::{UnitQuaternion, Vector3};
 use protocol::SensorId;
-
-use crate::config::segment_name;
 
 /// Board orientations kept per segment for an N-pose re-take, ns.
 pub const NPOSE_HISTORY_NS: u64 = 2_000_000_000;
@@ -60,7 +60,7 @@ pub(crate) struct AlignmentState {
 /// Each segment's recent board orientations (for a re-take).
 #[derive(Debug, Clone, Default)]
 pub(crate) struct PoseHistory {
-    boards: [VecDeque<(u64, UnitQuaternion<f32>)>; 9],
+    boards: PerSegment<VecDeque<(u64, UnitQuaternion<f32>)>>,
 }
 
 impl PoseHistory {
@@ -79,12 +79,12 @@ impl PoseHistory {
 
     /// Every board's alignment if the last [`NPOSE_HISTORY_NS`] were an N-pose held still;
     /// else why not.
-    pub fn npose(&self) -> Result<[UnitQuaternion<f32>; 9], String> {
-        let mut up = [Vector3::zeros(); 9];
-        let mut boards = [UnitQuaternion::identity(); 9];
+    pub fn npose(&self) -> Result<PerSegment<UnitQuaternion<f32>>, String> {
+        let mut up = [Vector3::zeros(); SEGMENT_COUNT];
+        let mut boards = [UnitQuaternion::identity(); SEGMENT_COUNT];
         for s in Segment::ALL {
             let h = &self.boards[s.index()];
-            let name = segment_name(s);
+            let name = s.name();
             let (Some(first), Some(last)) = (h.front(), h.back()) else {
                 return Err(format!("no estimates of the {name} yet"));
             };
@@ -95,21 +95,19 @@ impl PoseHistory {
                     NPOSE_HISTORY_NS / 1_000_000_000
                 ));
             }
-            let mid = h[h.len() / 2].1;
-            let moved = h
-                .iter()
-                .map(|(_, q)| q.angle_to(&mid).to_degrees())
-                .fold(0.0f32, f32::max);
+            let orientations: Vec<UnitQuaternion<f32>> = h.iter().map(|(_, q)| *q).collect();
+            let Some(pose) = still_pose(&orientations) else {
+                return Err(format!("no estimates of the {name} yet"));
+            };
+            let moved = pose.moved.to_degrees();
             if moved > NPOSE_STILL_DEG {
                 return Err(format!(
                     "the {name} moved by {moved:.1}° in the last {} s: stand still in the N-pose",
                     NPOSE_HISTORY_NS / 1_000_000_000
                 ));
             }
-            up[s.index()] = h.iter().fold(Vector3::zeros(), |acc, (_, q)| {
-                acc + q.inverse() * Vector3::z()
-            });
-            boards[s.index()] = mid;
+            up[s.index()] = pose.up;
+            boards[s.index()] = pose.middle;
         }
         fusion::body::alignment::npose(&up, &boards).map_err(|e| e.to_string())
     }

@@ -3,11 +3,12 @@
 //! same code serves `run`, `replay`, `simulate`, `import` and the tests.
 
 use fusion::body::Segment;
+use fusion::body::{PerSegment, SEGMENT_COUNT};
 use fusion::calibration::SensorCalibration;
 use nalgebra::UnitQuaternion;
 use protocol::{Decoder, DecoderStats, Packet, MAX_SENSORS};
 
-use crate::config::{segment_name, SensorPlacement, SuitConfig};
+use crate::config::{SensorPlacement, SuitConfig};
 use crate::diagnostics::{
     fault_names, frame_name, Diagnostics, PipelineCounters, SensorDiagnostics,
 };
@@ -98,7 +99,7 @@ impl Pipeline {
             config,
             decoders: (0..sources.max(1)).map(|_| Decoder::new()).collect(),
             trackers,
-            segments: [None; 9],
+            segments: [None; SEGMENT_COUNT],
             batch: Vec::with_capacity(64),
             counters: PipelineCounters::default(),
             last_t_ns: 0,
@@ -223,14 +224,18 @@ impl Pipeline {
         if due {
             self.alignment.taken_ns.get_or_insert(t_ns);
             self.alignment.recorded_ns = Some(t_ns);
-            let a = self.alignment_at(t_ns, &[None; 9]);
+            let a = self.alignment_at(t_ns, &[None; SEGMENT_COUNT]);
             out.emit(Event::Alignment(&a))?;
         }
         out.emit(Event::Body(&body))
     }
 
     /// The alignment in use; `before` (by segment) gives each board's change.
-    fn alignment_at(&self, t_ns: u64, before: &[Option<UnitQuaternion<f32>>; 9]) -> Alignment {
+    fn alignment_at(
+        &self,
+        t_ns: u64,
+        before: &PerSegment<Option<UnitQuaternion<f32>>>,
+    ) -> Alignment {
         Alignment {
             t_ns,
             taken_at_ns: self.alignment.taken_ns.unwrap_or(t_ns),
@@ -264,7 +269,7 @@ impl Pipeline {
         out: &mut dyn Sink,
     ) -> std::result::Result<String, String> {
         let b2s = self.history.npose()?;
-        let mut before = [None; 9];
+        let mut before = [None; SEGMENT_COUNT];
         for t in self.trackers.iter_mut().flatten() {
             let i = t.placement().segment.index();
             before[i] = Some(t.placement().board_to_segment);
@@ -284,7 +289,7 @@ impl Pipeline {
         let changes: Vec<String> = a
             .boards
             .iter()
-            .map(|b| format!("{} {:.1}°", segment_name(b.segment), b.change_deg))
+            .map(|b| format!("{} {:.1}°", b.segment.name(), b.change_deg))
             .collect();
         out.emit(Event::Alignment(&a)).map_err(|e| e.to_string())?;
         Ok(format!("N-pose re-taken; changes: {}", changes.join(", ")))
@@ -321,7 +326,7 @@ impl Pipeline {
             let h = t.health();
             d.sensors.push(SensorDiagnostics {
                 sensor: t.placement().id.get(),
-                segment: segment_name(t.placement().segment).to_string(),
+                segment: t.placement().segment.name().to_string(),
                 packets: h.packets,
                 lost: h.lost,
                 rate_hz: h.rate_hz,

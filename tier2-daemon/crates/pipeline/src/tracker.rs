@@ -181,7 +181,8 @@ impl Tracker {
             Err(_) => self.health.gyro_gaps += 1,
         }
         let board = self.estimator.orientation();
-        let segment_orientation = board * self.placement.board_to_segment.inverse();
+        let segment_orientation =
+            fusion::body::alignment::segment_orientation(&board, &self.placement.board_to_segment);
         let limb = segment_orientation * nalgebra::Vector3::x();
         Some(Estimate {
             t_ns,

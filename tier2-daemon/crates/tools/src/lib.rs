@@ -2,6 +2,7 @@
 //! the body calibration ([`calibrate`]), export to BVH and CSV ([`export`]), the thesis-style
 //! figures ([`plot`]), and progress on the terminal while they read ([`progress`]).
 
+pub mod alignments;
 pub mod calibrate;
 pub mod export;
 pub mod plot;

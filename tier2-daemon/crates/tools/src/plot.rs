@@ -11,6 +11,7 @@
 //!   recording's `/body/scene` (the truth's `/truth/body/scene` beside it when present), or
 //!   recomputed from the orientations ([`fusion::body::Body`]) when the scene was not recorded.
 
+use fusion::body::{PerSegment, SEGMENT_COUNT};
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
@@ -18,6 +19,7 @@ use fusion::body::Body;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
+use crate::alignments::Alignments;
 use crate::progress::Progress;
 use tier2_pipeline::config::SuitConfig;
 use tier2_recording::reader::{self, OrientationTrack, Recording, SceneFrame, Want};
@@ -206,21 +208,14 @@ fn recomputed(
     tracks: &std::collections::BTreeMap<u8, OrientationTrack>,
     t_ns: u64,
     body: &Body,
-    config: &SuitConfig,
+    alignments: &Alignments,
 ) -> Option<SceneFrame> {
-    let mut segs: [Option<nalgebra::UnitQuaternion<f32>>; 9] = [None; 9];
+    let mut segs: PerSegment<Option<nalgebra::UnitQuaternion<f32>>> = [None; SEGMENT_COUNT];
     for (&id, track) in tracks {
-        let unmount = protocol::SensorId::new(id)
-            .and_then(|sid| config.placement(sid))
-            .map_or_else(nalgebra::UnitQuaternion::identity, |p| {
-                p.board_to_segment.inverse()
-            });
-        let seg = tier2_pipeline::config::SEGMENT_NAMES
-            .iter()
-            .find(|(n, _)| *n == track.segment)?
-            .1;
+        let seg = fusion::body::Segment::from_name(&track.segment)?;
         let s = track.samples.iter().min_by_key(|s| s.t_ns.abs_diff(t_ns))?;
-        segs[seg.index()] = Some(s.board * unmount);
+        // The alignment in force then, N-pose re-takes included (as export takes it).
+        segs[seg.index()] = Some(alignments.segment(id, s.t_ns, &s.board));
     }
     if segs.iter().all(|s| s.is_none()) {
         return None;
@@ -345,6 +340,7 @@ pub fn plot(
             orientation: true,
             truth: true,
             scene: true,
+            calibration: true,
             ..Want::default()
         },
     )?;
@@ -386,15 +382,19 @@ pub fn plot(
         progress.inc(1);
     }
     let body = Body::new(config.body);
+    let (alignments, truth_alignments) = (
+        Alignments::of(&rec, &config),
+        Alignments::of_truth(&rec, &config),
+    );
     for &t in &instants {
         let t_ns = (t.max(0.0) * 1e9) as u64;
         let est = nearest(&rec.scene, t_ns)
             .cloned()
-            .or_else(|| recomputed(&rec.orientation, t_ns, &body, &config))
+            .or_else(|| recomputed(&rec.orientation, t_ns, &body, &alignments))
             .with_context(|| format!("{}: no figure at {t} s", input.display()))?;
         let truth = nearest(&rec.truth_scene, t_ns)
             .cloned()
-            .or_else(|| recomputed(&rec.truth, t_ns, &body, &config));
+            .or_else(|| recomputed(&rec.truth, t_ns, &body, &truth_alignments));
         let path = out_dir.join(format!("stick_{t:.2}s.svg"));
         stick_figure(
             &path,

@@ -2,6 +2,7 @@
 //! `torso`, `left_forearm`, …; the studio renames every entity and frame `<suit>/…` (so two
 //! suits never share a frame) and moves the figure `offset` metres (east), as JSON.
 
+use fusion::body::SEGMENT_COUNT;
 use serde_json::Value;
 
 /// Rename and move the entities of a `foxglove.SceneUpdate`.
@@ -68,7 +69,7 @@ mod tests {
         let p = Pipeline::new(Default::default(), 1);
         let frame = stick_figure(
             &fusion::body::Body::new(p.config().body),
-            &[None; 9],
+            &[None; SEGMENT_COUNT],
             nalgebra::Vector3::zeros(),
         );
         let (scene, tf) = foxglove_body(

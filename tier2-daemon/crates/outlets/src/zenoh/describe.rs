@@ -6,7 +6,7 @@ use fusion::body::BodyDimensions;
 use fusion::calibration::CalibrationSet;
 use serde::Serialize;
 
-use tier2_pipeline::config::{segment_name, SuitConfig};
+use tier2_pipeline::config::SuitConfig;
 use tier2_recording::messages::Quat;
 
 /// One sensor's placement.
@@ -52,7 +52,7 @@ impl SuitDescription {
                 .iter()
                 .map(|p| PlacementDescription {
                     id: p.id.get(),
-                    segment: segment_name(p.segment),
+                    segment: p.segment.name(),
                     board_to_segment: Quat::from(p.board_to_segment),
                 })
                 .collect(),

@@ -61,27 +61,6 @@ pub enum ConfigError {
     },
 }
 
-/// Snake-case names of the nine segments, as written in `suit.toml`.
-pub const SEGMENT_NAMES: [(&str, Segment); 9] = [
-    ("torso", Segment::Torso),
-    ("left_upper_arm", Segment::LeftUpperArm),
-    ("left_forearm", Segment::LeftForearm),
-    ("right_upper_arm", Segment::RightUpperArm),
-    ("right_forearm", Segment::RightForearm),
-    ("left_thigh", Segment::LeftThigh),
-    ("left_shin", Segment::LeftShin),
-    ("right_thigh", Segment::RightThigh),
-    ("right_shin", Segment::RightShin),
-];
-
-/// The name of a segment.
-pub fn segment_name(segment: Segment) -> &'static str {
-    SEGMENT_NAMES
-        .iter()
-        .find(|(_, s)| *s == segment)
-        .map_or("unknown", |(n, _)| n)
-}
-
 /// One sensor's place on the body.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SensorPlacement {
@@ -144,15 +123,15 @@ pub struct NetworkOptions {
 }
 
 impl Default for SuitConfig {
-    /// The thesis' garment: sensors 0..=8 on the nine segments in [`SEGMENT_NAMES`] order,
+    /// The thesis' garment: sensors 0..=8 on the nine segments in [`Segment::ALL`] order,
     /// mounted straight, datasheet calibration.
     fn default() -> Self {
         SuitConfig {
             sample_rate_hz: 60.0,
-            sensors: SEGMENT_NAMES
+            sensors: Segment::ALL
                 .iter()
                 .enumerate()
-                .map(|(i, (_, segment))| SensorPlacement {
+                .map(|(i, segment)| SensorPlacement {
                     id: SensorId::from_nibble(i as u8),
                     segment: *segment,
                     board_to_segment: UnitQuaternion::identity(),
@@ -223,12 +202,12 @@ pub fn apply_alignment(
                 a.name
             ));
         };
-        if segment_name(p.segment) != a.name {
+        if p.segment.name() != a.name {
             return Err(format!(
                 "sensor {id} was calibrated on {} but is placed on {}: take the body \
                  calibration again (`tier2 calibrate body`)",
                 a.name,
-                segment_name(p.segment)
+                p.segment.name()
             ));
         }
         p.board_to_segment = a

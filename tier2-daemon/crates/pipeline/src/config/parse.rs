@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use fusion::body::heading::HeadingMode;
-use fusion::body::BodyDimensions;
+use fusion::body::{BodyDimensions, Segment};
 use fusion::calibration::{CalibrationSet, SensorCalibration};
 use fusion::{GyroMapping, KalmanConfig, QuaternionConfig, ThesisConfig};
 use nalgebra::UnitQuaternion;
@@ -15,7 +15,7 @@ use super::filter::{FilterChoice, FilterKind, DEFAULT_FILTER};
 use super::network::{check_endpoint, check_suit_name};
 use super::{
     apply_alignment, parse_calibration, ConfigError, NetworkOptions, RecordingOptions, Rotation,
-    SensorPlacement, SuitConfig, SEGMENT_NAMES,
+    SensorPlacement, SuitConfig,
 };
 
 #[derive(Debug, Clone, Deserialize, Default)]
@@ -206,21 +206,17 @@ impl SuitConfig {
                     format!("sensor {} is listed twice", s.id),
                 ));
             }
-            let segment = SEGMENT_NAMES
-                .iter()
-                .find(|(n, _)| *n == s.segment)
-                .map(|(_, seg)| *seg)
-                .ok_or_else(|| {
-                    let names: Vec<&str> = SEGMENT_NAMES.iter().map(|(n, _)| *n).collect();
-                    bad(
-                        format!("sensor[{i}].segment"),
-                        format!(
-                            "unknown segment {:?}; expected one of {}",
-                            s.segment,
-                            names.join(", ")
-                        ),
-                    )
-                })?;
+            let segment = Segment::from_name(&s.segment).ok_or_else(|| {
+                let names = Segment::ALL.map(Segment::name);
+                bad(
+                    format!("sensor[{i}].segment"),
+                    format!(
+                        "unknown segment {:?}; expected one of {}",
+                        s.segment,
+                        names.join(", ")
+                    ),
+                )
+            })?;
             if let Some(other) = sensors
                 .iter()
                 .find(|p: &&SensorPlacement| p.segment == segment)

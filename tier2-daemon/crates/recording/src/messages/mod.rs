@@ -5,7 +5,6 @@
 
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
-use tier2_pipeline::config::segment_name;
 
 mod basic;
 mod packet;
@@ -252,7 +251,7 @@ impl OrientationMsg {
         OrientationMsg {
             timestamp,
             sensor: est.sensor.get(),
-            segment: segment_name(est.segment).into(),
+            segment: est.segment.name().into(),
             filter: filter.into(),
             orientation: Quat::from(est.board),
             heading_deg: a.heading.to_degrees(),
@@ -277,7 +276,7 @@ impl BodyCalibrationMsg {
                 .iter()
                 .map(|b| SegmentAlignmentMsg {
                     sensor: b.sensor.get(),
-                    segment: segment_name(b.segment).into(),
+                    segment: b.segment.name().into(),
                     board_to_segment: Quat::from(b.board_to_segment),
                     change_deg: b.change_deg,
                 })

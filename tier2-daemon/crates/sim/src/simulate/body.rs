@@ -9,6 +9,7 @@
 use anyhow::{Context, Result};
 use fusion::body::alignment::{self, segment_axes};
 use fusion::body::{JointAngles, Segment};
+use fusion::body::{PerSegment, SEGMENT_COUNT};
 use nalgebra::{UnitQuaternion, Vector3};
 use serde::Serialize;
 use sim_bus::body_poses::{BodyCalibrationPoses, WINDOWS};
@@ -160,11 +161,11 @@ fn track(
     duration_s: f64,
     garment: &GarmentOptions,
     config: &SuitConfig,
-    mut on_tick: impl FnMut(&[Option<(f64, UnitQuaternion<f32>)>; 9], &dyn Motion),
-) -> Result<[Track; 9]> {
+    mut on_tick: impl FnMut(&PerSegment<Option<(f64, UnitQuaternion<f32>)>>, &dyn Motion),
+) -> Result<PerSegment<Track>> {
     let mut pipeline = Pipeline::new(square_placements(config), 1);
-    let mut tracks: [Track; 9] = Default::default();
-    let mut latest: [Option<(f64, UnitQuaternion<f32>)>; 9] = [None; 9];
+    let mut tracks: PerSegment<Track> = Default::default();
+    let mut latest: PerSegment<Option<(f64, UnitQuaternion<f32>)>> = [None; SEGMENT_COUNT];
     let mut estimates = Vec::new();
     run_garment(motion, seed, duration_s, garment, &mut |chunk, _| {
         estimates.clear();
@@ -202,32 +203,32 @@ fn in_window(t: f64, w: (f64, f64)) -> bool {
 
 /// Mean gravity direction (up, board axes) and the middle orientation over a still window.
 fn still(track: &Track, w: (f64, f64), seg: usize) -> Result<(Vector3<f32>, UnitQuaternion<f32>)> {
-    let inside: Vec<_> = track.iter().filter(|s| in_window(s.0, w)).collect();
-    let mid = inside
-        .get(inside.len() / 2)
+    let inside: Vec<UnitQuaternion<f32>> = track
+        .iter()
+        .filter(|s| in_window(s.0, w))
+        .map(|s| s.1)
+        .collect();
+    let pose = fusion::body::alignment::still_pose(&inside)
         .with_context(|| format!("sensor {seg} reported nothing in the still window {w:?} s"))?;
-    let up = inside.iter().fold(Vector3::zeros(), |acc, s| {
-        acc + s.1.inverse() * Vector3::z()
-    });
-    Ok((up, mid.1))
+    Ok((pose.up, pose.middle))
 }
 
 /// The alignments of each stage, `board_to_segment` by segment.
 #[derive(Debug, Clone)]
 pub struct Alignments {
     /// N-pose alone.
-    pub npose: [UnitQuaternion<f32>; 9],
+    pub npose: PerSegment<UnitQuaternion<f32>>,
     /// N-pose and T-pose.
-    pub tpose: [UnitQuaternion<f32>; 9],
+    pub tpose: PerSegment<UnitQuaternion<f32>>,
     /// Plus the functional step (bow, elbow and knee hinge axes).
-    pub functional: [UnitQuaternion<f32>; 9],
+    pub functional: PerSegment<UnitQuaternion<f32>>,
 }
 
 /// Calibrate the garment on its wearer from its estimates over the body calibration script.
-pub fn align(tracks: &[Track; 9]) -> Result<Alignments> {
-    let mut up = [Vector3::zeros(); 9];
-    let mut boards = [UnitQuaternion::identity(); 9];
-    let mut up_t = [Vector3::zeros(); 9];
+pub fn align(tracks: &PerSegment<Track>) -> Result<Alignments> {
+    let mut up = [Vector3::zeros(); SEGMENT_COUNT];
+    let mut boards = [UnitQuaternion::identity(); SEGMENT_COUNT];
+    let mut up_t = [Vector3::zeros(); SEGMENT_COUNT];
     for i in 0..9 {
         (up[i], boards[i]) = still(&tracks[i], WINDOWS.npose, i)?;
         up_t[i] = still(&tracks[i], WINDOWS.tpose, i)?.0;
@@ -276,7 +277,7 @@ pub fn calibrate_on_wearer(
     body: &BodyOptions,
     garment: &GarmentOptions,
     config: &SuitConfig,
-) -> Result<(Alignments, [UnitQuaternion<f32>; 9])> {
+) -> Result<(Alignments, PerSegment<UnitQuaternion<f32>>)> {
     let cal_motion = body
         .motion(MotionChoice::BodyCalibration, seed)
         .context("the calibration motion")?;
@@ -347,7 +348,7 @@ pub struct BodyRun {
 }
 
 /// A garment calibrated on its wearer: each stage's alignment and the true mounts, by segment.
-pub type Calibrated = (Alignments, [UnitQuaternion<f32>; 9]);
+pub type Calibrated = (Alignments, PerSegment<UnitQuaternion<f32>>);
 
 impl BodyRun {
     /// A run of `choice` on the garment of `seed`.
@@ -409,8 +410,8 @@ pub fn body_report(run: &BodyRun) -> Result<BodyReport> {
     let ((a, true_mounts), motion) = run.calibrated_motion("--body")?;
     let (a, true_mounts) = (a.clone(), *true_mounts);
     let segments_truth = body.truth(choice, seed).context("`list` is not a motion")?;
-    let stages: [(&'static str, [UnitQuaternion<f32>; 9]); 4] = [
-        ("uncalibrated", [UnitQuaternion::identity(); 9]),
+    let stages: [(&'static str, PerSegment<UnitQuaternion<f32>>); 4] = [
+        ("uncalibrated", [UnitQuaternion::identity(); SEGMENT_COUNT]),
         ("N-pose", a.npose),
         ("N-pose + T-pose", a.tpose),
         ("+ functional", a.functional),
@@ -426,14 +427,14 @@ pub fn body_report(run: &BodyRun) -> Result<BodyReport> {
             return;
         };
         let t_torso = motion_time(all[0].0);
-        let truth: [UnitQuaternion<f32>; 9] = core::array::from_fn(|i| {
+        let truth: PerSegment<UnitQuaternion<f32>> = core::array::from_fn(|i| {
             to_quaternion(&segments_truth.body(i, motion_time(all[i].0)).rotation)
         });
         // The bodies the boards sit on: the segments, turned by any slip.
-        let carriers: [UnitQuaternion<f32>; 9] =
+        let carriers: PerSegment<UnitQuaternion<f32>> =
             core::array::from_fn(|i| to_quaternion(&m.body(i, motion_time(all[i].0)).rotation));
         let true_angles = JointAngles::from_segments(&truth);
-        let seg = |b2s: &[UnitQuaternion<f32>; 9]| -> [UnitQuaternion<f32>; 9] {
+        let seg = |b2s: &PerSegment<UnitQuaternion<f32>>| -> PerSegment<UnitQuaternion<f32>> {
             core::array::from_fn(|i| all[i].1 * b2s[i].inverse())
         };
         if t_torso >= BODY_SCORE_FROM_S {
@@ -444,7 +445,7 @@ pub fn body_report(run: &BodyRun) -> Result<BodyReport> {
                 &JointAngles::from_segments(&seg(&true_mounts)),
                 &true_angles,
             );
-            let true_boards: [UnitQuaternion<f32>; 9] =
+            let true_boards: PerSegment<UnitQuaternion<f32>> =
                 core::array::from_fn(|i| carriers[i] * true_mounts[i] * a.functional[i].inverse());
             split[1].add(&JointAngles::from_segments(&true_boards), &true_angles);
         }
@@ -457,7 +458,7 @@ pub fn body_report(run: &BodyRun) -> Result<BodyReport> {
             Vector3::new(p.x, p.y, p.z),
         );
     })?;
-    let mount_error = |b2s: &[UnitQuaternion<f32>; 9]| {
+    let mount_error = |b2s: &PerSegment<UnitQuaternion<f32>>| {
         let e: Vec<f64> = (0..9)
             .map(|i| f64::from(b2s[i].angle_to(&true_mounts[i]).to_degrees()))
             .collect();

@@ -3,6 +3,7 @@
 //! pipeline records (`/body/joint_angles`, [`Figure`]: the same code on the same segments)
 //! against the truth's, and the pelvis the legs placed against the true pelvis.
 
+use fusion::body::{PerSegment, SEGMENT_COUNT};
 use std::fmt::Write as _;
 
 use fusion::body::{BodyDimensions, JointAngles, Segment};
@@ -48,8 +49,8 @@ pub struct PelvisScore {
 /// Accumulates a run's [`BodySummary`], one estimate at a time.
 pub struct BodyScorer {
     figure: Figure,
-    estimated: [Option<UnitQuaternion<f32>>; 9],
-    truth: [Option<UnitQuaternion<f32>>; 9],
+    estimated: PerSegment<Option<UnitQuaternion<f32>>>,
+    truth: PerSegment<Option<UnitQuaternion<f32>>>,
     sums: Sums,
     last_true: Option<Vector3<f64>>,
     travel: f64,
@@ -64,8 +65,8 @@ impl BodyScorer {
     pub fn new(dims: BodyDimensions) -> BodyScorer {
         BodyScorer {
             figure: Figure::new(dims),
-            estimated: [None; 9],
-            truth: [None; 9],
+            estimated: [None; SEGMENT_COUNT],
+            truth: [None; SEGMENT_COUNT],
             sums: Sums::default(),
             last_true: None,
             travel: 0.0,
@@ -98,7 +99,7 @@ impl BodyScorer {
         let Some(truth) = self.truth.iter().copied().collect::<Option<Vec<_>>>() else {
             return;
         };
-        let Ok(truth) = <[UnitQuaternion<f32>; 9]>::try_from(truth) else {
+        let Ok(truth) = <PerSegment<UnitQuaternion<f32>>>::try_from(truth) else {
             return;
         };
         if t_ns as f64 * 1e-9 >= BODY_SCORE_FROM_S {

@@ -11,6 +11,7 @@ use fusion::body::heading::{
     twist_about_vertical, BoardSites, HeadingKeeper, HeadingMode, KEEPER_JOINTS,
 };
 use fusion::body::{BodyDimensions, JointAngles, Segment};
+use fusion::body::{PerSegment, SEGMENT_COUNT};
 use nalgebra::{UnitQuaternion, Vector3};
 use serde::Serialize;
 use sim_bus::indoor_field::IndoorField;
@@ -19,7 +20,6 @@ use sim_bus::wearer::Wearer;
 use super::body::{BodyRun, BODY_SCORE_FROM_S};
 use super::root_score::{RootScore, RootScorer, SHINS};
 use super::{run_garment, to_quaternion};
-use tier2_pipeline::config::segment_name;
 use tier2_pipeline::headings::TickAssembler;
 use tier2_pipeline::Pipeline;
 
@@ -124,7 +124,7 @@ const ANGLES: usize = 6;
 
 #[derive(Clone)]
 struct Sums {
-    heading: [f64; 9],
+    heading: PerSegment<f64>,
     relative: f64,
     angles: [f64; ANGLES],
     n: u64,
@@ -145,15 +145,20 @@ fn heading_deg(q: &UnitQuaternion<f32>) -> f64 {
 impl Sums {
     fn new() -> Sums {
         Sums {
-            heading: [0.0; 9],
+            heading: [0.0; SEGMENT_COUNT],
             relative: 0.0,
             angles: [0.0; ANGLES],
             n: 0,
         }
     }
 
-    fn add(&mut self, est: &[UnitQuaternion<f32>; 9], truth: &[UnitQuaternion<f32>; 9]) {
-        let h: [f64; 9] = core::array::from_fn(|i| heading_deg(&(est[i] * truth[i].inverse())));
+    fn add(
+        &mut self,
+        est: &PerSegment<UnitQuaternion<f32>>,
+        truth: &PerSegment<UnitQuaternion<f32>>,
+    ) {
+        let h: PerSegment<f64> =
+            core::array::from_fn(|i| heading_deg(&(est[i] * truth[i].inverse())));
         for (sum, v) in self.heading.iter_mut().zip(&h) {
             *sum += v * v;
         }
@@ -190,7 +195,7 @@ impl Sums {
             heading,
             segment_heading_deg: Segment::ALL
                 .iter()
-                .map(|s| (segment_name(*s), rms(self.heading[s.index()])))
+                .map(|s| (s.name(), rms(self.heading[s.index()])))
                 .collect(),
             limb_relative_heading_deg: rms(self.relative),
             knee_flexion_deg: rms(self.angles[0]),
@@ -277,7 +282,7 @@ pub fn heading_report(run: &BodyRun, modes: &[HeadingChoice]) -> Result<HeadingR
             if !(dt > 0.0 && dt < 0.5) {
                 continue;
             }
-            let truth: [UnitQuaternion<f32>; 9] = core::array::from_fn(|k| {
+            let truth: PerSegment<UnitQuaternion<f32>> = core::array::from_fn(|k| {
                 to_quaternion(&motion.body(k, times[k] as f64 * 1e-9).rotation)
             });
             // The true pelvis only where a root is scored (motions without a walk have none).

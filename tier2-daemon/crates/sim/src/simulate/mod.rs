@@ -26,6 +26,7 @@ pub mod summary;
 
 use anyhow::{Context, Result};
 use fusion::body::{Body, Segment};
+use fusion::body::{PerSegment, SEGMENT_COUNT};
 use nalgebra::{UnitQuaternion, Vector3};
 use sim_bus::{Garment, GarmentConfig};
 
@@ -36,7 +37,7 @@ pub use summary::{SegmentAccuracy, SimPackets, SimSummary, SCORE_FROM_NS};
 
 use summary::{rms, Score, NEAR_VERTICAL_Z};
 use tier2_outlets::Fanout;
-use tier2_pipeline::config::{segment_name, FilterChoice, SensorPlacement, SuitConfig};
+use tier2_pipeline::config::{FilterChoice, SensorPlacement, SuitConfig};
 use tier2_pipeline::control::ControlQueue;
 use tier2_pipeline::figure::stick_figure;
 use tier2_pipeline::{CollectEstimates, Pipeline};
@@ -123,7 +124,7 @@ pub fn simulate(
     let controls = options.controls;
 
     let mut scores: Vec<Score> = vec![Score::default(); bodies];
-    let mut truth_segments: [Option<UnitQuaternion<f32>>; 9] = [None; 9];
+    let mut truth_segments: PerSegment<Option<UnitQuaternion<f32>>> = [None; SEGMENT_COUNT];
     let mut estimates = Vec::new();
     let wall = std::time::Instant::now();
     // Simulated milliseconds; drawn only when stderr is a terminal.
@@ -203,7 +204,7 @@ pub fn simulate(
         .zip(&scores)
         .map(|(p, s)| SegmentAccuracy {
             sensor: p.id.get(),
-            segment: segment_name(p.segment),
+            segment: p.segment.name(),
             samples: s.n,
             rms_deg: rms(s.sq, s.n),
             max_deg: s.max,
@@ -248,7 +249,7 @@ fn record_truth(
     placement: &SensorPlacement,
     (t_ns, segment_q): (u64, UnitQuaternion<f32>),
     pelvis: Vector3<f32>,
-    truth_segments: &mut [Option<UnitQuaternion<f32>>; 9],
+    truth_segments: &mut PerSegment<Option<UnitQuaternion<f32>>>,
     body: &Body,
 ) -> Result<()> {
     let board_q = segment_q * placement.board_to_segment;
@@ -262,7 +263,7 @@ fn record_truth(
         &OrientationMsg {
             timestamp: r.time(t_ns),
             sensor: id,
-            segment: segment_name(placement.segment).into(),
+            segment: placement.segment.name().into(),
             filter: "truth".into(),
             orientation: Quat::from(board_q),
             heading_deg: hpr.heading.to_degrees(),
@@ -275,7 +276,7 @@ fn record_truth(
     truth_segments[placement.segment.index()] = Some(segment_q);
     if placement.segment == Segment::Torso || placement.id.get() == 0 {
         let all: Option<Vec<UnitQuaternion<f32>>> = truth_segments.iter().copied().collect();
-        let all = all.and_then(|v| <[UnitQuaternion<f32>; 9]>::try_from(v).ok());
+        let all = all.and_then(|v| <PerSegment<UnitQuaternion<f32>>>::try_from(v).ok());
         let center = match &all {
             Some(s) => pelvis - Vector3::from(body.pose(s).joint(fusion::body::Joint::Pelvis)),
             None => pelvis + Vector3::new(0.0, 0.0, body.dims.torso_length / 2.0),

@@ -3,6 +3,7 @@
 //! `--body`'s functional figure and for each `--heading` mode's figure.
 
 use fusion::body::root::RootTracker;
+use fusion::body::PerSegment;
 use fusion::body::{BodyDimensions, Segment};
 use nalgebra::{UnitQuaternion, Vector3};
 use serde::Serialize;
@@ -107,7 +108,7 @@ impl RootScorer {
     pub fn add(
         &mut self,
         t: f64,
-        segments: &[UnitQuaternion<f32>; 9],
+        segments: &PerSegment<UnitQuaternion<f32>>,
         shins: [(f64, UnitQuaternion<f32>); 2],
         true_pelvis: Vector3<f64>,
     ) {

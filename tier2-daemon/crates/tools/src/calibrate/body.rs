@@ -19,6 +19,7 @@
 //!   (`fusion::body::alignment::hinge_axes`); an axis more than [`MAX_AXIS_CHANGE_DEG`] from
 //!   the poses' estimate is not the movement asked for and is not used (the report says so).
 
+use fusion::body::{PerSegment, SEGMENT_COUNT};
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
@@ -27,7 +28,7 @@ use fusion::body::Segment;
 use fusion::calibration::SegmentAlignment;
 use nalgebra::{UnitQuaternion, Vector3};
 
-use tier2_pipeline::config::{segment_name, SuitConfig};
+use tier2_pipeline::config::SuitConfig;
 use tier2_recording::reader::Want;
 
 /// A board turning slower than this counts as still, rad/s (≈ 6 °/s).
@@ -107,7 +108,7 @@ pub enum Pose {
 #[derive(Debug, Clone, PartialEq)]
 pub struct BodyAlignment {
     /// `board_to_segment` by [`Segment::index`].
-    pub board_to_segment: [UnitQuaternion<f32>; 9],
+    pub board_to_segment: PerSegment<UnitQuaternion<f32>>,
     /// Stages that contributed, e.g. `N-pose + T-pose + functional`.
     pub stage: String,
     /// The N-pose window, s.
@@ -171,8 +172,8 @@ fn at(track: &Track, t: f64) -> Option<UnitQuaternion<f32>> {
 /// Still stretches of all nine boards at once, at least `min_s` long, classified with the
 /// configured mountings `nominal` (board → segment, by segment).
 pub fn still_stretches(
-    tracks: &[Track; 9],
-    nominal: &[UnitQuaternion<f32>; 9],
+    tracks: &PerSegment<Track>,
+    nominal: &PerSegment<UnitQuaternion<f32>>,
     min_s: f64,
 ) -> Vec<Stretch> {
     let r: Vec<_> = tracks.iter().map(rates).collect();
@@ -212,10 +213,11 @@ pub fn still_stretches(
 }
 
 /// The pose at `t` with the configured mountings (module docs).
-fn classify(tracks: &[Track; 9], nominal: &[UnitQuaternion<f32>; 9], t: f64) -> Pose {
+fn classify(tracks: &PerSegment<Track>, nominal: &PerSegment<UnitQuaternion<f32>>, t: f64) -> Pose {
     let x = |s: Segment| -> Option<f32> {
         let board = at(&tracks[s.index()], t)?;
-        Some((board * nominal[s.index()].inverse() * Vector3::x()).z)
+        let segment = fusion::body::alignment::segment_orientation(&board, &nominal[s.index()]);
+        Some((segment * Vector3::x()).z)
     };
     let cos45 = core::f32::consts::FRAC_1_SQRT_2;
     let Some(torso) = x(Segment::Torso) else {
@@ -248,12 +250,13 @@ fn classify(tracks: &[Track; 9], nominal: &[UnitQuaternion<f32>; 9], t: f64) -> 
 
 /// Mean up direction (board axes) and the middle orientation over a window.
 fn still_in(track: &Track, w: (f64, f64)) -> Option<(Vector3<f32>, UnitQuaternion<f32>)> {
-    let inside: Vec<_> = track.iter().filter(|s| s.0 >= w.0 && s.0 <= w.1).collect();
-    let mid = inside.get(inside.len() / 2)?;
-    let up = inside.iter().fold(Vector3::zeros(), |acc, s| {
-        acc + s.1.inverse() * Vector3::z()
-    });
-    Some((up, mid.1))
+    let inside: Vec<UnitQuaternion<f32>> = track
+        .iter()
+        .filter(|s| s.0 >= w.0 && s.0 <= w.1)
+        .map(|s| s.1)
+        .collect();
+    let pose = fusion::body::alignment::still_pose(&inside)?;
+    Some((pose.up, pose.middle))
 }
 
 /// The last `hold` seconds of a stretch, less the margins.
@@ -282,8 +285,8 @@ fn describe(stretches: &[Stretch]) -> String {
 
 /// Calibrate from the nine tracks (by segment); `nominal` are the configured mountings.
 pub fn align_tracks(
-    tracks: &[Track; 9],
-    nominal: &[UnitQuaternion<f32>; 9],
+    tracks: &PerSegment<Track>,
+    nominal: &PerSegment<UnitQuaternion<f32>>,
     opts: &BodyCalibrateOptions,
 ) -> Result<BodyAlignment> {
     let stretches = still_stretches(tracks, nominal, opts.still_s);
@@ -318,13 +321,13 @@ pub fn align_tracks(
         }
     };
     let npose_w = window(npose_stretch.span, NPOSE_HOLD_S);
-    let mut up = [Vector3::zeros(); 9];
-    let mut boards = [UnitQuaternion::identity(); 9];
+    let mut up = [Vector3::zeros(); SEGMENT_COUNT];
+    let mut boards = [UnitQuaternion::identity(); SEGMENT_COUNT];
     for (i, track) in tracks.iter().enumerate() {
         (up[i], boards[i]) = still_in(track, npose_w).with_context(|| {
             format!(
                 "{} has no estimate in the N-pose window {:.1}–{:.1} s",
-                segment_name(Segment::ALL[i]),
+                Segment::ALL[i].name(),
                 npose_w.0,
                 npose_w.1
             )
@@ -337,7 +340,7 @@ pub fn align_tracks(
         .find(|s| s.pose == Pose::T && s.span.0 > npose_stretch.span.1)
         .map(|s| window(s.span, TPOSE_HOLD_S));
     if let Some(w) = tpose {
-        let mut up_t = [Vector3::zeros(); 9];
+        let mut up_t = [Vector3::zeros(); SEGMENT_COUNT];
         for (i, track) in tracks.iter().enumerate() {
             up_t[i] = still_in(track, w).map(|s| s.0).unwrap_or(up[i]);
         }
@@ -367,9 +370,9 @@ fn y_of(q: &UnitQuaternion<f32>) -> Vector3<f32> {
 
 /// The functional step on everything after `after` s; true if it changed any segment.
 fn functional(
-    tracks: &[Track; 9],
+    tracks: &PerSegment<Track>,
     after: f64,
-    b2s: &mut [UnitQuaternion<f32>; 9],
+    b2s: &mut PerSegment<UnitQuaternion<f32>>,
     notes: &mut Vec<String>,
 ) -> bool {
     let r: Vec<Vec<(f64, Vector3<f32>)>> = tracks
@@ -382,14 +385,14 @@ fn functional(
     // Take a fitted y axis for `seg` unless it is far from the poses' (module docs).
     let mut take = |seg: Segment,
                     axis: Vector3<f32>,
-                    b2s: &mut [UnitQuaternion<f32>; 9],
+                    b2s: &mut PerSegment<UnitQuaternion<f32>>,
                     notes: &mut Vec<String>| {
         let i = seg.index();
         let off = axis.normalize().dot(&y_of(&poses[i])).abs();
         if off < max_cos {
             notes.push(format!(
                 "{}: fitted axis {:.0}° from the poses' — not the movement asked for, kept the poses'",
-                segment_name(seg),
+                seg.name(),
                 off.clamp(-1.0, 1.0).acos().to_degrees()
             ));
             return;
@@ -425,24 +428,20 @@ fn functional(
             Ok((j1, j2, rms)) => {
                 notes.push(format!(
                     "{} / {}: hinge axes fitted, residual {rms:.3} rad/s",
-                    segment_name(p),
-                    segment_name(d)
+                    p.name(),
+                    d.name()
                 ));
                 take(p, j1, b2s, notes);
                 take(d, j2, b2s, notes);
             }
-            Err(e) => notes.push(format!(
-                "{} / {}: no hinge fit ({e})",
-                segment_name(p),
-                segment_name(d)
-            )),
+            Err(e) => notes.push(format!("{} / {}: no hinge fit ({e})", p.name(), d.name())),
         }
     }
     changed
 }
 
 /// The nine boards' tracks of `input`, by segment, as `config` places them.
-pub fn read_tracks(input: &Path, config: &SuitConfig) -> Result<[Track; 9]> {
+pub fn read_tracks(input: &Path, config: &SuitConfig) -> Result<PerSegment<Track>> {
     let want = Want {
         orientation: true,
         ..Want::default()
@@ -462,7 +461,7 @@ pub fn read_tracks(input: &Path, config: &SuitConfig) -> Result<[Track; 9]> {
         .filter_map(|t| t.samples.first().map(|s| s.t_ns))
         .min()
         .unwrap_or(0);
-    let mut tracks: [Track; 9] = Default::default();
+    let mut tracks: PerSegment<Track> = Default::default();
     for p in &config.sensors {
         let id = p.id.get();
         let Some(track) = rec.orientation.get(&id) else {
@@ -470,15 +469,15 @@ pub fn read_tracks(input: &Path, config: &SuitConfig) -> Result<[Track; 9]> {
             bail!(
                 "{file} has no orientation estimates of sensor {id} ({}); the body calibration \
                  needs all nine segments (sensors present: {})",
-                segment_name(p.segment),
+                p.segment.name(),
                 have.join(", ")
             );
         };
-        if track.segment != segment_name(p.segment) {
+        if track.segment != p.segment.name() {
             bail!(
                 "{file}: sensor {id} was recorded on {} but the configuration places it on {}",
                 track.segment,
-                segment_name(p.segment)
+                p.segment.name()
             );
         }
         tracks[p.segment.index()] = track
@@ -492,7 +491,7 @@ pub fn read_tracks(input: &Path, config: &SuitConfig) -> Result<[Track; 9]> {
             bail!(
                 "{file}: no sensor of the configuration is on {}; the body calibration needs \
                  all nine segments",
-                segment_name(Segment::ALL[i])
+                Segment::ALL[i].name()
             );
         }
     }
@@ -500,8 +499,8 @@ pub fn read_tracks(input: &Path, config: &SuitConfig) -> Result<[Track; 9]> {
 }
 
 /// The configured mountings by segment (identity where a segment has no sensor).
-pub fn nominal(config: &SuitConfig) -> [UnitQuaternion<f32>; 9] {
-    let mut n = [UnitQuaternion::identity(); 9];
+pub fn nominal(config: &SuitConfig) -> PerSegment<UnitQuaternion<f32>> {
+    let mut n = [UnitQuaternion::identity(); SEGMENT_COUNT];
     for p in &config.sensors {
         n[p.segment.index()] = p.board_to_segment;
     }
@@ -528,7 +527,7 @@ pub fn calibrate_body(opts: &BodyCalibrateOptions) -> Result<(BodyAlignment, Str
         let q = a.board_to_segment[p.segment.index()];
         set.insert_alignment(SegmentAlignment {
             id: p.id,
-            name: segment_name(p.segment).to_string(),
+            name: p.segment.name().to_string(),
             stage: a.stage.clone(),
             board_to_segment: [q.w, q.i, q.j, q.k],
         });
@@ -541,7 +540,7 @@ pub fn calibrate_body(opts: &BodyCalibrateOptions) -> Result<(BodyAlignment, Str
 fn report(
     a: &BodyAlignment,
     config: &SuitConfig,
-    nominal: &[UnitQuaternion<f32>; 9],
+    nominal: &PerSegment<UnitQuaternion<f32>>,
     out: &Path,
 ) -> String {
     use std::fmt::Write as _;
@@ -571,7 +570,7 @@ fn report(
             t,
             "{:<3} {:<16} {:>25.1}°",
             p.id.get(),
-            segment_name(p.segment),
+            p.segment.name(),
             a.board_to_segment[i].angle_to(&nominal[i]).to_degrees()
         )
         .ok();

@@ -1,6 +1,7 @@
 //! BVH: the skeleton in the wearer's proportions (Blender's axes: Y up) and one line of
 //! channels per frame.
 
+use fusion::body::PerSegment;
 use std::io::Write;
 
 use anyhow::Result;
@@ -180,7 +181,7 @@ pub fn write_bvh(out: &mut dyn Write, frames: &Frames, d: &BodyDimensions) -> Re
     writeln!(out, "Frame Time: {:.10}", frames.frame_time)?;
     let m = enu_to_bvh();
     let mi = m.inverse();
-    let rest: [UnitQuaternion<f32>; 9] = Segment::ALL.map(rest_orientation);
+    let rest: PerSegment<UnitQuaternion<f32>> = Segment::ALL.map(rest_orientation);
     let progress = Progress::bar(frames.segments.len() as u64, "writing BVH");
     let mut line = String::new();
     for (k, f) in frames.segments.iter().enumerate() {
@@ -188,7 +189,7 @@ pub fn write_bvh(out: &mut dyn Write, frames: &Frames, d: &BodyDimensions) -> Re
             progress.set_position(k as u64);
         }
         // World rotation from rest of each segment, BVH axes.
-        let world: [UnitQuaternion<f32>; 9] = core::array::from_fn(|s| match f[s] {
+        let world: PerSegment<UnitQuaternion<f32>> = core::array::from_fn(|s| match f[s] {
             Some((q, _)) => m * q * rest[s].inverse() * mi,
             None => UnitQuaternion::identity(),
         });

@@ -88,7 +88,7 @@ pub fn write_csv(out: &mut dyn Write, frames: &Frames, d: &BodyDimensions) -> Re
             writeln!(
                 out,
                 "{t:.6},{},{id},{:.6},{:.6},{:.6},{:.6},{},{:.5},{:.5},{:.5},{},{:.5},{:.5},{:.5},{}",
-                tier2_pipeline::config::segment_name(s),
+                s.name(),
                 q.w,
                 q.i,
                 q.j,

@@ -4,14 +4,17 @@
 
 use anyhow::{bail, Context, Result};
 use fusion::body::{Body, BodyDimensions, Joint, Segment};
+use fusion::body::{PerSegment, SEGMENT_COUNT};
 use nalgebra::UnitQuaternion;
 
-use tier2_pipeline::config::{SuitConfig, SEGMENT_NAMES};
+use tier2_pipeline::config::SuitConfig;
 use tier2_pipeline::figure::{rest_orientation, Figure, Placed};
 use tier2_recording::reader::Recording;
 
+use crate::alignments::Alignments;
+
 /// sensor it came from, if known yet.
-pub type FrameSegments = [Option<(UnitQuaternion<f32>, u8)>; 9];
+pub type FrameSegments = PerSegment<Option<(UnitQuaternion<f32>, u8)>>;
 
 /// The segments' orientations at evenly spaced frames.
 #[derive(Debug, Clone, PartialEq)]
@@ -32,14 +35,6 @@ pub const MAX_FRAMES: u64 = 24 * 3600 * 60;
 pub const FRAMES_PER_ESTIMATE: u64 = 4;
 /// Frames allowed beyond [`FRAMES_PER_ESTIMATE`] (a minute at 60 Hz).
 pub const MIN_FRAME_ALLOWANCE: u64 = 3600;
-
-/// ENU → BVH (X east, Y up, Z south).
-fn segment_by_name(name: &str) -> Option<Segment> {
-    SEGMENT_NAMES
-        .iter()
-        .find(|(n, _)| *n == name)
-        .map(|(_, s)| *s)
-}
 
 /// The frame period for a measured median spacing of `median_ns`: a whole number of frames
 /// per second when the spacing is within 0.05 % of one (the garment ticks at a configured whole
@@ -76,30 +71,6 @@ pub fn times_from_start(rec: &mut Recording) {
     }
 }
 
-/// Sensor `id`'s alignments over the recording (module docs), each as (from ns, segment ←
-/// board inverse), in time order, the first from 0.
-fn unmounts(rec: &Recording, config: &SuitConfig, id: u8) -> Vec<(u64, UnitQuaternion<f32>)> {
-    let configured = protocol::SensorId::new(id)
-        .and_then(|sid| config.placement(sid))
-        .map(|p| p.board_to_segment)
-        .unwrap_or_else(UnitQuaternion::identity);
-    let mut out = vec![(0, configured.inverse())];
-    for (k, c) in rec.calibration.iter().enumerate() {
-        let start = k == 0 && c.source == START_SOURCE;
-        if start && config.body_aligned() {
-            continue;
-        }
-        if let Some(q) = c.sensors.get(&id) {
-            // The start's alignment was in force from the first estimate on.
-            out.push((if start { 0 } else { c.t_ns }, q.inverse()));
-        }
-    }
-    out
-}
-
-/// `source` of the alignment a recording starts with (`/body/calibration`).
-pub const START_SOURCE: &str = "configuration";
-
 /// Resample a recording's estimates into body frames (see the module docs).
 pub fn frames(rec: &Recording, config: &SuitConfig) -> Result<Frames> {
     let file = rec.path.display();
@@ -112,7 +83,7 @@ pub fn frames(rec: &Recording, config: &SuitConfig) -> Result<Frames> {
     // Sensor → segment, from the recording's own labels.
     let mut tracks = Vec::new();
     for (&id, track) in &rec.orientation {
-        let Some(seg) = segment_by_name(&track.segment) else {
+        let Some(seg) = Segment::from_name(&track.segment) else {
             bail!(
                 "{file}: sensor {id}'s orientation messages name an unknown segment {:?}",
                 track.segment
@@ -121,14 +92,14 @@ pub fn frames(rec: &Recording, config: &SuitConfig) -> Result<Frames> {
         if track.samples.is_empty() {
             continue;
         }
-        tracks.push((id, seg, unmounts(rec, config, id), &track.samples));
+        tracks.push((id, seg, &track.samples));
     }
     let driver = tracks
         .iter()
         .find(|t| t.1 == Segment::Torso)
         .or(tracks.first())
         .context("no sensor has orientation samples")?;
-    let times: Vec<u64> = driver.3.iter().map(|s| s.t_ns).collect();
+    let times: Vec<u64> = driver.2.iter().map(|s| s.t_ns).collect();
     let (t0, t1) = (times[0], times[times.len() - 1]);
     let mut dts: Vec<u64> = times
         .windows(2)
@@ -157,20 +128,21 @@ pub fn frames(rec: &Recording, config: &SuitConfig) -> Result<Frames> {
         );
     }
     let count = count as usize;
+    let alignments = Alignments::of(rec, config);
     let mut next = vec![0usize; tracks.len()];
     let mut out = Vec::with_capacity(count);
     for k in 0..count {
         let t = t0 + k as u64 * frame_ns;
-        let mut f: FrameSegments = [None; 9];
-        for (j, (id, seg, unmount, samples)) in tracks.iter().enumerate() {
+        let mut f: FrameSegments = [None; SEGMENT_COUNT];
+        for (j, (id, seg, samples)) in tracks.iter().enumerate() {
             while next[j] < samples.len() && samples[next[j]].t_ns <= t {
                 next[j] += 1;
             }
             if next[j] > 0 {
                 let sample = samples[next[j] - 1];
                 // The alignment in force when the estimate was made.
-                let k = unmount.partition_point(|u| u.0 <= sample.t_ns).max(1);
-                f[seg.index()] = Some((sample.board * unmount[k - 1].1, *id));
+                let segment = alignments.segment(*id, sample.t_ns, &sample.board);
+                f[seg.index()] = Some((segment, *id));
             }
         }
         out.push(f);
@@ -198,8 +170,11 @@ pub fn place(frames: &Frames, d: &BodyDimensions) -> Vec<Placed> {
 }
 
 /// The joint positions of one frame (ENU, from the torso centre); missing segments at rest.
-pub fn frame_pose(f: &[Option<(UnitQuaternion<f32>, u8)>; 9], body: &Body) -> fusion::body::Pose {
-    let q: [UnitQuaternion<f32>; 9] =
+pub fn frame_pose(
+    f: &PerSegment<Option<(UnitQuaternion<f32>, u8)>>,
+    body: &Body,
+) -> fusion::body::Pose {
+    let q: PerSegment<UnitQuaternion<f32>> =
         core::array::from_fn(|s| f[s].map_or(rest_orientation(Segment::ALL[s]), |(q, _)| q));
     body.pose(&q)
 }

@@ -52,11 +52,12 @@ mod bvh;
 mod csv;
 mod frames;
 
+pub use crate::alignments::START_SOURCE;
 pub use bvh::{bvh_skeleton, enu_to_bvh, write_bvh, zxy_degrees, BvhJoint};
 pub use csv::{write_csv, CSV_HEADER};
 pub use frames::{
     frame_pose, frames, nominal_frame_time, place, times_from_start, FrameSegments, Frames,
-    FRAMES_PER_ESTIMATE, MAX_FRAMES, MIN_FRAME_ALLOWANCE, START_SOURCE,
+    FRAMES_PER_ESTIMATE, MAX_FRAMES, MIN_FRAME_ALLOWANCE,
 };
 pub use tier2_pipeline::figure::rest_orientation;
 
@@ -126,6 +127,7 @@ pub fn export(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use fusion::body::SEGMENT_COUNT;
     use fusion::body::{Body, BodyDimensions, Joint};
     use nalgebra::{UnitQuaternion, Vector3};
 
@@ -159,7 +161,7 @@ mod tests {
         let frames = Frames {
             frame_time: 1.0 / 60.0,
             t0_ns: 0,
-            segments: vec![[None; 9]],
+            segments: vec![[None; SEGMENT_COUNT]],
         };
         write_bvh(&mut text, &frames, &BodyDimensions::default()).unwrap();
         let text = String::from_utf8(text).unwrap();
@@ -190,7 +192,7 @@ mod tests {
         assert!((m * Vector3::z() - Vector3::y()).norm() < 1e-6);
         assert!((m * Vector3::y() + Vector3::z()).norm() < 1e-6);
         let body = Body::default();
-        let pose = frame_pose(&[None; 9], &body);
+        let pose = frame_pose(&[None; SEGMENT_COUNT], &body);
         let d = body.dims;
         let wrist = pose.joint(Joint::LeftWrist);
         // Hanging straight down from the left (west) shoulder.
