@@ -1,5 +1,5 @@
 //! `tier2 run`: the live daemon. One reader thread per serial port feeds a bounded queue; the
-//! pipeline drains it, records, and redraws the status line. SIGINT/SIGTERM (or `--duration`)
+//! pipeline drains it into the fan-out: the recording, the status line and any peers. SIGINT/SIGTERM (or `--duration`)
 //! stop the readers, the queue is drained, the recording finished, and the exit is clean.
 //!
 //! Re-taking the N-pose without a restart (the garment slipped, or was put on again): the line
@@ -70,6 +70,7 @@ pub fn run(args: &RunArgs, shutdown: Arc<AtomicBool>) -> Result<RunSummary> {
     let recorder = Recorder::with_rotation(&out, rotation)?;
     info!(out = %recorder.path().display(), ports = args.ports.len(), "recording");
     let mut fanout = Fanout::recording(recorder);
+    fanout.add(Box::new(StatusLine::new()));
     let controls = ControlQueue::new();
     let peers = peers::attach(
         &mut fanout,
@@ -108,7 +109,6 @@ pub fn run(args: &RunArgs, shutdown: Arc<AtomicBool>) -> Result<RunSummary> {
     let deadline = args
         .duration
         .map(|s| epoch + Duration::from_secs_f64(s.max(0.0)));
-    let mut status = StatusLine::new();
     loop {
         let stop =
             shutdown.load(Ordering::Relaxed) || deadline.is_some_and(|d| Instant::now() >= d);
@@ -126,7 +126,6 @@ pub fn run(args: &RunArgs, shutdown: Arc<AtomicBool>) -> Result<RunSummary> {
             .iter()
             .map(|r| r.counters.bytes_dropped.load(Ordering::Relaxed))
             .sum();
-        status.maybe_show(&pipeline);
     }
 
     // Drain: stop the readers, take what they had queued, then close the file.
@@ -163,7 +162,6 @@ pub fn run(args: &RunArgs, shutdown: Arc<AtomicBool>) -> Result<RunSummary> {
             "shutdown: queued reads not processed (the drain is bounded to {SHUTDOWN_DRAIN:?})"
         );
     }
-    status.finish();
     let counters = *pipeline.counters();
     pipeline.finish(&mut fanout)?;
     let recording = fanout.finish()?;

@@ -1,10 +1,12 @@
-//! The live one-line status on stderr: per sensor its rate, losses, faults and compass frame.
+//! The live one-line status on stderr: per sensor its rate, losses, faults and compass frame,
+//! drawn from the pipeline's diagnostics (a peer of the fan-out like any other).
 //! On a terminal the line is redrawn in place; otherwise it is logged every few seconds.
 
 use std::io::{IsTerminal, Write};
 use std::time::{Duration, Instant};
 
-use tier2_pipeline::Pipeline;
+use tier2_pipeline::{Diagnostics, Event, SinkError};
+use tier2_recording::writer::RecordingSummary;
 
 /// Renders the status line at a bounded rate.
 pub struct StatusLine {
@@ -37,12 +39,12 @@ impl StatusLine {
     }
 
     /// Show the status if it is due.
-    pub fn maybe_show(&mut self, pipeline: &Pipeline) {
+    pub fn maybe_show(&mut self, diagnostics: &Diagnostics) {
         if self.last.is_some_and(|t| t.elapsed() < self.every) {
             return;
         }
         self.last = Some(Instant::now());
-        let line = render(pipeline);
+        let line = render(diagnostics);
         if self.tty {
             let mut err = std::io::stderr().lock();
             let _ = write!(err, "\r\x1b[2K{line}");
@@ -63,48 +65,62 @@ impl StatusLine {
 }
 
 /// The status text: `id:segment rate/loss faults frame` per sensor, then link counters.
-pub fn render(p: &Pipeline) -> String {
+pub fn render(d: &Diagnostics) -> String {
     let mut parts = Vec::new();
-    for t in p.trackers() {
-        let h = t.health();
-        let place = t.placement();
-        let mut faults = String::new();
-        for (on, c) in [
-            (h.faults.accel, 'A'),
-            (h.faults.gyro_a, 'a'),
-            (h.faults.gyro_b, 'b'),
-            (h.faults.compass, 'C'),
-        ] {
-            if on {
-                faults.push(c);
-            }
-        }
-        let frame = match h.frame {
-            protocol::CompassFrame::Level => "L",
-            protocol::CompassFrame::UprightSideways => "S",
-            protocol::CompassFrame::UprightFront => "U",
+    for s in &d.sensors {
+        let faults: String = [
+            ("accel", 'A'),
+            ("gyro_a", 'a'),
+            ("gyro_b", 'b'),
+            ("compass", 'C'),
+        ]
+        .iter()
+        .filter(|(name, _)| s.faults.iter().any(|f| f == name))
+        .map(|(_, c)| *c)
+        .collect();
+        let frame = match s.frame.as_str() {
+            "upright_sideways" => "S",
+            "upright_front" => "U",
+            _ => "L",
         };
-        let name = place.segment.name();
-        let short: String = name.split('_').filter_map(|w| w.chars().next()).collect();
-        if h.packets == 0 {
-            parts.push(format!("{}:{short} --", place.id.get()));
+        let short: String = s
+            .segment
+            .split('_')
+            .filter_map(|w| w.chars().next())
+            .collect();
+        if s.packets == 0 {
+            parts.push(format!("{}:{short} --", s.sensor));
         } else {
             parts.push(format!(
                 "{}:{short} {:.0}Hz -{}{}{} {frame}",
-                place.id.get(),
-                h.rate_hz,
-                h.lost,
+                s.sensor,
+                s.rate_hz,
+                s.lost,
                 if faults.is_empty() { "" } else { " !" },
                 faults
             ));
         }
     }
-    let c = p.counters();
     format!(
         "{} | pkts {} err {} drop {}B",
         parts.join(" | "),
-        c.packets,
-        c.decode_errors,
-        p.source_bytes_dropped
+        d.pipeline.packets,
+        d.pipeline.decode_errors,
+        d.bytes_dropped
     )
+}
+
+/// The status line as a peer of the fan-out: it redraws from the pipeline's diagnostics.
+impl crate::Outlet for StatusLine {
+    fn event(&mut self, event: &Event<'_>) -> Result<(), SinkError> {
+        if let Event::Diagnostics(d) = event {
+            self.maybe_show(d);
+        }
+        Ok(())
+    }
+
+    fn finish(mut self: Box<Self>) -> Result<Option<RecordingSummary>, SinkError> {
+        StatusLine::finish(&mut self);
+        Ok(None)
+    }
 }

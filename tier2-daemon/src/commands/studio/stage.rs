@@ -2,7 +2,6 @@
 //! `torso`, `left_forearm`, …; the studio renames every entity and frame `<suit>/…` (so two
 //! suits never share a frame) and moves the figure `offset` metres (east), as JSON.
 
-use fusion::body::SEGMENT_COUNT;
 use serde_json::Value;
 
 /// Rename and move the entities of a `foxglove.SceneUpdate`.
@@ -60,6 +59,7 @@ fn shift(p: &mut Value, offset: [f64; 3]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use fusion::body::SEGMENT_COUNT;
     use tier2_pipeline::figure::stick_figure;
     use tier2_pipeline::Pipeline;
     use tier2_recording::scene::foxglove_body;

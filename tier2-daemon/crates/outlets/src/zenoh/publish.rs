@@ -253,7 +253,7 @@ impl SuitPublisher {
     }
 }
 
-fn work<O: Outlet, F: FnOnce() -> Result<O, String>>(
+fn work<O: Network, F: FnOnce() -> Result<O, String>>(
     open: F,
     rx: Receiver<Outgoing>,
     counters: &Counters,
