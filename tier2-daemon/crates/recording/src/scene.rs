@@ -93,7 +93,7 @@ impl SceneUpdate {
     /// The stick figure this scene draws (read back from a recording): the first entity's
     /// torso box and line list; `None` without them or with a torso orientation that is no
     /// rotation.
-    pub fn figure(&self, t_ns: u64) -> Option<crate::reader::SceneFrame> {
+    pub fn figure(&self, t_ns: u64) -> Option<crate::reader::track::SceneFrame> {
         let e = self.entities.first()?;
         let cube = e.cubes.first()?;
         let q = nalgebra::Quaternion::new(
@@ -107,7 +107,7 @@ impl SceneUpdate {
             return None;
         }
         let v = |p: &Vec3| [p.x, p.y, p.z];
-        Some(crate::reader::SceneFrame {
+        Some(crate::reader::track::SceneFrame {
             t_ns,
             segments: e
                 .lines

@@ -9,7 +9,7 @@
 
 pub mod container;
 mod decode;
-mod track;
+pub mod track;
 
 pub use container::Damage;
 pub use track::{
