@@ -27,7 +27,7 @@ pub fn frames(bytes: &[u8]) {
 
 /// `fuse`/`joint`'s IMU CSV reader: accepted rows are finite (1e300 → f32 ∞ is refused).
 pub fn csv(bytes: &[u8]) {
-    use tier2_daemon::commands::fuse::imu_log::read_imu_log;
+    use tier2_tools::fuse::imu_log::read_imu_log;
     if let Ok(rows) = read_imu_log(&mut Cursor::new(bytes)) {
         for r in &rows {
             assert!(r.gyro.iter().chain(&r.accel).all(|v| v.is_finite()));

@@ -56,11 +56,11 @@ pub fn run(cli: Cli) -> Result<()> {
             let stdout = std::io::stdout();
             let mut out = std::io::BufWriter::new(stdout.lock());
             if args.input == "-" {
-                commands::decode::decode(&mut std::io::stdin().lock(), &mut out, args.json)?;
+                tier2_tools::decode::decode(&mut std::io::stdin().lock(), &mut out, args.json)?;
             } else {
                 let mut file = std::fs::File::open(&args.input)
                     .with_context(|| format!("cannot open capture {}", args.input))?;
-                commands::decode::decode(&mut file, &mut out, args.json)?;
+                tier2_tools::decode::decode(&mut file, &mut out, args.json)?;
             }
             std::io::Write::flush(&mut out)?;
             Ok(())
@@ -111,10 +111,10 @@ pub fn run(cli: Cli) -> Result<()> {
             } else {
                 tier2_tools::progress::Progress::spinner(&format!("fusing {}", args.imu))
             };
-            let r = commands::fuse::fuse_command(
+            let r = tier2_tools::fuse::fuse_command(
                 &args.imu,
                 &args.out,
-                &commands::fuse::FuseOptions {
+                &tier2_tools::fuse::FuseOptions {
                     rate_hz: args.rate,
                     filter,
                     compass_rate_hz: args.compass_rate,
@@ -135,7 +135,7 @@ pub fn run(cli: Cli) -> Result<()> {
                 .lever_a
                 .zip(args.lever_b)
                 .map(|(a, b)| LeverArms { a, b });
-            commands::joint::joint_command(&args.a, &args.b, &args.out, args.rate, dof, levers)
+            tier2_tools::joint::joint_command(&args.a, &args.b, &args.out, args.rate, dof, levers)
         }
         Command::Bench(args) => {
             let progress = tier2_tools::progress::Progress::spinner("bench");

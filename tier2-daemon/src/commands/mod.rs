@@ -3,9 +3,6 @@
 //! `tier2_outlets`, `tier2_tools`, `tier2_sim`).
 
 pub mod bench;
-pub mod decode;
-pub mod fuse;
-pub mod joint;
 pub mod peers;
 pub mod replay;
 pub mod requests;

@@ -12,7 +12,7 @@ use std::path::Path;
 use anyhow::{bail, Context, Result};
 use fusion::joint::{JointConfig, JointDof, JointEstimator, LeverArms, SensorSample};
 
-use super::fuse::imu_log::{read_imu_log, ImuLogError};
+use crate::fuse::imu_log::{read_imu_log, ImuLogError};
 
 /// One row of a log.
 #[derive(Debug, Clone, Copy, PartialEq)]
