@@ -4,6 +4,7 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
+use std::sync::OnceLock;
 
 /// A directory of this test process' own under the system's temporary directory.
 pub fn scratch_dir(tag: &str) -> PathBuf {
@@ -86,4 +87,77 @@ pub fn logged_live_address(stderr: &mut std::io::BufReader<std::process::ChildSt
         line.clear();
     }
     panic!("the daemon exited without logging its listening address");
+}
+
+/// The scratch directory of the tool tests.
+pub fn tools_dir() -> PathBuf {
+    scratch_dir("tools")
+}
+
+/// Seed of the calibration-poses recording.
+pub const CAL_SEED: u64 = 11;
+/// Seed of the natural-motion recording.
+pub const NATURAL_SEED: u64 = 4;
+
+/// Fails without a panic (exit code 101 is Rust's panic), with `needle` in the message.
+pub fn fails_with(args: &[&str], needle: &str) {
+    let out = tier2(args);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "tier2 {args:?} succeeded");
+    assert_ne!(
+        out.status.code(),
+        Some(101),
+        "tier2 {args:?} panicked: {err}"
+    );
+    assert!(
+        err.contains(needle),
+        "tier2 {args:?}: {err:?} lacks {needle:?}"
+    );
+}
+
+/// `tier2 calibrate KIND --input INPUT --sensor SENSOR --out OUT`, which must succeed: its
+
+/// 72 s of the calibration poses (all nine boards), simulated once.
+pub fn calibration_recording() -> &'static Path {
+    static P: OnceLock<PathBuf> = OnceLock::new();
+    P.get_or_init(|| {
+        let p = tools_dir().join("poses.mcap");
+        let seed = CAL_SEED.to_string();
+        ok(&[
+            "simulate",
+            "--motion",
+            "calibration-poses",
+            "--duration",
+            "72",
+            "--seed",
+            &seed,
+            "--out",
+            s(&p),
+            "--json",
+        ]);
+        p
+    })
+}
+
+/// 5 s of natural motion, simulated once. The boards square (the garment still calibrated on
+/// its wearer): `export --truth` takes the truth's boards as the configuration sews them.
+pub fn natural_recording() -> &'static Path {
+    static P: OnceLock<PathBuf> = OnceLock::new();
+    P.get_or_init(|| {
+        let p = tools_dir().join("natural.mcap");
+        let seed = NATURAL_SEED.to_string();
+        ok(&[
+            "simulate",
+            "--mounting",
+            "nominal",
+            "--duration",
+            "5",
+            "--seed",
+            &seed,
+            "--out",
+            s(&p),
+            "--json",
+        ]);
+        p
+    })
 }
