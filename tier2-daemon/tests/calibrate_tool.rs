@@ -17,6 +17,7 @@ use common::{
     calibration_recording, fails_with, natural_recording, ok, s, tools_dir as dir, CAL_SEED,
 };
 
+/// `tier2 calibrate KIND --input INPUT --sensor SENSOR --out OUT`, which must succeed: its
 /// output.
 fn calibrate(kind: &str, input: &str, sensor: &str, out: &str) -> String {
     ok(&[

@@ -115,8 +115,6 @@ pub fn fails_with(args: &[&str], needle: &str) {
     );
 }
 
-/// `tier2 calibrate KIND --input INPUT --sensor SENSOR --out OUT`, which must succeed: its
-
 /// 72 s of the calibration poses (all nine boards), simulated once.
 pub fn calibration_recording() -> &'static Path {
     static P: OnceLock<PathBuf> = OnceLock::new();
