@@ -91,8 +91,15 @@ pub fn recording(bytes: &[u8]) {
         raw: true,
         scene: true,
         calibration: true,
+        suit: None,
     };
-    let _ = read_bytes(Path::new("fuzz.mcap"), bytes, want);
+    let _ = read_bytes(Path::new("fuzz.mcap"), bytes, want.clone());
+    // One suit of a studio's file: the same walk with every topic's prefix checked.
+    let suit = Want {
+        suit: Some("alice".into()),
+        ..want
+    };
+    let _ = read_bytes(Path::new("fuzz.mcap"), bytes, suit);
     let mut out = Cursor::new(Vec::new());
     if let Ok(summary) = tier2_recording::recover::recover_bytes(bytes, &mut out) {
         let again = tier2_recording::recover::recover_bytes(out.get_ref(), Cursor::new(Vec::new()))

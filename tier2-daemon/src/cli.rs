@@ -152,6 +152,9 @@ pub struct ExportArgs {
     /// Export the simulation's ground truth instead of the estimates.
     #[arg(long)]
     pub truth: bool,
+    /// In a studio's recording (`tier2 studio`), the suit to read (its topics `/NAME/…`).
+    #[arg(long, value_name = "NAME")]
+    pub suit: Option<String>,
 }
 
 /// `tier2 plot`.
@@ -169,6 +172,9 @@ pub struct PlotArgs {
     /// Suit configuration (segment lengths, mountings; default: the built-in garment).
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// In a studio's recording (`tier2 studio`), the suit to read (its topics `/NAME/…`).
+    #[arg(long, value_name = "NAME")]
+    pub suit: Option<String>,
 }
 
 /// `tier2 bench`.
@@ -474,6 +480,9 @@ pub struct ReplayArgs {
     /// of filtering sample by sample; the quaternion filter only.
     #[arg(long)]
     pub offline: bool,
+    /// In a studio's recording (`tier2 studio`), the suit to read (its topics `/NAME/…`).
+    #[arg(long, value_name = "NAME")]
+    pub suit: Option<String>,
 }
 
 /// `tier2 decode`.

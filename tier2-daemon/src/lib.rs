@@ -192,14 +192,27 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Export(args) => {
-            let n = tier2_tools::export::export(
+            let f = tier2_tools::export::export(
                 args.format,
                 &args.input,
                 &args.out,
                 args.config.as_ref(),
                 args.truth,
+                args.suit.as_deref(),
             )?;
-            eprintln!("exported {n} frames to {}", args.out.display());
+            let st = f.stats;
+            eprintln!(
+                "exported {} frames at {:.3} Hz to {}: {} estimates, each in one frame but {} \
+                 (at the same instant as the next) and {} (a frame early: merged); {} segment \
+                 frames hold an earlier estimate",
+                f.segments.len(),
+                1.0 / f.frame_time,
+                args.out.display(),
+                st.estimates,
+                st.same_instant,
+                st.merged,
+                st.held
+            );
             Ok(())
         }
         Command::Reproduce => {
@@ -226,8 +239,13 @@ pub fn run(cli: Cli) -> Result<()> {
         #[cfg(not(feature = "zenoh"))]
         Command::Studio(_) => anyhow::bail!("{}", commands::peers::without_zenoh("tier2 studio")),
         Command::Plot(args) => {
-            let s =
-                tier2_tools::plot::plot(&args.input, &args.out, &args.at, args.config.as_ref())?;
+            let s = tier2_tools::plot::plot(
+                &args.input,
+                &args.out,
+                &args.at,
+                args.config.as_ref(),
+                args.suit.as_deref(),
+            )?;
             for f in &s.files {
                 crate::print::outln!("{}", f.display())?;
             }

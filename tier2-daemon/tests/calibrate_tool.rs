@@ -289,7 +289,8 @@ fn calibration_recovers_the_simulated_boards() {
     // A raw capture of the same bytes gives the same gyro fit (times from the announced rate).
     let raw = dir().join("poses.bin");
     let chunks =
-        tier2_daemon::commands::replay::mcap_raw_chunks(rec, &std::fs::read(rec).unwrap()).unwrap();
+        tier2_daemon::commands::replay::mcap_raw_chunks(rec, &std::fs::read(rec).unwrap(), None)
+            .unwrap();
     let bytes: Vec<u8> = chunks
         .iter()
         .flat_map(|c| c.bytes.iter().copied())

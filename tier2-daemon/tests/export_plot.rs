@@ -2,155 +2,13 @@
 //! and its forward kinematics reproduce the CSV's joints, `tier2 plot` writes valid SVG
 //! figures, and bad recordings give errors that name the problem (never a panic).
 
-use std::collections::BTreeMap;
 use std::path::Path;
 
 use fusion::body::BodyDimensions;
 
 mod common;
+use common::bvh::{forward_kinematics, parse_bvh};
 use common::{fails_with, natural_recording, ok, s, tier2, tools_dir as dir};
-
-/// A parsed joint: name, parent, offset, channel count, end site offset.
-type BvhJoint = (String, Option<usize>, [f64; 3], usize, Option<[f64; 3]>);
-
-/// A small BVH parser: joints, frames.
-#[derive(Debug)]
-struct Bvh {
-    joints: Vec<BvhJoint>,
-    frame_time: f64,
-    frames: Vec<Vec<f64>>,
-}
-
-fn parse_bvh(text: &str) -> Bvh {
-    let mut tokens = text.split_whitespace().peekable();
-    assert_eq!(tokens.next(), Some("HIERARCHY"));
-    let mut joints: Vec<BvhJoint> = Vec::new();
-    let mut stack: Vec<Option<usize>> = Vec::new(); // joint index per open brace (None: end site)
-    let num = |t: Option<&str>| -> f64 { t.unwrap().parse().unwrap() };
-    loop {
-        let t = tokens.next().expect("unexpected end of HIERARCHY");
-        match t {
-            "ROOT" | "JOINT" => {
-                let name = tokens.next().unwrap().to_string();
-                let parent = stack.iter().rev().find_map(|s| *s);
-                assert_eq!(
-                    t == "ROOT",
-                    parent.is_none(),
-                    "{name}: ROOT must be outermost"
-                );
-                joints.push((name, parent, [0.0; 3], 0, None));
-                assert_eq!(tokens.next(), Some("{"));
-                stack.push(Some(joints.len() - 1));
-            }
-            "End" => {
-                assert_eq!(tokens.next(), Some("Site"));
-                assert_eq!(tokens.next(), Some("{"));
-                stack.push(None);
-            }
-            "OFFSET" => {
-                let v = [num(tokens.next()), num(tokens.next()), num(tokens.next())];
-                match stack.last().unwrap() {
-                    Some(j) => joints[*j].2 = v,
-                    None => {
-                        let owner = stack.iter().rev().find_map(|s| *s).unwrap();
-                        joints[owner].4 = Some(v);
-                    }
-                }
-            }
-            "CHANNELS" => {
-                let n = num(tokens.next()) as usize;
-                let names: Vec<&str> = (0..n).map(|_| tokens.next().unwrap()).collect();
-                let rot = &names[n - 3..];
-                assert_eq!(rot, ["Zrotation", "Xrotation", "Yrotation"]);
-                let j = stack.last().unwrap().unwrap();
-                joints[j].3 = n;
-            }
-            "}" => {
-                stack.pop().unwrap();
-                if stack.is_empty() {
-                    break;
-                }
-            }
-            other => panic!("unexpected token {other:?} in HIERARCHY"),
-        }
-    }
-    assert_eq!(tokens.next(), Some("MOTION"));
-    assert_eq!(tokens.next(), Some("Frames:"));
-    let n = num(tokens.next()) as usize;
-    assert_eq!(tokens.next(), Some("Frame"));
-    assert_eq!(tokens.next(), Some("Time:"));
-    let frame_time = num(tokens.next());
-    let per_frame: usize = joints.iter().map(|j| j.3).sum();
-    let values: Vec<f64> = tokens.map(|t| t.parse().unwrap()).collect();
-    assert_eq!(
-        values.len(),
-        n * per_frame,
-        "MOTION holds {n} frames of {per_frame} values"
-    );
-    Bvh {
-        joints,
-        frame_time,
-        frames: values.chunks(per_frame).map(|c| c.to_vec()).collect(),
-    }
-}
-
-type M3 = [[f64; 3]; 3];
-
-fn mul(a: &M3, b: &M3) -> M3 {
-    let mut m = [[0.0; 3]; 3];
-    for i in 0..3 {
-        for j in 0..3 {
-            m[i][j] = (0..3).map(|k| a[i][k] * b[k][j]).sum();
-        }
-    }
-    m
-}
-
-fn apply(a: &M3, v: [f64; 3]) -> [f64; 3] {
-    core::array::from_fn(|i| (0..3).map(|k| a[i][k] * v[k]).sum())
-}
-
-fn rot(axis: usize, deg: f64) -> M3 {
-    let (s, c) = deg.to_radians().sin_cos();
-    match axis {
-        0 => [[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]],
-        1 => [[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]],
-        _ => [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]],
-    }
-}
-
-/// World positions of every joint and end site (by joint name; end sites as `NAME/end`).
-fn forward_kinematics(bvh: &Bvh, frame: &[f64]) -> BTreeMap<String, [f64; 3]> {
-    let mut world: Vec<(M3, [f64; 3])> = Vec::new();
-    let mut out = BTreeMap::new();
-    let mut i = 0;
-    for (name, parent, offset, channels, end) in &bvh.joints {
-        let (pos, zxy) = if *channels == 6 {
-            let p = [frame[i], frame[i + 1], frame[i + 2]];
-            (p, &frame[i + 3..i + 6])
-        } else {
-            let (r, p) = &world[parent.unwrap()];
-            let o = apply(r, *offset);
-            ([p[0] + o[0], p[1] + o[1], p[2] + o[2]], &frame[i..i + 3])
-        };
-        i += channels;
-        let local = mul(&mul(&rot(2, zxy[0]), &rot(0, zxy[1])), &rot(1, zxy[2]));
-        let r = match parent {
-            Some(p) => mul(&world[*p].0, &local),
-            None => local,
-        };
-        if let Some(e) = end {
-            let o = apply(&r, *e);
-            out.insert(
-                format!("{name}/end"),
-                [pos[0] + o[0], pos[1] + o[1], pos[2] + o[2]],
-            );
-        }
-        out.insert(name.clone(), pos);
-        world.push((r, pos));
-    }
-    out
-}
 
 #[test]
 fn bvh_round_trip_matches_the_configured_body_and_the_csv() {
@@ -237,7 +95,10 @@ fn bvh_round_trip_matches_the_configured_body_and_the_csv() {
     let csv = std::fs::read_to_string(&csv_path).unwrap();
     let mut lines = csv.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    assert_eq!(header[..4], ["t_s", "segment", "sensor", "qw"]);
+    assert_eq!(
+        header[..6],
+        ["t_s", "segment", "sensor", "acquired_s", "held", "qw"]
+    );
     assert!(header.iter().filter(|h| h.ends_with("_m")).count() == 6);
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
     assert_eq!(rows.len(), bvh.frames.len() * 9);
@@ -431,5 +292,132 @@ fn export_and_plot_refuse_bad_recordings_without_panicking() {
             "--truth",
         ],
         "only simulations record truth",
+    );
+}
+
+/// A copy of `rec` as a studio records it: every topic under `/<suit>/`, once per suit.
+fn as_studio(rec: &Path, suits: &[&str], out: &Path) {
+    let bytes = std::fs::read(rec).unwrap();
+    let mut w =
+        mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(out).unwrap())).unwrap();
+    let mut channels = std::collections::HashMap::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        for suit in suits {
+            let topic = format!("/{suit}{}", m.channel.topic);
+            let id = *channels.entry(topic.clone()).or_insert_with(|| {
+                let schema = m.channel.schema.as_ref().map_or(0, |sc| {
+                    w.add_schema(&sc.name, &sc.encoding, &sc.data).unwrap()
+                });
+                w.add_channel(
+                    schema,
+                    &topic,
+                    &m.channel.message_encoding,
+                    &Default::default(),
+                )
+                .unwrap()
+            });
+            w.write_to_known_channel(
+                &mcap::records::MessageHeader {
+                    channel_id: id,
+                    sequence: m.sequence,
+                    log_time: m.log_time,
+                    publish_time: m.publish_time,
+                },
+                &m.data,
+            )
+            .unwrap();
+        }
+    }
+    w.finish().unwrap();
+}
+
+#[test]
+fn a_studio_recording_is_read_one_suit_at_a_time() {
+    let studio = dir().join("studio.mcap");
+    as_studio(natural_recording(), &["alice", "bob"], &studio);
+    // Without --suit: the suits are named, nothing is written.
+    let csv = dir().join("studio.csv");
+    for args in [
+        vec!["export", "csv", s(&studio), "--out", s(&csv)],
+        vec!["plot", s(&studio), "--out", s(&dir().join("studio-figs"))],
+        vec![
+            "replay",
+            s(&studio),
+            "--out",
+            s(&dir().join("studio-replay.mcap")),
+        ],
+    ] {
+        fails_with(
+            &args,
+            "studio recording of 2 suit(s): alice, bob; name one with --suit",
+        );
+    }
+    assert!(!csv.exists());
+    fails_with(
+        &[
+            "export",
+            "csv",
+            s(&studio),
+            "--out",
+            s(&csv),
+            "--suit",
+            "carol",
+        ],
+        "holds no suit \"carol\": its suits are alice, bob",
+    );
+    fails_with(
+        &[
+            "export",
+            "csv",
+            s(natural_recording()),
+            "--out",
+            s(&csv),
+            "--suit",
+            "alice",
+        ],
+        "it is not a studio recording",
+    );
+    // With it: the suit's export is the recording's own.
+    let own = dir().join("own.csv");
+    ok(&["export", "csv", s(natural_recording()), "--out", s(&own)]);
+    ok(&[
+        "export",
+        "csv",
+        s(&studio),
+        "--out",
+        s(&csv),
+        "--suit",
+        "bob",
+    ]);
+    assert_eq!(
+        std::fs::read_to_string(&csv).unwrap(),
+        std::fs::read_to_string(&own).unwrap()
+    );
+    let figs = dir().join("studio-figs");
+    let listed = ok(&["plot", s(&studio), "--out", s(&figs), "--suit", "alice"]);
+    assert_eq!(listed.lines().count(), 9 + 3, "{listed}");
+    let replayed = dir().join("studio-replay.mcap");
+    ok(&[
+        "replay",
+        s(&studio),
+        "--out",
+        s(&replayed),
+        "--suit",
+        "alice",
+    ]);
+    ok(&[
+        "export",
+        "csv",
+        s(&replayed),
+        "--out",
+        s(&dir().join("r.csv")),
+    ]);
+    assert!(
+        std::fs::read_to_string(dir().join("r.csv"))
+            .unwrap()
+            .lines()
+            .count()
+            > 9 * 100
     );
 }

@@ -47,18 +47,28 @@ fn export_uses_the_re_taken_alignment_from_its_time_on() {
         &csv,
         None,
         false,
+        None,
     )
-    .unwrap();
+    .unwrap()
+    .segments
+    .len();
     assert!(frames > 300, "{frames}");
-    // The frames count from the torso's first estimate.
-    let t0 = rec.orientation[&0].samples[0].t_ns;
+    // The frames count from the first estimate.
+    let t0 = rec
+        .orientation
+        .values()
+        .map(|t| t.samples[0].t_ns)
+        .min()
+        .unwrap();
     let text = std::fs::read_to_string(&csv).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let qw = header.iter().position(|h| *h == "qw").unwrap();
     let (mut before, mut after) = (0, 0);
     for row in text.lines().skip(1) {
         let c: Vec<&str> = row.split(',').collect();
         let sensor: u8 = c[2].parse().unwrap();
         let t_ns = t0 + (c[0].parse::<f64>().unwrap() * 1e9).round() as u64;
-        let q: Vec<f32> = c[3..7].iter().map(|v| v.parse().unwrap()).collect();
+        let q: Vec<f32> = c[qw..qw + 4].iter().map(|v| v.parse().unwrap()).collect();
         let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[0], q[1], q[2], q[3]));
         let limb = q * Vector3::x();
         // Within 30 ms of the re-take the frame may hold an estimate made either side of it.

@@ -71,6 +71,7 @@ const ALL: Want = Want {
     raw: true,
     scene: true,
     calibration: true,
+    suit: None,
 };
 
 /// `read_bytes` of `bytes`, and the heap it used at its peak beyond what was live before.

@@ -27,6 +27,7 @@ fn args(input: &Path, out: &Path, offline: bool, filter: Option<FilterKind>) -> 
         filter: filter.map(tier2_daemon::cli::FilterArg::of),
         out: out.to_path_buf(),
         offline,
+        suit: None,
     }
 }
 

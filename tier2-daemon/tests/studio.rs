@@ -251,6 +251,42 @@ fn three_suits_recorded_and_live_one_restarted_nothing_lost_locally() {
     for n in [&a, &b, &c] {
         assert!(names.contains(&format!("tier2.suit.{n}")), "{names:?}");
     }
+    // The recording started when the studio did (issue 27: it said 1970).
+    let index = summary
+        .metadata_indexes
+        .iter()
+        .find(|m| m.name == "tier2.recording")
+        .unwrap();
+    let meta = mcap::read::metadata(&bytes, index).unwrap().metadata;
+    let start: u64 = meta["recording_start_unix_ns"].parse().unwrap();
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos() as u64;
+    assert!(
+        start < now && now - start < 600_000_000_000,
+        "recording_start_unix_ns {start}, now {now}: {meta:?}"
+    );
+    // Each suit exports on its own; without --suit the export names them.
+    let csv = tmp("studio-a.csv");
+    let export = |suit: Option<&str>| {
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_tier2"));
+        cmd.args(["export", "csv"]).arg(&out).arg("--out").arg(&csv);
+        if let Some(suit) = suit {
+            cmd.args(["--suit", suit]);
+        }
+        cmd.output().unwrap()
+    };
+    let e = export(Some(&a));
+    assert!(e.status.success(), "{}", String::from_utf8_lossy(&e.stderr));
+    let rows = std::fs::read_to_string(&csv).unwrap().lines().count();
+    assert!(rows > 9 * 60, "{a}: {rows} rows");
+    let e = export(None);
+    let err = String::from_utf8_lossy(&e.stderr);
+    assert!(!e.status.success() && err.contains("--suit"), "{err}");
+    for n in [&a, &b, &c] {
+        assert!(err.contains(n.as_str()), "{n} not offered: {err}");
+    }
 }
 
 #[test]

@@ -35,12 +35,13 @@ pub fn raw_capture_chunks(bytes: &[u8]) -> Vec<Chunk> {
 
 /// The raw channel of a tier2 MCAP recording, in recorded order ([`tier2_recording::reader`]: a
 /// damaged or cut-short file yields what its intact chunks hold). `path` names it in errors.
-pub fn mcap_raw_chunks(path: &Path, bytes: &[u8]) -> Result<Vec<Chunk>> {
+pub fn mcap_raw_chunks(path: &Path, bytes: &[u8], suit: Option<&str>) -> Result<Vec<Chunk>> {
     let rec = tier2_tools::progress::read_recording_bytes(
         path,
         bytes,
         Want {
             raw: true,
+            suit: suit.map(str::to_string),
             ..Want::default()
         },
     )?;
@@ -86,7 +87,7 @@ pub fn replay(args: &ReplayArgs) -> Result<ReplaySummary> {
     };
     let from_recording = bytes.starts_with(reader::container::MAGIC);
     let chunks = if from_recording {
-        mcap_raw_chunks(&args.input, &bytes)?
+        mcap_raw_chunks(&args.input, &bytes, args.suit.as_deref())?
     } else {
         raw_capture_chunks(&bytes)
     };
@@ -96,7 +97,9 @@ pub fn replay(args: &ReplayArgs) -> Result<ReplaySummary> {
     let sources = chunks.iter().map(|c| c.source + 1).max().unwrap_or(1);
     // A recording's times are Unix times already: keep them.
     let recorder = if from_recording {
-        Recorder::create_keeping_times(&args.out)?
+        // It started when the replayed one's first bytes arrived.
+        let started = chunks.iter().map(|c| c.t_host_ns).min().unwrap_or(0);
+        Recorder::create_keeping_times(&args.out, started)?
     } else {
         Recorder::create(&args.out)?
     };

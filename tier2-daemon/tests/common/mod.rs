@@ -2,6 +2,8 @@
 //! test binary. Each test file uses part of it.
 #![allow(dead_code)]
 
+pub mod bvh;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::sync::OnceLock;
@@ -13,9 +15,15 @@ pub fn scratch_dir(tag: &str) -> PathBuf {
     d
 }
 
+/// The `tier2` under test: this build's, or `TIER2_BIN` (e.g. an older release, to show a
+/// test failing on it).
+pub fn tier2_bin() -> PathBuf {
+    std::env::var_os("TIER2_BIN").map_or_else(|| env!("CARGO_BIN_EXE_tier2").into(), PathBuf::from)
+}
+
 /// `tier2 ARGS` with no stdin, its output collected.
 pub fn tier2(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tier2"))
+    Command::new(tier2_bin())
         .args(args)
         .stdin(Stdio::null())
         .output()
@@ -155,6 +163,26 @@ pub fn natural_recording() -> &'static Path {
             "--out",
             s(&p),
             "--json",
+        ]);
+        p
+    })
+}
+
+/// 10 s of walking (seed 3), simulated once per test binary.
+pub fn walk_recording() -> &'static Path {
+    static P: OnceLock<PathBuf> = OnceLock::new();
+    P.get_or_init(|| {
+        let p = tools_dir().join("walk.mcap");
+        ok(&[
+            "simulate",
+            "--motion",
+            "walk",
+            "--duration",
+            "10",
+            "--seed",
+            "3",
+            "--out",
+            s(&p),
         ]);
         p
     })

@@ -100,7 +100,10 @@ pub fn studio(args: &StudioArgs, shutdown: Arc<AtomicBool>) -> Result<StudioSumm
             args.spacing
         );
     }
-    let mut recorder = Fanout::recording(Recorder::create_keeping_times(&args.out)?);
+    let mut recorder = Fanout::recording(Recorder::create_keeping_times(
+        &args.out,
+        tier2_recording::clock::unix_now_ns(),
+    )?);
     let live = LiveServer::serve(args.live.as_deref(), args.live_allow_remote, &mut recorder)?;
     let config =
         session_config(&args.connect, &args.listen).map_err(|e| anyhow::anyhow!("zenoh: {e}"))?;

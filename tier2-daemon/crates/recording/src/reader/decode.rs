@@ -49,15 +49,12 @@ pub fn body_calibration(data: &[u8]) -> Option<AlignmentChange> {
     })
 }
 
-/// An `etextile.Orientation` of sensor `id` at `t_ns` (`truth`: a simulation's ground truth),
-/// with its segment name; `None` if it is not one (its quaternion zero or not finite, or the
-/// sensor or filter it names not the channel's).
-pub fn orientation(
-    id: u8,
-    truth: bool,
-    t_ns: u64,
-    data: &[u8],
-) -> Option<(String, OrientationSample)> {
+/// An `etextile.Orientation` of sensor `id` (`truth`: a simulation's ground truth), at its
+/// own `timestamp` — the estimate's acquisition time; the message's log time is when it was
+/// written, up to a garment tick or two later —, with its segment name; `None` if it is not
+/// one (its quaternion zero or not finite, its time no time, or the sensor or filter it names
+/// not the channel's).
+pub fn orientation(id: u8, truth: bool, data: &[u8]) -> Option<(String, OrientationSample)> {
     let o: OrientationMsg = serde_json::from_slice(data).ok()?;
     if o.sensor != id || (o.filter == "truth") != truth {
         return None;
@@ -66,7 +63,7 @@ pub fn orientation(
     Some((
         o.segment.into_owned(),
         OrientationSample {
-            t_ns,
+            t_ns: ns(&o.timestamp)?,
             board,
             limb: v3(&o.limb),
         },
@@ -84,10 +81,15 @@ pub fn raw(data: &[u8]) -> Option<(usize, Vec<u8>)> {
     Some((r.source, unbase64(&r.data)?))
 }
 
-/// A `foxglove.SceneUpdate` of the stick figure. `Err(())`: not a scene update; `Ok(None)`:
-/// one without the figure (no entity or no torso box).
+/// A `foxglove.SceneUpdate` of the stick figure, at its entity's `timestamp` (the figure's
+/// acquisition time). `Err(())`: not a scene update, or its time no time; `Ok(None)`: one
+/// without the figure (no entity or no torso box).
 #[allow(clippy::result_unit_err)]
-pub fn scene(t_ns: u64, data: &[u8]) -> Result<Option<SceneFrame>, ()> {
+pub fn scene(data: &[u8]) -> Result<Option<SceneFrame>, ()> {
     let s: SceneUpdate = serde_json::from_slice(data).map_err(|_| ())?;
+    let Some(entity) = s.entities.first() else {
+        return Ok(None);
+    };
+    let t_ns = ns(&entity.timestamp).ok_or(())?;
     Ok(s.figure(t_ns))
 }

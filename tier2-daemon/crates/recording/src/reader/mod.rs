@@ -33,6 +33,35 @@ pub enum RecordingError {
         #[source]
         source: std::io::Error,
     },
+    /// A studio's recording (`tier2 studio`: topics `/<suit>/…`) read without naming a suit.
+    #[error(
+        "{} is a studio recording of {} suit(s): {}; name one with --suit NAME",
+        path.display(), suits.len(), list(suits)
+    )]
+    StudioRecording {
+        /// The file.
+        path: PathBuf,
+        /// The suits it holds.
+        suits: Vec<String>,
+    },
+    /// The suit asked for is not in the recording.
+    #[error(
+        "{} holds no suit {suit:?}: {}",
+        path.display(),
+        if suits.is_empty() {
+            "it is not a studio recording (read it without --suit)".to_string()
+        } else {
+            format!("its suits are {}", list(suits))
+        }
+    )]
+    NoSuchSuit {
+        /// The file.
+        path: PathBuf,
+        /// The suit asked for.
+        suit: String,
+        /// The suits it holds.
+        suits: Vec<String>,
+    },
     /// The file does not start with the MCAP magic.
     #[error("{} is not an MCAP recording (no MCAP magic at its start)", path.display())]
     NotMcap {
@@ -41,9 +70,16 @@ pub enum RecordingError {
     },
 }
 
+fn list(suits: &[String]) -> String {
+    suits.join(", ")
+}
+
 /// Which channels to load (the others are skipped without parsing).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub struct Want {
+    /// In a studio's recording (topics `/<suit>/…`, `tier2 studio`), the suit whose channels
+    /// to load; `None`: the recording's own, unprefixed channels.
+    pub suit: Option<String>,
     /// `/sensor/N/orientation`.
     pub orientation: bool,
     /// `/truth/sensor/N/orientation`.
@@ -77,11 +113,22 @@ pub struct Recording {
     pub truth_scene: Vec<SceneFrame>,
     /// The boards' alignments, in time order, one per change.
     pub calibration: Vec<AlignmentChange>,
+    /// The suits of a studio's recording (topics `/<suit>/sensor/…`, `/<suit>/raw`), found
+    /// whatever [`Want::suit`] asked for: what to offer when the wanted one is absent.
+    pub suits: std::collections::BTreeSet<String>,
     /// What was skipped.
     pub damage: Damage,
 }
 
 impl Recording {
+    /// Nothing of a garment's own was read: no estimate, truth, packet or raw byte.
+    fn has_no_sensor_data(&self) -> bool {
+        self.orientation.is_empty()
+            && self.truth.is_empty()
+            && self.packets.is_empty()
+            && self.raw.is_empty()
+    }
+
     /// The packets of the `/raw` channel, decoded per source (each source is its own byte
     /// stream); times are `None`.
     pub fn packets_from_raw(&self) -> BTreeMap<u8, Vec<TimedPacket>> {
@@ -177,7 +224,7 @@ pub fn read_bytes_with_progress(
             progress(n);
         }
         n += 1;
-        if !take(&mut rec, want, msg) {
+        if !take(&mut rec, &want, msg) {
             bad_messages += 1;
         }
     });
@@ -198,13 +245,60 @@ pub fn read_bytes_with_progress(
     rec.truth_scene.sort_by_key(|s| s.t_ns);
     rec.calibration.sort_by_key(|c| c.t_ns);
     rec.calibration.dedup_by_key(|c| c.t_ns);
-    Ok(rec)
+    let suits: Vec<String> = rec.suits.iter().cloned().collect();
+    match &want.suit {
+        Some(suit) if !rec.suits.contains(suit) => Err(RecordingError::NoSuchSuit {
+            path: path.to_path_buf(),
+            suit: suit.clone(),
+            suits,
+        }),
+        None if !suits.is_empty() && rec.has_no_sensor_data() => {
+            Err(RecordingError::StudioRecording {
+                path: path.to_path_buf(),
+                suits,
+            })
+        }
+        _ => Ok(rec),
+    }
+}
+
+/// `topic` (`/alice/sensor/3/orientation`) as suit `alice` and its own topic
+/// (`/sensor/3/orientation`), if it is a studio's copy of a suit's sensor or raw channel.
+fn studio_topic(topic: &str) -> Option<(&str, &str)> {
+    let rest = topic.strip_prefix('/')?;
+    let slash = rest.find('/')?;
+    let (suit, own) = rest.split_at(slash);
+    let known = own.starts_with("/sensor/") || own == topics::RAW;
+    (known && suit != "truth" && !suit.is_empty()).then_some((suit, own))
 }
 
 /// Files `msg` into `rec` if `want` asks for its channel; `false` if it is on a wanted
 /// channel but is not that channel's message.
-fn take(rec: &mut Recording, want: Want, msg: container::RawMessage<'_>) -> bool {
-    let (topic, t) = (msg.topic, msg.log_time);
+fn take(rec: &mut Recording, want: &Want, msg: container::RawMessage<'_>) -> bool {
+    let t = msg.log_time;
+    let studio = studio_topic(msg.topic);
+    if let Some((suit, _)) = studio {
+        if !rec.suits.contains(suit) {
+            rec.suits.insert(suit.to_string());
+        }
+    }
+    let topic = match (&want.suit, studio) {
+        (None, _) => msg.topic,
+        (Some(wanted), Some((suit, own))) if suit == wanted => own,
+        (Some(wanted), None) => {
+            // The suit's other channels (`/alice/body/scene`, …).
+            match msg
+                .topic
+                .strip_prefix('/')
+                .and_then(|t| t.strip_prefix(wanted.as_str()))
+                .filter(|own| own.starts_with('/'))
+            {
+                Some(own) => own,
+                None => return true,
+            }
+        }
+        (Some(_), Some(_)) => return true,
+    };
     let orientation = sensor_of(topic, "/sensor/", "/orientation")
         .filter(|_| want.orientation)
         .map(|id| (&mut rec.orientation, id, false))
@@ -215,7 +309,7 @@ fn take(rec: &mut Recording, want: Want, msg: container::RawMessage<'_>) -> bool
         });
     if let Some((map, id, truth)) = orientation {
         // The message's own sensor id and filter must be its channel's.
-        let Some((segment, sample)) = decode::orientation(id, truth, t, msg.data) else {
+        let Some((segment, sample)) = decode::orientation(id, truth, msg.data) else {
             return false;
         };
         let track = map.entry(id).or_default();
@@ -258,7 +352,7 @@ fn take(rec: &mut Recording, want: Want, msg: container::RawMessage<'_>) -> bool
         return true;
     }
     if want.scene && (topic == topics::BODY_SCENE || topic == topics::TRUTH_SCENE) {
-        let Ok(frame) = decode::scene(t, msg.data) else {
+        let Ok(frame) = decode::scene(msg.data) else {
             return false;
         };
         if let Some(f) = frame {

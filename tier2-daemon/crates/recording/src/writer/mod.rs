@@ -84,6 +84,8 @@ pub struct Recorder {
     writer: mcap::Writer<BufWriter<File>>,
     /// Unix time of the pipeline's zero, ns.
     clock_zero_ns: u64,
+    /// When the recording started, Unix ns (the metadata's `recording_start_unix_ns`).
+    started_unix_ns: u64,
     /// The last log time written (log times never step back).
     last_log_ns: u64,
     schema_ids: BTreeMap<&'static str, u16>,
@@ -114,9 +116,11 @@ impl Recorder {
         Recorder::with_clock_zero(path, rotation, unix_now_ns())
     }
 
-    /// One file whose pipeline times are Unix times already (a replay of a recording).
-    pub fn create_keeping_times(path: &Path) -> Result<Recorder> {
-        Recorder::with_clock_zero(path, Rotation::default(), 0)
+    /// One file whose pipeline times are Unix times already (a replay of a recording, a
+    /// studio's copies of its suits' samples), started at Unix time `started_unix_ns` (the
+    /// replayed recording's first bytes, the studio's start).
+    pub fn create_keeping_times(path: &Path, started_unix_ns: u64) -> Result<Recorder> {
+        Recorder::with_start(path, Rotation::default(), 0, started_unix_ns)
     }
 
     /// A recording whose pipeline time 0 is Unix time `clock_zero_ns`.
@@ -125,7 +129,21 @@ impl Recorder {
         rotation: Rotation,
         clock_zero_ns: u64,
     ) -> Result<Recorder> {
-        Recorder::with_free_space(path, rotation, clock_zero_ns, free_space::available)
+        Recorder::with_start(path, rotation, clock_zero_ns, clock_zero_ns)
+    }
+
+    fn with_start(
+        path: &Path,
+        rotation: Rotation,
+        clock_zero_ns: u64,
+        started_unix_ns: u64,
+    ) -> Result<Recorder> {
+        Recorder::open(
+            path,
+            rotation,
+            (clock_zero_ns, started_unix_ns),
+            free_space::available,
+        )
     }
 
     /// As [`Recorder::with_clock_zero`], with the disk's free space read by `free_space` (the
@@ -134,6 +152,15 @@ impl Recorder {
         path: &Path,
         rotation: Rotation,
         clock_zero_ns: u64,
+        free_space: Probe,
+    ) -> Result<Recorder> {
+        Recorder::open(path, rotation, (clock_zero_ns, clock_zero_ns), free_space)
+    }
+
+    fn open(
+        path: &Path,
+        rotation: Rotation,
+        (clock_zero_ns, started_unix_ns): (u64, u64),
         free_space: Probe,
     ) -> Result<Recorder> {
         let first = if rotation.is_off() {
@@ -150,6 +177,7 @@ impl Recorder {
             file_start_ns: None,
             writer,
             clock_zero_ns,
+            started_unix_ns,
             last_log_ns: 0,
             schema_ids: BTreeMap::new(),
             channels: Vec::new(),
@@ -217,8 +245,14 @@ impl Recorder {
     /// (each file's first and last times are in its summary's statistics).
     fn write_metadata(&mut self) -> Result<()> {
         let mut metadata = BTreeMap::new();
-        let zero = self.clock_zero_ns;
-        let clock = if zero == 0 { "as recorded" } else { "unix_ns" };
+        let zero = self.started_unix_ns;
+        // Times kept as recorded (a replay, a studio): each message carries its source's Unix
+        // times; the start is still when this recording began.
+        let clock = if self.clock_zero_ns == 0 {
+            "as recorded"
+        } else {
+            "unix_ns"
+        };
         metadata.insert("clock".to_string(), clock.to_string());
         metadata.insert("recording_start_unix_ns".to_string(), zero.to_string());
         metadata.insert("recording_start_utc".to_string(), utc_string(zero));

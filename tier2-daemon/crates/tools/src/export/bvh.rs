@@ -190,11 +190,11 @@ pub fn write_bvh(out: &mut dyn Write, frames: &Frames, d: &BodyDimensions) -> Re
         }
         // World rotation from rest of each segment, BVH axes.
         let world: PerSegment<UnitQuaternion<f32>> = core::array::from_fn(|s| match f[s] {
-            Some((q, _)) => m * q * rest[s].inverse() * mi,
+            Some(seg) => m * seg.orientation * rest[s].inverse() * mi,
             None => UnitQuaternion::identity(),
         });
         let torso = world[0];
-        let torso_enu = f[0].map_or(rest[0], |(q, _)| q);
+        let torso_enu = f[0].map_or(rest[0], |s| s.orientation);
         let pelvis = m
             * (placed[k].torso_center + torso_enu * Vector3::new(-d.torso_length / 2.0, 0.0, 0.0));
         line.clear();

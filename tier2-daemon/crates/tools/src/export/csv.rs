@@ -9,7 +9,8 @@ use super::frames::{frame_pose, joint_name, place, Frames};
 use crate::progress::Progress;
 
 /// The CSV header: units as name suffixes (`_s`, `_m`; quaternion components are unitless).
-pub const CSV_HEADER: &str = "t_s,segment,sensor,qw,qx,qy,qz,start_joint,start_x_m,start_y_m,\
+pub const CSV_HEADER: &str =
+    "t_s,segment,sensor,acquired_s,held,qw,qx,qy,qz,start_joint,start_x_m,start_y_m,\
      start_z_m,end_joint,end_x_m,end_y_m,end_z_m,joint,sequence,flexion_deg,adduction_deg,\
      rotation_deg,plane_of_elevation_deg,elevation_deg,axial_rotation_deg,inclination_deg";
 
@@ -80,15 +81,18 @@ pub fn write_csv(out: &mut dyn Write, frames: &Frames, d: &BodyDimensions) -> Re
         };
         let t = k as f64 * frames.frame_time;
         for s in Segment::ALL {
-            let Some((q, id)) = f[s.index()] else {
+            let Some(shown) = f[s.index()] else {
                 continue;
             };
+            let (q, id) = (shown.orientation, shown.sensor);
+            let acquired = shown.acquired_ns.saturating_sub(frames.t0_ns) as f64 * 1e-9;
             let (a, b) = s.joints().unwrap_or((Joint::Pelvis, Joint::Neck));
             let (pa, pb) = (at(a), at(b));
             writeln!(
                 out,
-                "{t:.6},{},{id},{:.6},{:.6},{:.6},{:.6},{},{:.5},{:.5},{:.5},{},{:.5},{:.5},{:.5},{}",
+                "{t:.6},{},{id},{acquired:.6},{},{:.6},{:.6},{:.6},{:.6},{},{:.5},{:.5},{:.5},{},{:.5},{:.5},{:.5},{}",
                 s.name(),
+                u8::from(shown.held),
                 q.w,
                 q.i,
                 q.j,

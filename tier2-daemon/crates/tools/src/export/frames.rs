@@ -1,20 +1,56 @@
-//! A recording's orientation estimates as body frames: one frame per garment tick at each
-//! estimate's acquisition time, the boards' mountings (and recorded N-pose re-takes) removed,
-//! and the figure placed on the floor.
+//! A recording's orientation estimates as body frames, the boards' mountings (and recorded
+//! N-pose re-takes) removed and the figure placed on the floor. Frames are evenly spaced at
+//! the fastest sensor's rate from the first estimate; each estimate is in exactly one frame,
+//! the one nearest its acquisition time (the message's own `timestamp`, not when it was
+//! logged), in order; a frame without a new estimate of a segment holds its last one, marked
+//! as held ([`FrameStats`] counts what was not one-to-one).
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use fusion::body::{Body, BodyDimensions, Joint, Segment};
 use fusion::body::{PerSegment, SEGMENT_COUNT};
 use nalgebra::UnitQuaternion;
 
 use tier2_pipeline::config::SuitConfig;
 use tier2_pipeline::figure::{rest_orientation, Figure, Placed};
-use tier2_recording::reader::Recording;
+use tier2_recording::reader::{OrientationSample, Recording};
 
 use crate::alignments::Alignments;
 
-/// sensor it came from, if known yet.
-pub type FrameSegments = PerSegment<Option<(UnitQuaternion<f32>, u8)>>;
+/// One segment in one frame: the estimate it shows.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrameSegment {
+    /// Segment → ENU (the board's orientation with its alignment removed).
+    pub orientation: UnitQuaternion<f32>,
+    /// The sensor it came from.
+    pub sensor: u8,
+    /// The estimate's acquisition time, ns (on the recording's clock).
+    pub acquired_ns: u64,
+    /// The estimate was shown in an earlier frame already: this frame holds it (a sensor
+    /// slower than the frames, or a gap in its estimates).
+    pub held: bool,
+}
+
+/// Per segment (by [`Segment::index`]) the estimate a frame shows, if the segment has been
+/// seen yet.
+pub type FrameSegments = PerSegment<Option<FrameSegment>>;
+
+/// What placing the estimates on frames did (each estimate is in exactly one frame, unless
+/// counted here).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct FrameStats {
+    /// Estimates placed.
+    pub estimates: usize,
+    /// Estimates stamped with the same acquisition time as the one before them (the first
+    /// packets of a session, which arrive together before the sensor's clock is anchored):
+    /// the later one of such a pair is shown, the earlier never.
+    pub same_instant: usize,
+    /// Estimates that came more than a frame faster than the frames (a sensor clock faster than
+    /// the frame rate, by its ppm): shown in the frame of their successor's slot, so the
+    /// earlier is never shown.
+    pub merged: usize,
+    /// Frames of a segment holding an estimate shown before (see [`FrameSegment::held`]).
+    pub held: usize,
+}
 
 /// The segments' orientations at evenly spaced frames.
 #[derive(Debug, Clone, PartialEq)]
@@ -23,14 +59,15 @@ pub struct Frames {
     pub frame_time: f64,
     /// Time of the first frame, ns.
     pub t0_ns: u64,
-    /// Per frame, per segment (by [`Segment::index`]): segment → ENU, if known yet; and the
-    /// sensor id it came from.
+    /// Per frame, per segment: the estimate it shows.
     pub segments: Vec<FrameSegments>,
+    /// How the estimates were placed.
+    pub stats: FrameStats,
 }
 
 /// Most frames an export makes (a day at 60 Hz).
 pub const MAX_FRAMES: u64 = 24 * 3600 * 60;
-/// Most frames per estimate of the driving sensor (the rest of a recording's frames repeat the
+/// Most frames per estimate of the fastest sensor (the rest of a recording's frames hold the
 /// latest estimate through gaps; four per estimate allows gaps of three quarters of it).
 pub const FRAMES_PER_ESTIMATE: u64 = 4;
 /// Frames allowed beyond [`FRAMES_PER_ESTIMATE`] (a minute at 60 Hz).
@@ -71,7 +108,63 @@ pub fn times_from_start(rec: &mut Recording) {
     }
 }
 
-/// Resample a recording's estimates into body frames (see the module docs).
+/// The median spacing of distinct times, ns.
+fn median_spacing(samples: &[OrientationSample]) -> Option<u64> {
+    let mut dts: Vec<u64> = samples
+        .windows(2)
+        .map(|w| w[1].t_ns - w[0].t_ns)
+        .filter(|d| *d > 0)
+        .collect();
+    dts.sort_unstable();
+    dts.get(dts.len() / 2).copied()
+}
+
+/// How late an estimate may be shown, in frames: one nearest the same frame as its
+/// predecessor (clock jitter) moves to the next frame if that is at most this late for it.
+pub const MOST_LATE_FRAMES: f64 = 0.75;
+
+/// Each estimate's frame, in acquisition order, never two in one: the frame nearest its
+/// acquisition time, or the one after its predecessor's when both are nearest the same (clock
+/// jitter) and that is at most [`MOST_LATE_FRAMES`] late. Otherwise — the same instant as its
+/// predecessor, or a frame too late — it takes its predecessor's frame and the predecessor is
+/// not shown (counted in `stats`).
+fn slots(
+    samples: &[OrientationSample],
+    t0: u64,
+    frame_ns: u64,
+    stats: &mut FrameStats,
+) -> Vec<Option<usize>> {
+    let mut out: Vec<Option<usize>> = Vec::with_capacity(samples.len());
+    let mut prev: Option<(usize, usize, u64)> = None; // (index, slot, time)
+    for (i, s) in samples.iter().enumerate() {
+        let since = s.t_ns.saturating_sub(t0);
+        let nearest = ((since + frame_ns / 2) / frame_ns) as usize;
+        let slot = match prev {
+            None => nearest,
+            Some((_, slot, _)) if nearest > slot => nearest,
+            Some((p, slot, t)) => {
+                let late = ((slot + 1) as f64 * frame_ns as f64 - since as f64) / frame_ns as f64;
+                if s.t_ns != t && late <= MOST_LATE_FRAMES {
+                    slot + 1
+                } else {
+                    if s.t_ns == t {
+                        stats.same_instant += 1;
+                    } else {
+                        stats.merged += 1;
+                    }
+                    out[p] = None;
+                    slot
+                }
+            }
+        };
+        out.push(Some(slot));
+        prev = Some((i, slot, s.t_ns));
+    }
+    stats.estimates += samples.len();
+    out
+}
+
+/// Place a recording's estimates on body frames (see the module docs).
 pub fn frames(rec: &Recording, config: &SuitConfig) -> Result<Frames> {
     let file = rec.path.display();
     if rec.orientation.is_empty() {
@@ -94,63 +187,82 @@ pub fn frames(rec: &Recording, config: &SuitConfig) -> Result<Frames> {
         }
         tracks.push((id, seg, &track.samples));
     }
-    let driver = tracks
+    if tracks.is_empty() {
+        bail!("{file}: no sensor has orientation samples");
+    }
+    // The frames run at the fastest sensor's rate, so no sensor's estimates outnumber them.
+    let (fastest, median_ns) = tracks
         .iter()
-        .find(|t| t.1 == Segment::Torso)
-        .or(tracks.first())
-        .context("no sensor has orientation samples")?;
-    let times: Vec<u64> = driver.2.iter().map(|s| s.t_ns).collect();
-    let (t0, t1) = (times[0], times[times.len() - 1]);
-    let mut dts: Vec<u64> = times
-        .windows(2)
-        .map(|w| w[1] - w[0])
-        .filter(|d| *d > 0)
-        .collect();
-    dts.sort_unstable();
-    let median_ns = dts.get(dts.len() / 2).copied().unwrap_or(16_666_667).max(1);
-    let frame_time = nominal_frame_time(median_ns);
+        .filter_map(|t| median_spacing(t.2).map(|m| (t.0, m)))
+        .min_by_key(|t| t.1)
+        .unwrap_or((tracks[0].0, 16_666_667));
+    let frame_time = nominal_frame_time(median_ns.max(1));
     let frame_ns = ((frame_time * 1e9).round() as u64).max(1);
-    let count = (t1 - t0) / frame_ns + 1;
+    let t0 = tracks.iter().map(|t| t.2[0].t_ns).min().unwrap_or(0);
+    let t1 = tracks
+        .iter()
+        .map(|t| t.2[t.2.len() - 1].t_ns)
+        .max()
+        .unwrap_or(t0);
+    let count = (t1 - t0 + frame_ns / 2) / frame_ns + 1;
     // A day of frames at the garment's rate, or frames far outnumbering the estimates (gaps
     // longer than the recording: four crafted timestamps can ask for 5 M frames, 0.6 GB of
     // CSV, from a file of a few hundred bytes): broken timestamps, not a recording.
-    let most = (times.len() as u64)
+    let most_estimates = tracks.iter().map(|t| t.2.len()).max().unwrap_or(0) as u64;
+    let most = most_estimates
         .saturating_mul(FRAMES_PER_ESTIMATE)
         .saturating_add(MIN_FRAME_ALLOWANCE)
         .min(MAX_FRAMES);
     if count > most {
         bail!(
-            "{file}: sensor {}'s estimates span {:.0} s at {:.1} Hz ({count} frames, more than \
-             {most}): the timestamps are not a recording's",
-            driver.0,
+            "{file}: the estimates span {:.0} s at {:.1} Hz (sensor {fastest}'s rate; {count} \
+             frames, more than {most}): the timestamps are not a recording's",
             (t1 - t0) as f64 * 1e-9,
             1e9 / frame_ns as f64
         );
     }
-    let count = count as usize;
     let alignments = Alignments::of(rec, config);
-    let mut next = vec![0usize; tracks.len()];
-    let mut out = Vec::with_capacity(count);
-    for k in 0..count {
-        let t = t0 + k as u64 * frame_ns;
-        let mut f: FrameSegments = [None; SEGMENT_COUNT];
-        for (j, (id, seg, samples)) in tracks.iter().enumerate() {
-            while next[j] < samples.len() && samples[next[j]].t_ns <= t {
-                next[j] += 1;
+    let mut stats = FrameStats::default();
+    let placed: Vec<Vec<Option<usize>>> = tracks
+        .iter()
+        .map(|t| slots(t.2, t0, frame_ns, &mut stats))
+        .collect();
+    let count = placed.iter().flatten().flatten().max().map_or(1, |k| k + 1);
+    let mut out: Vec<FrameSegments> = vec![[None; SEGMENT_COUNT]; count];
+    for ((id, seg, samples), slots) in tracks.iter().zip(&placed) {
+        let mut next = slots
+            .iter()
+            .zip(samples.iter())
+            .filter_map(|(k, s)| k.map(|k| (k, s)))
+            .peekable();
+        let mut shown: Option<FrameSegment> = None;
+        for (k, frame) in out.iter_mut().enumerate() {
+            match next.peek() {
+                Some(&(slot, s)) if slot == k => {
+                    shown = Some(FrameSegment {
+                        // The alignment in force when the estimate was made.
+                        orientation: alignments.segment(*id, s.t_ns, &s.board),
+                        sensor: *id,
+                        acquired_ns: s.t_ns,
+                        held: false,
+                    });
+                    next.next();
+                }
+                _ => {
+                    if let Some(h) = &mut shown {
+                        h.held = true;
+                        stats.held += 1;
+                    }
+                }
             }
-            if next[j] > 0 {
-                let sample = samples[next[j] - 1];
-                // The alignment in force when the estimate was made.
-                let segment = alignments.segment(*id, sample.t_ns, &sample.board);
-                f[seg.index()] = Some((segment, *id));
-            }
+            frame[seg.index()] = shown;
         }
-        out.push(f);
     }
     Ok(Frames {
         frame_time,
         t0_ns: t0,
         segments: out,
+        stats,
     })
 }
 
@@ -163,19 +275,16 @@ pub fn place(frames: &Frames, d: &BodyDimensions) -> Vec<Placed> {
         .iter()
         .enumerate()
         .map(|(k, f)| {
-            let segs = f.map(|s| s.map(|(q, _)| q));
+            let segs = f.map(|s| s.map(|s| s.orientation));
             figure.update(frames.t0_ns + k as u64 * frame_ns, &segs)
         })
         .collect()
 }
 
 /// The joint positions of one frame (ENU, from the torso centre); missing segments at rest.
-pub fn frame_pose(
-    f: &PerSegment<Option<(UnitQuaternion<f32>, u8)>>,
-    body: &Body,
-) -> fusion::body::Pose {
+pub fn frame_pose(f: &FrameSegments, body: &Body) -> fusion::body::Pose {
     let q: PerSegment<UnitQuaternion<f32>> =
-        core::array::from_fn(|s| f[s].map_or(rest_orientation(Segment::ALL[s]), |(q, _)| q));
+        core::array::from_fn(|s| f[s].map_or(rest_orientation(Segment::ALL[s]), |s| s.orientation));
     body.pose(&q)
 }
 

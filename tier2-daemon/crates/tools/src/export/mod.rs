@@ -2,11 +2,13 @@
 //! Biovision Hierarchy (BVH) animation or a tidy CSV.
 //!
 //! # Frames
-//! One frame per body frame of the garment: the frame rate is the rate of the orientation
-//! messages of the sensor that drives the figure (the torso's, or without one the lowest id),
-//! and at each frame every segment takes its latest estimate at or before that time (segments
-//! the recording lacks stay in the rest pose). A segment's orientation is its sensor's board
-//! orientation with its alignment to the segment removed, as the daemon removed it: the
+//! Evenly spaced frames at the rate of the fastest sensor's orientation messages (60 Hz from
+//! the garment), from the first estimate. Each estimate is in exactly one frame, the one nearest
+//! its acquisition time (the message's `timestamp`), in order; a frame with no new estimate of a
+//! segment holds its last one, and segments the recording lacks stay in the rest pose
+//! ([`frames`] says what is not one-to-one, [`FrameStats`] counts it). A segment's orientation
+//! is its sensor's board orientation with its alignment to the segment removed, as the daemon
+//! removed it: the
 //! alignments the recording carries on `/body/calibration` — the one in force at the start,
 //! and each N-pose re-take from its time on —; `--config`'s mountings (or its calibration's
 //! body alignment) for a recording without them. A `--config` whose calibration carries a body
@@ -36,10 +38,11 @@
 //!
 //! # CSV
 //! Long format, one row per frame and segment:
-//! `t_s,segment,sensor,qw,qx,qy,qz,start_joint,start_x_m,start_y_m,start_z_m,end_joint,end_x_m,
+//! `t_s,segment,sensor,acquired_s,held,qw,qx,qy,qz,start_joint,start_x_m,start_y_m,start_z_m,end_joint,end_x_m,
 //! end_y_m,end_z_m,joint,sequence,flexion_deg,adduction_deg,rotation_deg,plane_of_elevation_deg,
 //! elevation_deg,axial_rotation_deg,inclination_deg` (units as suffixes) — time (s from the
-//! recording's first frame), the segment's orientation (segment frame → ENU, scalar first: the
+//! recording's first frame), the shown estimate's acquisition time (s, same zero) and whether
+//! an earlier frame showed it already (`held`, 0/1), the segment's orientation (segment frame → ENU, scalar first: the
 //! board's with the calibrated alignment removed) and the positions (ENU, m, floor z = 0, the
 //! figure placed from the legs) of the joints it spans, from the stick figure of sec. 4.8
 //! ([`fusion::body::Body`]); then the ISB angles of the joint the segment hangs from
@@ -56,8 +59,8 @@ pub use crate::alignments::START_SOURCE;
 pub use bvh::{bvh_skeleton, enu_to_bvh, write_bvh, zxy_degrees, BvhJoint};
 pub use csv::{write_csv, CSV_HEADER};
 pub use frames::{
-    frame_pose, frames, nominal_frame_time, place, times_from_start, FrameSegments, Frames,
-    FRAMES_PER_ESTIMATE, MAX_FRAMES, MIN_FRAME_ALLOWANCE,
+    frame_pose, frames, nominal_frame_time, place, times_from_start, FrameSegment, FrameSegments,
+    FrameStats, Frames, FRAMES_PER_ESTIMATE, MAX_FRAMES, MIN_FRAME_ALLOWANCE, MOST_LATE_FRAMES,
 };
 pub use tier2_pipeline::figure::rest_orientation;
 
@@ -81,14 +84,16 @@ pub enum ExportFormat {
 /// `tier2 export`: read `input`, write `out` in `format`.
 ///
 /// With `truth`, the simulation's ground truth (`/truth/sensor/N/orientation`) is exported
-/// instead of the estimates, e.g. to compare the two in Blender.
+/// instead of the estimates, e.g. to compare the two in Blender. `suit` picks one suit of a
+/// studio's recording.
 pub fn export(
     format: ExportFormat,
     input: &Path,
     out: &Path,
     config: Option<&PathBuf>,
     truth: bool,
-) -> Result<usize> {
+    suit: Option<&str>,
+) -> Result<Frames> {
     let config = match config {
         Some(p) => SuitConfig::load(p)?,
         None => SuitConfig::default(),
@@ -100,6 +105,7 @@ pub fn export(
             truth,
             // The truth's boards sit as configured; the recorded alignments are the estimates'.
             calibration: !truth,
+            suit: suit.map(str::to_string),
             ..Want::default()
         },
     )?;
@@ -121,7 +127,7 @@ pub fn export(
     }
     .with_context(|| format!("cannot write {}", out.display()))?;
     w.commit()?;
-    Ok(frames.segments.len())
+    Ok(frames)
 }
 
 #[cfg(test)]
@@ -162,6 +168,7 @@ mod tests {
             frame_time: 1.0 / 60.0,
             t0_ns: 0,
             segments: vec![[None; SEGMENT_COUNT]],
+            stats: FrameStats::default(),
         };
         write_bvh(&mut text, &frames, &BodyDimensions::default()).unwrap();
         let text = String::from_utf8(text).unwrap();
