@@ -185,17 +185,21 @@ pub struct BenchArgs {
 /// `tier2 fuse`.
 #[derive(Debug, Clone, PartialEq, Args)]
 pub struct FuseArgs {
-    /// IMU log: CSV with a header naming `gx,gy,gz` (rad/s), `ax,ay,az` (m/s²) and optionally
-    /// `t` (s) and `mx,my,mz` (µT), in any order (other columns are ignored); `-` for stdin.
+    /// IMU log: CSV (or gzip-compressed CSV) with a header naming `gx,gy,gz` (rad/s),
+    /// `ax,ay,az` (m/s²) and optionally a time column (`t`/`t_s` s, `t_ms`, `t_us`, `t_ns`, …)
+    /// and `mx,my,mz` (µT), in any order (other columns are ignored); `-` for stdin.
     #[arg(long)]
     pub imu: String,
     /// Output CSV (`t,qw,qx,qy,qz`), or `-` for stdout.
     #[arg(long)]
     pub out: String,
-    /// Sample rate of the log, Hz: needed only when it has no `t` column (with one, the time
-    /// steps come from `t`).
+    /// Sample rate of the log, Hz: needed only when it has no time column (with one, the time
+    /// steps come from it, and a rate more than 10 % from its median spacing is refused).
     #[arg(long)]
     pub rate: Option<f64>,
+    /// Unit of the time column, over what its name says (a bare `t` is taken as seconds).
+    #[arg(long, value_enum, value_name = "s|ms|us|ns")]
+    pub time_unit: Option<tier2_tools::fuse::TimeUnit>,
     /// Orientation filter.
     #[arg(long, value_enum, default_value_t = FilterArg::of(tier2_pipeline::config::DEFAULT_FILTER))]
     pub filter: FilterArg,
@@ -215,7 +219,8 @@ pub struct FuseArgs {
 /// `tier2 joint`.
 #[derive(Debug, Clone, PartialEq, Args)]
 pub struct JointArgs {
-    /// Log of sensor a, the reference segment (`t,gx,gy,gz,ax,ay,az`: s, rad/s, m/s²).
+    /// Log of sensor a, the reference segment (`t,gx,gy,gz,ax,ay,az`: s, rad/s, m/s²; the time
+    /// column may be `t_ms`, `t_us`, `t_ns`; gzip-compressed or not).
     #[arg(long)]
     pub a: PathBuf,
     /// Log of sensor b, row for row with A.
@@ -224,9 +229,12 @@ pub struct JointArgs {
     /// Output CSV (`t,qw,qx,qy,qz`: b's frame in a's).
     #[arg(long)]
     pub out: PathBuf,
-    /// Sample rate of both logs, Hz.
+    /// Sample rate of both logs, Hz (refused when more than 10 % from the times' spacing).
     #[arg(long)]
     pub rate: f64,
+    /// Unit of both logs' time columns, over what their names say.
+    #[arg(long, value_enum, value_name = "s|ms|us|ns")]
+    pub time_unit: Option<tier2_tools::fuse::TimeUnit>,
     /// Rotational degrees of freedom of the joint.
     #[arg(long, value_enum, default_value = "3")]
     pub dof: DofArg,

@@ -116,6 +116,7 @@ pub fn run(cli: Cli) -> Result<()> {
                 &args.out,
                 &tier2_tools::fuse::FuseOptions {
                     rate_hz: args.rate,
+                    time_unit: args.time_unit,
                     filter,
                     compass_rate_hz: args.compass_rate,
                     offline: args.offline,
@@ -135,7 +136,15 @@ pub fn run(cli: Cli) -> Result<()> {
                 .lever_a
                 .zip(args.lever_b)
                 .map(|(a, b)| LeverArms { a, b });
-            tier2_tools::joint::joint_command(&args.a, &args.b, &args.out, args.rate, dof, levers)
+            tier2_tools::joint::joint_command(
+                &args.a,
+                &args.b,
+                &args.out,
+                args.rate,
+                dof,
+                levers,
+                args.time_unit,
+            )
         }
         Command::Bench(args) => {
             let progress = tier2_tools::progress::Progress::spinner("bench");

@@ -1,10 +1,12 @@
 //! `tier2 joint`: the relative orientation of two IMUs across a joint (issue 17), offline on two
 //! logs (the format of `../shared/data/joints`, scored by `shared/bench/joint_eval.py`).
 //!
-//! Input: two CSVs with the columns `t,gx,gy,gz,ax,ay,az` (s, rad/s, m/s², each sensor's own
-//! frame), found by header name (other columns are ignored; a UTF-8 byte-order mark is
-//! accepted); row i of A and row i of B are one sample pair. Output: CSV `t,qw,qx,qy,qz`, b's
-//! frame in a's, one row per pair, starting from identity (the frames are aligned at t = 0).
+//! Input: two CSVs (gzip-compressed or not) with a time column and `gx,gy,gz,ax,ay,az` (rad/s,
+//! m/s², each sensor's own frame), found by header name (other columns are ignored; a UTF-8
+//! byte-order mark is accepted; the time's unit from its name, `t_ms` …, or `--time-unit`, as
+//! `tier2 fuse` reads it); row i of A and row i of B are one sample pair, and `--rate` must
+//! agree with the times' median spacing. Output: CSV `t,qw,qx,qy,qz` (t in seconds), b's frame
+//! in a's, one row per pair, starting from identity (the frames are aligned at t = 0).
 
 use std::io::{BufRead, Write};
 use std::path::Path;
@@ -12,7 +14,8 @@ use std::path::Path;
 use anyhow::{bail, Context, Result};
 use fusion::joint::{JointConfig, JointDof, JointEstimator, LeverArms, SensorSample};
 
-use crate::fuse::imu_log::{read_imu_log, ImuLogError};
+use crate::fuse::imu_log::{read_log, ImuLogError};
+use crate::fuse::time::{self, TimeColumn, TimeUnit};
 
 /// One row of a log.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -32,8 +35,8 @@ pub enum JointLogError {
     /// The CSV itself (`tier2 fuse`'s reader: header, fields, numbers).
     #[error(transparent)]
     Log(#[from] ImuLogError),
-    /// A header without `t`: pairs are matched by time.
-    #[error("line 1: no column `t` in the header (need t,gx,gy,gz,ax,ay,az)")]
+    /// A header without a time column: pairs are matched by time.
+    #[error("line 1: no time column in the header (need t,gx,gy,gz,ax,ay,az; `t_ms`, `t_us`, `t_ns` name other units)")]
     NoTime,
     /// Times that do not increase.
     #[error("line {line}: time {t} does not increase (previous {previous})")]
@@ -47,12 +50,26 @@ pub enum JointLogError {
     },
 }
 
-/// Parse a whole log (the columns `t,gx,gy,gz,ax,ay,az` by name, others ignored, as `tier2
-/// fuse` reads them); the first bad row ends the read with an error naming its line.
-pub fn read_joint_log(input: &mut dyn BufRead) -> Result<Vec<JointRow>, JointLogError> {
-    let rows = read_imu_log(input)?;
-    let mut out: Vec<JointRow> = Vec::with_capacity(rows.len());
-    for r in rows {
+/// A whole log: its rows (times in seconds) and its time column.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointLog {
+    /// The rows.
+    pub rows: Vec<JointRow>,
+    /// The time column: name, unit and where the unit came from.
+    pub time: TimeColumn,
+}
+
+/// Parse a whole log (a time column and `gx,gy,gz,ax,ay,az` by name, others ignored, as `tier2
+/// fuse` reads them; `unit` overrides the time column's); the first bad row ends the read with
+/// an error naming its line.
+pub fn read_joint_log(
+    input: &mut dyn BufRead,
+    unit: Option<TimeUnit>,
+) -> Result<JointLog, JointLogError> {
+    let log = read_log(input, unit)?;
+    let time = log.time.ok_or(JointLogError::NoTime)?;
+    let mut out: Vec<JointRow> = Vec::with_capacity(log.rows.len());
+    for r in log.rows {
         let t = r.t.ok_or(JointLogError::NoTime)?;
         if let Some(prev) = out.last() {
             if t <= prev.t {
@@ -72,13 +89,29 @@ pub fn read_joint_log(input: &mut dyn BufRead) -> Result<Vec<JointRow>, JointLog
             line: r.line,
         });
     }
-    Ok(out)
+    Ok(JointLog { rows: out, time })
 }
 
-/// Read one log file, errors prefixed with its name.
-pub fn read_joint_file(path: &Path) -> Result<Vec<JointRow>> {
-    let f = std::fs::File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
-    read_joint_log(&mut std::io::BufReader::new(f)).with_context(|| format!("{}", path.display()))
+/// Read one log file (gzip or not), errors prefixed with its name.
+pub fn read_joint_file(path: &Path, unit: Option<TimeUnit>) -> Result<JointLog> {
+    let name = path.display().to_string();
+    let mut input = crate::fuse::input::open_log(&name)?;
+    read_joint_log(&mut input, unit).with_context(|| name.clone())
+}
+
+/// Check that `--rate` is the rate of the log's times ([`time::check_rate`]), and that a bare
+/// `t` gives a plausible one; `name` is the file's name for errors.
+pub fn check_rate(log: &JointLog, rate_hz: f64, name: &str) -> Result<()> {
+    let t: Vec<f64> = log.rows.iter().map(|r| r.t).collect();
+    if let Some(note) = log.time.override_note() {
+        tracing::warn!("{name}: {note}");
+    }
+    let Some(period) = time::median_spacing(&t) else {
+        return Ok(());
+    };
+    time::check_rate(rate_hz, period, &log.time)
+        .and_then(|()| time::check_plausible(period, &log.time))
+        .map_err(|e| anyhow::anyhow!("{name}: {e}"))
 }
 
 /// Check that row i of A and row i of B are one sample pair: as many rows, and times within
@@ -150,7 +183,7 @@ pub fn estimate(
     Ok(())
 }
 
-/// `tier2 joint` on files.
+/// `tier2 joint` on files; `time_unit` overrides both logs' time columns.
 pub fn joint_command(
     a: &Path,
     b: &Path,
@@ -158,13 +191,17 @@ pub fn joint_command(
     rate_hz: f64,
     dof: JointDof,
     lever_arms: Option<LeverArms>,
+    time_unit: Option<TimeUnit>,
 ) -> Result<()> {
     if !(0.1..=1.0e6).contains(&rate_hz) {
         bail!("--rate must be a sample rate between 0.1 Hz and 1 MHz, got {rate_hz}");
     }
-    let rows_a = read_joint_file(a)?;
-    let rows_b = read_joint_file(b)?;
+    let log_a = read_joint_file(a, time_unit)?;
+    let log_b = read_joint_file(b, time_unit)?;
     let names = (a.display().to_string(), b.display().to_string());
+    check_rate(&log_a, rate_hz, &names.0)?;
+    check_rate(&log_b, rate_hz, &names.1)?;
+    let (rows_a, rows_b) = (log_a.rows, log_b.rows);
     check_pairs(&rows_a, &rows_b, rate_hz, (&names.0, &names.1))?;
     let mut estimator = JointEstimator::new(JointConfig::DEFAULT, dof, lever_arms)
         .context("cannot start the joint estimator")?;

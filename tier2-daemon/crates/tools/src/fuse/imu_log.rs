@@ -1,16 +1,21 @@
 //! The IMU log `tier2 fuse` and `tier2 joint` read: CSV with a header naming its columns, in any order.
 //!
-//! Required: `gx,gy,gz` (rad/s) and `ax,ay,az` (m/s²); optional `t` (s) and `mx,my,mz` (µT, all
-//! three or none; empty fields in a row mean "no magnetometer sample"). Other columns (a pandas
-//! index, a label) are ignored. A UTF-8 byte-order mark (Excel's "CSV UTF-8") is skipped, names
-//! are matched without case, surrounding blanks or double quotes.
+//! Required: `gx,gy,gz` (rad/s) and `ax,ay,az` (m/s²); optional a time column and `mx,my,mz`
+//! (µT, all three or none; empty fields in a row mean "no magnetometer sample"). The time
+//! column's name gives its unit ([`time::unit_of_name`]: `t_ms`, `timestamp_ns`, `time (us)`,
+//! …; a bare `t`, `time` or `timestamp` is taken as seconds) unless `--time-unit` says
+//! otherwise; rows carry it in seconds. Other columns (a pandas index, a label) are ignored. A
+//! UTF-8 byte-order mark (Excel's "CSV UTF-8") is skipped, names are matched without case,
+//! surrounding blanks or double quotes.
 
 use std::io::BufRead;
+
+use super::time::{self, TimeColumn, TimeUnit, UnitSource};
 
 /// One parsed row.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ImuRow {
-    /// Time, s, when the log has a `t` column.
+    /// Time, s (converted from the column's unit), when the log has a time column.
     pub t: Option<f64>,
     /// Gyro, rad/s.
     pub gyro: [f32; 3],
@@ -35,6 +40,14 @@ pub enum ImuLogError {
         missing: &'static str,
         /// The header as read.
         header: String,
+    },
+    /// Two columns that both name a time (`t` and `t_ms`).
+    #[error("line 1: two time columns, `{first}` and `{second}`: keep one")]
+    TwoTimeColumns {
+        /// The first, as written.
+        first: String,
+        /// The second.
+        second: String,
     },
     /// Some but not all of mx, my, mz in the header.
     #[error("line 1: the header has some of mx,my,mz but not all three: `{0}`")]
@@ -103,20 +116,44 @@ pub enum ImuLogError {
 /// Column names, in the order of [`Layout::index`].
 const NAMES: [&str; 10] = ["t", "gx", "gy", "gz", "ax", "ay", "az", "mx", "my", "mz"];
 
+/// A whole log: its rows and its time column, if it has one.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ImuLog {
+    /// The rows, times in seconds.
+    pub rows: Vec<ImuRow>,
+    /// The time column: name, unit and where the unit came from.
+    pub time: Option<TimeColumn>,
+}
+
 /// Where each known column is (0-based field index), from the header.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 struct Layout {
     index: [Option<usize>; 10],
     fields: usize,
+    /// The time column's name as written and the unit it names.
+    time: Option<(String, Option<TimeUnit>)>,
 }
 
 impl Layout {
     fn from_header(text: &str) -> Result<Layout, ImuLogError> {
         let mut index = [None; 10];
         let mut fields = 0;
+        let mut time: Option<(String, Option<TimeUnit>)> = None;
         for (i, raw) in text.split(',').enumerate() {
             fields += 1;
-            let name = raw.trim().trim_matches('"').trim().to_ascii_lowercase();
+            let written = raw.trim().trim_matches('"').trim();
+            let name = written.to_lowercase();
+            if let Some(unit) = time::unit_of_name(&name) {
+                if let Some((first, _)) = &time {
+                    return Err(ImuLogError::TwoTimeColumns {
+                        first: first.clone(),
+                        second: written.to_string(),
+                    });
+                }
+                time = Some((written.to_string(), unit));
+                index[0] = Some(i);
+                continue;
+            }
             if let Some(k) = NAMES.iter().position(|n| *n == name) {
                 if index[k].is_some() {
                     return Err(ImuLogError::DuplicateColumn {
@@ -137,7 +174,11 @@ impl Layout {
         if mags != 0 && mags != 3 {
             return Err(ImuLogError::PartialMagHeader(text.to_string()));
         }
-        Ok(Layout { index, fields })
+        Ok(Layout {
+            index,
+            fields,
+            time,
+        })
     }
 
     fn has_mag(&self) -> bool {
@@ -150,9 +191,14 @@ impl Layout {
     }
 }
 
-/// Parse a whole log. Rows are checked as they come; the first bad one ends the read with an
-/// error naming its line and column.
+/// Parse a whole log, the time unit from the header. Rows are checked as they come; the first
+/// bad one ends the read with an error naming its line and column.
 pub fn read_imu_log(input: &mut dyn BufRead) -> Result<Vec<ImuRow>, ImuLogError> {
+    read_log(input, None).map(|log| log.rows)
+}
+
+/// Parse a whole log; `unit`, if given, is the time column's unit whatever its name says.
+pub fn read_log(input: &mut dyn BufRead, unit: Option<TimeUnit>) -> Result<ImuLog, ImuLogError> {
     let mut rows = Vec::new();
     let mut line = String::new();
     let mut number = 0usize;
@@ -171,7 +217,7 @@ pub fn read_imu_log(input: &mut dyn BufRead) -> Result<Vec<ImuRow>, ImuLogError>
         if number == 1 {
             text = text.strip_prefix('\u{feff}').unwrap_or(text);
         }
-        let Some(l) = layout else {
+        let Some(l) = &layout else {
             layout = Some(Layout::from_header(text)?);
             continue;
         };
@@ -179,16 +225,39 @@ pub fn read_imu_log(input: &mut dyn BufRead) -> Result<Vec<ImuRow>, ImuLogError>
             continue;
         }
         let fields: Vec<&str> = text.split(',').collect();
-        rows.push(parse_row(&fields, &l, number)?);
+        rows.push(parse_row(&fields, l, number, time_unit(l, unit))?);
     }
-    match layout {
-        None => Err(ImuLogError::Empty),
-        Some(_) if rows.is_empty() => Err(ImuLogError::NoRows),
-        Some(_) => Ok(rows),
+    let Some(l) = layout else {
+        return Err(ImuLogError::Empty);
+    };
+    if rows.is_empty() {
+        return Err(ImuLogError::NoRows);
     }
+    let time = l.time.as_ref().map(|(name, named)| TimeColumn {
+        name: name.clone(),
+        unit: time_unit(&l, unit),
+        source: match (unit, named) {
+            (Some(_), _) => UnitSource::Flag,
+            (None, Some(_)) => UnitSource::Header,
+            (None, None) => UnitSource::Assumed,
+        },
+        named: *named,
+    });
+    Ok(ImuLog { rows, time })
 }
 
-fn parse_row(fields: &[&str], l: &Layout, line: usize) -> Result<ImuRow, ImuLogError> {
+/// The time column's unit: the flag's, else the header's, else seconds.
+fn time_unit(l: &Layout, flag: Option<TimeUnit>) -> TimeUnit {
+    flag.or(l.time.as_ref().and_then(|t| t.1))
+        .unwrap_or(TimeUnit::S)
+}
+
+fn parse_row(
+    fields: &[&str],
+    l: &Layout,
+    line: usize,
+    unit: TimeUnit,
+) -> Result<ImuRow, ImuLogError> {
     if fields.len() < l.needed() {
         return Err(ImuLogError::FieldCount {
             line,
@@ -218,7 +287,7 @@ fn parse_row(fields: &[&str], l: &Layout, line: usize) -> Result<ImuRow, ImuLogE
         Ok(v)
     };
     let t = match l.index[0] {
-        Some(_) => Some(num(0)?),
+        Some(_) => Some(unit.to_seconds(num(0)?)),
         None => None,
     };
     let gyro = [num(1)? as f32, num(2)? as f32, num(3)? as f32];
@@ -262,6 +331,50 @@ mod tests {
     fn bom_and_quoted_names_are_accepted() {
         let rows = read("\u{feff}\"t\",\"gx\",gy,gz,ax,ay,az\r\n0.5,1,2,3,4,5,6\r\n").unwrap();
         assert_eq!(rows[0].t, Some(0.5));
+    }
+
+    #[test]
+    fn time_units_from_the_header_or_the_flag() {
+        let rows = read("t_ms,gx,gy,gz,ax,ay,az\n20,1,2,3,4,5,6\n").unwrap();
+        assert_eq!(rows[0].t, Some(0.02));
+        let log = read_log(
+            &mut "Timestamp_ns,gx,gy,gz,ax,ay,az\n5000000,1,2,3,4,5,6\n".as_bytes(),
+            None,
+        )
+        .unwrap();
+        assert_eq!(log.rows[0].t, Some(0.005));
+        let time = log.time.unwrap();
+        assert_eq!(
+            (time.name.as_str(), time.unit, time.source),
+            ("Timestamp_ns", TimeUnit::Ns, UnitSource::Header)
+        );
+        assert_eq!(time.override_note(), None);
+        // A bare `t` is seconds, said to be assumed; the flag overrides either, and says so.
+        let log = read_log(
+            &mut "t,gx,gy,gz,ax,ay,az\n20,1,2,3,4,5,6\n".as_bytes(),
+            None,
+        )
+        .unwrap();
+        assert_eq!(
+            (log.rows[0].t, log.time.unwrap().source),
+            (Some(20.0), UnitSource::Assumed)
+        );
+        let log = read_log(
+            &mut "t_s,gx,gy,gz,ax,ay,az\n20,1,2,3,4,5,6\n".as_bytes(),
+            Some(TimeUnit::Ms),
+        )
+        .unwrap();
+        assert_eq!(log.rows[0].t, Some(0.02));
+        let note = log.time.unwrap().override_note().unwrap();
+        assert_eq!(
+            note,
+            "--time-unit ms overrides the s that the column name `t_s` says"
+        );
+        let e = read("t,t_ms,gx,gy,gz,ax,ay,az\n").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "line 1: two time columns, `t` and `t_ms`: keep one"
+        );
     }
 
     #[test]

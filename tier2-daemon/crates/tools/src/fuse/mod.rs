@@ -2,14 +2,18 @@
 //! scored by `shared/bench/broad_eval.py`).
 //!
 //! Input: CSV whose header names its columns ([`imu_log`]). Output: CSV `t,qw,qx,qy,qz`, one
-//! row per input row, sensor → ENU, scalar first. The time step comes from `t` where the log
-//! has it (`--rate` otherwise); a gap of more than [`GAP_PERIODS`] sample periods restarts the
+//! row per input row, sensor → ENU, scalar first, `t` in seconds. The time step comes from the
+//! log's time column where it has one (its unit from the header name or `--time-unit`,
+//! [`time`]; a `--rate` that contradicts it, or a spacing no IMU has under a bare `t`, is
+//! refused), from `--rate` otherwise; gzip-compressed logs are read as they are ([`input`]). A gap of more than [`GAP_PERIODS`] sample periods restarts the
 //! filter after it, with a warning. Filters that need compass words (the thesis filter) get an
 //! emulated HMC6343 computing them from accel + mag at `--compass-rate`; rows without a
 //! magnetometer run in 6-axis mode where the filter has one. `--offline` smooths each
 //! stretch between gaps forward and backward ([`fusion::quaternion::smooth`]).
 
 pub mod imu_log;
+pub mod input;
+pub mod time;
 
 use std::io::Write;
 
@@ -17,8 +21,9 @@ use anyhow::{bail, Context, Result};
 use fusion::{CompassEmulatorConfig, ImuSample, OrientationEstimator, WithCompassEmulation};
 use nalgebra::UnitQuaternion;
 
-pub use imu_log::{read_imu_log, ImuLogError, ImuRow};
+pub use imu_log::{read_imu_log, read_log, ImuLog, ImuLogError, ImuRow};
 use tier2_pipeline::config::FilterChoice;
+pub use time::{TimeColumn, TimeUnit};
 
 /// A step between two rows longer than this many nominal sample periods is a gap: the filter
 /// restarts after it instead of integrating the gyro across it.
@@ -27,9 +32,11 @@ pub const GAP_PERIODS: f64 = 5.0;
 /// Options of a fuse run.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FuseOptions {
-    /// Sample rate, Hz: required when the log has no `t` column; with one, `t` decides and a
-    /// rate that disagrees with it by more than 10 % is warned about.
+    /// Sample rate, Hz: required when the log has no time column; with one, the times decide
+    /// and a rate more than [`time::RATE_TOLERANCE`] from their median spacing is refused.
     pub rate_hz: Option<f64>,
+    /// The time column's unit, over what its name says.
+    pub time_unit: Option<TimeUnit>,
     /// The filter.
     pub filter: FilterChoice,
     /// Emulated compass rate for filters that need compass words, Hz.
@@ -75,9 +82,15 @@ pub struct Timing {
     pub period: f64,
 }
 
-/// Time steps from the `t` column (or `rate_hz`), checked: `t` must increase, and the nominal
-/// period must be one the filters can integrate (≤ [`fusion::MAX_DT`]).
-pub fn timing(rows: &[ImuRow], rate_hz: Option<f64>) -> Result<Timing> {
+/// Time steps from the time column `column` (or `rate_hz`), checked: times must increase, a
+/// given rate must agree with them ([`time::check_rate`]), a bare `t` must give a plausible
+/// rate ([`time::check_plausible`]), and the nominal period must be one the filters can
+/// integrate (≤ [`fusion::MAX_DT`]).
+pub fn timing(
+    rows: &[ImuRow],
+    rate_hz: Option<f64>,
+    column: Option<&TimeColumn>,
+) -> Result<Timing> {
     if let Some(r) = rate_hz {
         if !(r.is_finite() && r > 0.0) {
             bail!("--rate must be a positive number of Hz, got {r}");
@@ -99,23 +112,22 @@ pub fn timing(rows: &[ImuRow], rate_hz: Option<f64>) -> Result<Timing> {
             }
             steps.push(d);
         }
-        let period = match rate_hz {
-            _ if !steps.is_empty() => {
-                let mut s = steps.clone();
-                s.sort_by(f64::total_cmp);
-                s[s.len() / 2]
-            }
-            Some(r) => 1.0 / r,
-            None => bail!("a single row and no --rate: the sample period is unknown"),
+        let period = match (time::median_spacing(&t), rate_hz) {
+            (Some(p), _) => p,
+            (None, Some(r)) => 1.0 / r,
+            (None, None) => bail!("a single row and no --rate: the sample period is unknown"),
         };
-        if let Some(r) = rate_hz {
-            if ((1.0 / r) / period - 1.0).abs() > 0.1 {
-                tracing::warn!(
-                    rate_hz = r,
-                    from_t_hz = 1.0 / period,
-                    "--rate disagrees with the log's t column; t is used"
-                );
+        if !steps.is_empty() {
+            let column = column.cloned().unwrap_or_else(|| TimeColumn {
+                name: "t".into(),
+                unit: TimeUnit::S,
+                source: time::UnitSource::Assumed,
+                named: None,
+            });
+            if let Some(r) = rate_hz {
+                time::check_rate(r, period, &column).map_err(anyhow::Error::msg)?;
             }
+            time::check_plausible(period, &column).map_err(anyhow::Error::msg)?;
         }
         let mut dt = vec![period as f32];
         let mut starts = vec![0];
@@ -151,8 +163,13 @@ pub fn timing(rows: &[ImuRow], rate_hz: Option<f64>) -> Result<Timing> {
     Ok(Timing { dt, starts, period })
 }
 
-/// Orientation for every row: online (one filter per stretch between gaps) or smoothed.
-pub fn orientations(rows: &[ImuRow], options: &FuseOptions) -> Result<Vec<UnitQuaternion<f32>>> {
+/// Orientation for every row: online (one filter per stretch between gaps) or smoothed;
+/// `column` is the log's time column (for the checks' messages).
+pub fn orientations(
+    rows: &[ImuRow],
+    column: Option<&TimeColumn>,
+    options: &FuseOptions,
+) -> Result<Vec<UnitQuaternion<f32>>> {
     if !(options.compass_rate_hz.is_finite() && options.compass_rate_hz > 0.0) {
         bail!(
             "--compass-rate must be a positive number of Hz, got {}",
@@ -168,7 +185,7 @@ pub fn orientations(rows: &[ImuRow], options: &FuseOptions) -> Result<Vec<UnitQu
             );
         }
     }
-    let timing = timing(rows, options.rate_hz)?;
+    let timing = timing(rows, options.rate_hz, column)?;
     let samples: Vec<ImuSample> = rows
         .iter()
         .zip(&timing.dt)
@@ -218,10 +235,12 @@ pub fn orientations(rows: &[ImuRow], options: &FuseOptions) -> Result<Vec<UnitQu
     Ok(out)
 }
 
-/// Fuse `rows`, writing the output CSV to `out`. Returns rows written.
-pub fn fuse(rows: &[ImuRow], options: &FuseOptions, out: &mut dyn Write) -> Result<usize> {
-    let q = orientations(rows, options)?;
-    let period = timing(rows, options.rate_hz)?.period;
+/// Fuse `log`, writing the output CSV to `out`. Returns rows written.
+pub fn fuse(log: &ImuLog, options: &FuseOptions, out: &mut dyn Write) -> Result<usize> {
+    let rows = &log.rows;
+    let column = log.time.as_ref();
+    let q = orientations(rows, column, options)?;
+    let period = timing(rows, options.rate_hz, column)?.period;
     let mut line = String::with_capacity(96);
     writeln!(out, "t,qw,qx,qy,qz")?;
     for (i, (row, q)) in rows.iter().zip(&q).enumerate() {
@@ -237,23 +256,27 @@ pub fn fuse(rows: &[ImuRow], options: &FuseOptions, out: &mut dyn Write) -> Resu
     Ok(rows.len())
 }
 
-/// `tier2 fuse` on files or stdin/stdout (`-`).
+/// `tier2 fuse` on files or stdin/stdout (`-`), gzip or not.
 pub fn fuse_command(imu: &str, out: &str, options: &FuseOptions) -> Result<()> {
-    let rows = if imu == "-" {
-        read_imu_log(&mut std::io::stdin().lock())
-    } else {
-        let f = std::fs::File::open(imu).with_context(|| format!("cannot open {imu}"))?;
-        read_imu_log(&mut std::io::BufReader::new(f))
+    let log = read_log(&mut input::open_log(imu)?, options.time_unit)
+        .with_context(|| format!("in {imu}"))?;
+    match (&log.time, options.time_unit) {
+        (Some(column), _) => {
+            if let Some(note) = column.override_note() {
+                tracing::warn!("{imu}: {note}");
+            }
+        }
+        (None, Some(u)) => bail!("--time-unit {u} but {imu} has no time column"),
+        (None, None) => {}
     }
-    .with_context(|| format!("in {imu}"))?;
     if out == "-" {
         let mut w = std::io::BufWriter::new(std::io::stdout().lock());
-        fuse(&rows, options, &mut w).with_context(|| format!("in {imu}"))?;
+        fuse(&log, options, &mut w).with_context(|| format!("in {imu}"))?;
         w.flush()?;
     } else {
         let f = std::fs::File::create(out).with_context(|| format!("cannot create {out}"))?;
         let mut w = std::io::BufWriter::new(f);
-        fuse(&rows, options, &mut w).with_context(|| format!("in {imu}"))?;
+        fuse(&log, options, &mut w).with_context(|| format!("in {imu}"))?;
         w.flush().with_context(|| format!("cannot write {out}"))?;
     }
     Ok(())
