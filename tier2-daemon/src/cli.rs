@@ -37,7 +37,7 @@ pub enum Command {
     Bench(BenchArgs),
     /// Calibrate one sensor's accelerometer, gyros or compass from a recording of still poses.
     Calibrate(CalibrateArgs),
-    /// Export a recording as a BVH animation or a tidy CSV.
+    /// Export a recording as a BVH animation, a tidy CSV or its bridge bytes (a raw capture).
     Export(ExportArgs),
     /// Draw a recording's limb vectors, errors and stick figures as SVG figures.
     Plot(PlotArgs),

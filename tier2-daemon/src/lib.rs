@@ -56,11 +56,16 @@ pub fn run(cli: Cli) -> Result<()> {
             let stdout = std::io::stdout();
             let mut out = std::io::BufWriter::new(stdout.lock());
             if args.input == "-" {
-                tier2_tools::decode::decode(&mut std::io::stdin().lock(), &mut out, args.json)?;
+                tier2_tools::decode::decode(
+                    &mut std::io::stdin().lock(),
+                    "-",
+                    &mut out,
+                    args.json,
+                )?;
             } else {
                 let mut file = std::fs::File::open(&args.input)
                     .with_context(|| format!("cannot open capture {}", args.input))?;
-                tier2_tools::decode::decode(&mut file, &mut out, args.json)?;
+                tier2_tools::decode::decode(&mut file, &args.input, &mut out, args.json)?;
             }
             std::io::Write::flush(&mut out)?;
             Ok(())
@@ -198,6 +203,21 @@ pub fn run(cli: Cli) -> Result<()> {
                     rate_hz: args.rate,
                 })?;
             crate::print::out!("{}", report.text)?;
+            Ok(())
+        }
+        Command::Export(args) if args.format == tier2_tools::export::ExportFormat::Raw => {
+            if args.truth || args.config.is_some() {
+                anyhow::bail!("export raw takes neither --truth nor --config: it copies the bridge bytes as recorded");
+            }
+            for c in tier2_tools::export::raw::export_raw(&args.input, &args.out)? {
+                eprintln!(
+                    "exported {} bytes of bridge {} to {} (a raw capture: tier2 decode {})",
+                    c.bytes,
+                    c.source,
+                    c.path.display(),
+                    c.path.display()
+                );
+            }
             Ok(())
         }
         Command::Export(args) => {

@@ -1,26 +1,57 @@
-//! `tier2 decode FILE|-`: every frame of a raw capture as a readable line (or a JSON line),
-//! then the decoder's counters. A bring-up tool for a new board.
+//! `tier2 decode FILE|-`: every frame of a raw capture (the bridge's bytes: a serial port read
+//! as it comes, or `tier2 export raw` of a recording) as a readable line (or a JSON line), then
+//! the decoder's counters. A bring-up tool for a new board. An MCAP recording is refused with
+//! the commands that read it: decoded as bytes, its zstd chunks are only CRC errors.
 
 use std::io::{Read, Write};
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use protocol::{Decoder, Packet};
 
 use tier2_recording::messages::{frame_name, PacketMsg};
+use tier2_recording::MCAP_MAGIC;
 
-/// Decode `input` and write lines to `out`; counters go to `out` too, after the frames.
-pub fn decode(input: &mut dyn Read, out: &mut dyn Write, json: bool) -> Result<()> {
+/// Read until `buf` is full or the input ends; bytes read.
+fn read_full(input: &mut dyn Read, buf: &mut [u8]) -> Result<usize> {
+    let mut n = 0;
+    while n < buf.len() {
+        match input.read(&mut buf[n..]) {
+            Ok(0) => break,
+            Ok(k) => n += k,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => return Err(e).context("cannot read the capture"),
+        }
+    }
+    Ok(n)
+}
+
+/// Decode `input` (named `name` in messages: a path, or `-`) and write lines to `out`;
+/// counters go to `out` too, after the frames.
+pub fn decode(input: &mut dyn Read, name: &str, out: &mut dyn Write, json: bool) -> Result<()> {
     let mut decoder = Decoder::new();
     let mut buf = vec![0u8; 64 * 1024];
     let mut frames = 0u64;
+    // The first bytes tell a recording from a capture before anything is printed.
+    let mut n = read_full(input, &mut buf[..MCAP_MAGIC.len()])?;
+    if buf[..n] == MCAP_MAGIC[..] {
+        bail!(
+            "{name} is an MCAP recording, not a raw capture of bridge bytes: \
+             `tier2 replay {name}` runs it through the pipeline again, \
+             `tier2 export raw {name} --out capture.bin` writes its bridge bytes for \
+             `tier2 decode capture.bin`"
+        );
+    }
     loop {
-        let n = match input.read(&mut buf) {
-            Ok(0) => break,
-            Ok(n) => n,
-            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
-            Err(e) => return Err(e).context("cannot read the capture"),
-        };
-        for item in decoder.feed(&buf[..n]) {
+        if n == 0 {
+            n = match input.read(&mut buf) {
+                Ok(0) => break,
+                Ok(n) => n,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                Err(e) => return Err(e).context("cannot read the capture"),
+            };
+        }
+        let chunk = &buf[..std::mem::take(&mut n)];
+        for item in decoder.feed(chunk) {
             frames += 1;
             match item {
                 Ok(packet) => {
@@ -175,6 +206,51 @@ pub fn describe(packet: &Packet) -> String {
                 a.vref_b,
                 a.announce_every
             )
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A reader that gives one byte per read, as a slow pipe does.
+    struct Trickle<'a>(&'a [u8]);
+
+    impl Read for Trickle<'_> {
+        fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+            let Some((&b, rest)) = self.0.split_first() else {
+                return Ok(0);
+            };
+            if buf.is_empty() {
+                return Ok(0);
+            }
+            buf[0] = b;
+            self.0 = rest;
+            Ok(1)
+        }
+    }
+
+    #[test]
+    fn a_recording_is_refused_with_the_commands_that_read_it() {
+        let mut bytes = MCAP_MAGIC.to_vec();
+        bytes.extend_from_slice(&[0x55; 300]);
+        let mut out = Vec::new();
+        let e = decode(&mut Trickle(&bytes), "suit.mcap", &mut out, false).unwrap_err();
+        let e = e.to_string();
+        assert!(e.starts_with("suit.mcap is an MCAP recording"), "{e}");
+        assert!(e.contains("`tier2 replay suit.mcap`"), "{e}");
+        assert!(
+            e.contains("`tier2 export raw suit.mcap --out capture.bin`"),
+            "{e}"
+        );
+        assert!(out.is_empty(), "printed before refusing");
+        // Shorter than the magic, or not it: decoded as bytes.
+        for bytes in [&MCAP_MAGIC[..5], b"\x00junk that is no frame"] {
+            let mut out = Vec::new();
+            decode(&mut Trickle(bytes), "x", &mut out, false).unwrap();
+            let text = String::from_utf8(out).unwrap();
+            assert!(text.contains(&format!("{} bytes", bytes.len())), "{text}");
         }
     }
 }

@@ -1,5 +1,6 @@
 //! `tier2 export bvh|csv FILE.mcap --out FILE`: a recording's per-sensor orientations as a
-//! Biovision Hierarchy (BVH) animation or a tidy CSV.
+//! Biovision Hierarchy (BVH) animation or a tidy CSV; `tier2 export raw` its bridge bytes as a
+//! raw capture ([`raw`]).
 //!
 //! # Frames
 //! One frame per body frame of the garment: the frame rate is the rate of the orientation
@@ -51,6 +52,7 @@
 mod bvh;
 mod csv;
 mod frames;
+pub mod raw;
 
 pub use crate::alignments::START_SOURCE;
 pub use bvh::{bvh_skeleton, enu_to_bvh, write_bvh, zxy_degrees, BvhJoint};
@@ -75,6 +77,8 @@ pub enum ExportFormat {
     Bvh,
     /// Tidy CSV (long format).
     Csv,
+    /// The bridge bytes (`/raw`) as a raw capture, for `tier2 decode` ([`raw`]).
+    Raw,
 }
 
 /// One frame: per segment (by [`Segment::index`]) its orientation (segment → ENU) and the
@@ -89,6 +93,10 @@ pub fn export(
     config: Option<&PathBuf>,
     truth: bool,
 ) -> Result<usize> {
+    if format == ExportFormat::Raw {
+        // Bytes, not frames: `raw::export_raw` says what it wrote.
+        bail!("`export raw` writes captures, not frames (raw::export_raw)");
+    }
     let config = match config {
         Some(p) => SuitConfig::load(p)?,
         None => SuitConfig::default(),
@@ -118,6 +126,7 @@ pub fn export(
     match format {
         ExportFormat::Bvh => write_bvh(&mut w, &frames, &config.body),
         ExportFormat::Csv => write_csv(&mut w, &frames, &config.body),
+        ExportFormat::Raw => Ok(()),
     }
     .with_context(|| format!("cannot write {}", out.display()))?;
     w.commit()?;
