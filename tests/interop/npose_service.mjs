@@ -1,7 +1,9 @@
 // The live server's `npose` service through Foxglove's own WebSocket client
 // (@foxglove/ws-protocol): the server advertises it with capability `services`; a call made at
 // once is answered (a refusal: the wearer has not stood still for 2 s yet), a call after
-// WAIT seconds re-takes the N-pose, a call of an unknown service is a serviceCallFailure.
+// WAIT seconds is refused too (`--motion still` stands with the elbows bent: no N-pose, each
+// segment's offset named) and one with {"force": true} re-takes it; a call of an unknown
+// service is a serviceCallFailure.
 // Usage: node npose_service.mjs ws://127.0.0.1:PORT WAIT_SECONDS
 import WebSocket from "ws";
 import wsProtocol from "@foxglove/ws-protocol";
@@ -24,7 +26,7 @@ client.on("serviceCallResponse", ({ callId, encoding, data }) => {
   done({ response: JSON.parse(new TextDecoder().decode(data)) });
 });
 client.on("serviceCallFailure", ({ callId, message }) => pending.get(callId)?.({ failure: message }));
-function call(serviceId, callId) {
+function call(serviceId, callId, request = "{}") {
   return new Promise((resolve) => {
     const timer = setTimeout(() => resolve({ failure: "no answer in 10 s" }), 10000);
     pending.set(callId, (a) => {
@@ -35,7 +37,7 @@ function call(serviceId, callId) {
       serviceId,
       callId,
       encoding: "json",
-      data: new DataView(new TextEncoder().encode("{}").buffer),
+      data: new DataView(new TextEncoder().encode(request).buffer),
     });
   });
 }
@@ -49,10 +51,13 @@ if (early.response?.retaken !== false) problems.push(`early call: ${JSON.stringi
 const unknown = await call(npose.id + 100, 2);
 if (!unknown.failure?.includes("no service")) problems.push(`unknown service: ${JSON.stringify(unknown)}`);
 await new Promise((r) => setTimeout(r, Math.max(0, Number(wait) * 1000 - (Date.now() - started))));
-const late = await call(npose.id, 3);
-if (late.response?.retaken !== true) problems.push(`late call: ${JSON.stringify(late)} (expected a re-take)`);
+const bent = await call(npose.id, 3);
+if (bent.response?.retaken !== false || !bent.response?.message.includes("not an N-pose"))
+  problems.push(`late call: ${JSON.stringify(bent)} (expected a refusal: not an N-pose)`);
+const late = await call(npose.id, 4, '{"force": true}');
+if (late.response?.retaken !== true) problems.push(`forced call: ${JSON.stringify(late)} (expected a re-take)`);
 client.close();
-console.log(`${url}: npose refused at once (${early.response?.message}), re-taken after ${wait} s (${late.response?.message})`);
+console.log(`${url}: npose refused at once (${early.response?.message}), refused after ${wait} s (${bent.response?.message}), forced (${late.response?.message})`);
 if (problems.length > 0) {
   console.error(`problems:\n  ${problems.join("\n  ")}`);
   process.exit(1);

@@ -23,7 +23,8 @@ fn export_uses_the_re_taken_alignment_from_its_time_on() {
     for chunk in &reads {
         pipeline.feed(chunk, &mut out).unwrap();
         if retaken.is_none() && chunk.t_host_ns > 4_000_000_000 {
-            retaken = Some(pipeline.retake_npose("test", &mut out).unwrap());
+            // Forced: the pose is no N-pose (elbows bent); what matters here is the change.
+            retaken = Some(pipeline.retake_npose("test", true, &mut out).unwrap());
         }
     }
     println!("{}", retaken.unwrap());

@@ -1,7 +1,8 @@
 //! The live view's `npose` service (foxglove.websocket.v1, capability `services`) through a
 //! WebSocket client: advertised, a call before the wearer stood still is answered with the
-//! refusal's reason, a call after it re-takes the N-pose (the recording marks it, source
-//! `live view`), an unknown service is a `serviceCallFailure`. Foxglove's own client does the
+//! refusal's reason, a call after it is refused as no N-pose (the wearer stands with the elbows
+//! bent), one with `{"force": true}` re-takes it (the recording marks it, source `live view`,
+//! stage forced), an unknown service is a `serviceCallFailure`. Foxglove's own client does the
 //! same in `tests/interop/npose_service.mjs` (CI, `tests/interop/run.sh`).
 
 use std::io::{BufRead, BufReader};
@@ -18,11 +19,16 @@ use common::logged_live_address;
 type Ws = tungstenite::WebSocket<TcpStream>;
 
 fn call(ws: &mut Ws, service: u32, call: u32) {
+    call_with(ws, service, call, b"{}");
+}
+
+fn call_with(ws: &mut Ws, service: u32, call: u32, request: &[u8]) {
     let mut f = vec![2u8];
     f.extend_from_slice(&service.to_le_bytes());
     f.extend_from_slice(&call.to_le_bytes());
     f.extend_from_slice(&4u32.to_le_bytes());
-    f.extend_from_slice(b"json{}");
+    f.extend_from_slice(b"json");
+    f.extend_from_slice(request);
     ws.send(Message::binary(f)).unwrap();
 }
 
@@ -110,7 +116,13 @@ fn npose_is_re_taken_through_the_live_views_service() {
     // After 4 s of standing still (the simulation runs in real time).
     std::thread::sleep(Duration::from_secs(4).saturating_sub(connected.elapsed()));
     call(&mut ws, 1, 12);
-    let done = answer(&mut ws, 12).unwrap();
+    let bent = answer(&mut ws, 12).unwrap();
+    assert_eq!(bent["retaken"], false, "{bent}");
+    let why = bent["message"].as_str().unwrap();
+    assert!(why.starts_with("not an N-pose: "), "{bent}");
+    assert!(why.contains("left_forearm 1"), "{bent}");
+    call_with(&mut ws, 1, 13, br#"{"force": true}"#);
+    let done = answer(&mut ws, 13).unwrap();
     assert_eq!(done["retaken"], true, "{done}");
     assert!(
         done["message"].as_str().unwrap().contains("left_upper_arm"),
@@ -131,6 +143,6 @@ fn npose_is_re_taken_through_the_live_views_service() {
     marks.dedup_by(|a, b| a["taken_at"] == b["taken_at"]);
     assert_eq!(marks.len(), 2, "{marks:?}");
     assert_eq!(marks[1]["source"], "live view");
-    assert_eq!(marks[1]["stage"], "N-pose (re-taken)");
+    assert_eq!(marks[1]["stage"], "N-pose (re-taken, forced)");
     let _ = std::fs::remove_file(&out);
 }

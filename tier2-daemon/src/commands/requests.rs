@@ -1,5 +1,6 @@
 //! The requests a live command takes from its terminal and the system: the line `npose` on
-//! stdin and the signal SIGUSR1, both queued on the command's control queue
+//! stdin (`npose force`: take the pose even if it is no N-pose) and the signal SIGUSR1, both
+//! queued on the command's control queue
 //! ([`tier2_pipeline::control`]) as the live view's service calls are.
 
 use anyhow::Result;
@@ -14,7 +15,7 @@ pub fn listen(controls: Controls) -> Result<()> {
         .name("SIGUSR1".into())
         .spawn(move || {
             for _ in signals.forever() {
-                on_signal.retake_npose(source::SIGNAL, None);
+                on_signal.retake_npose(source::SIGNAL, false, None);
             }
         })?;
     std::thread::Builder::new()
@@ -23,12 +24,16 @@ pub fn listen(controls: Controls) -> Result<()> {
             use std::io::BufRead;
             for line in std::io::stdin().lock().lines() {
                 let Ok(line) = line else { break };
-                match line.trim() {
-                    "npose" | "n-pose" => controls.retake_npose(source::STDIN, None),
-                    "" => {}
-                    other => tracing::warn!(
-                        "unknown command {:?} on stdin (known: npose)",
-                        other.chars().take(40).collect::<String>()
+                let words: Vec<&str> = line.split_whitespace().collect();
+                match words[..] {
+                    ["npose" | "n-pose"] => controls.retake_npose(source::STDIN, false, None),
+                    ["npose" | "n-pose", "force"] => {
+                        controls.retake_npose(source::STDIN, true, None)
+                    }
+                    [] => {}
+                    _ => tracing::warn!(
+                        "unknown command {:?} on stdin (known: npose, npose force)",
+                        line.trim().chars().take(40).collect::<String>()
                     ),
                 }
             }

@@ -548,7 +548,11 @@ fn call(client: &Arc<Client>, shared: &Arc<Shared>, frame: &[u8]) {
                 service_id: c.service_id,
                 call_id: c.call_id,
             };
-            controls.retake_npose(source::LIVE_VIEW, Some(Box::new(move |r| call.answer(r))));
+            controls.retake_npose(
+                source::LIVE_VIEW,
+                c.force,
+                Some(Box::new(move |r| call.answer(r))),
+            );
             return;
         }
         (Ok(c), None) => service::failure(

@@ -5,7 +5,8 @@
 //!
 //! Bounded: at most [`CONTROL_QUEUE`] requests wait; one more is answered at once with a
 //! refusal. Requests waiting together are one re-take (the wearer stood still once), each
-//! answered with its result.
+//! answered with its result; it is forced (taken even when the pose is no N-pose) when any of
+//! them asks so.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender, TrySendError};
@@ -34,6 +35,8 @@ pub type Reply = Box<dyn FnOnce(Result<String, String>) + Send>;
 pub struct Request {
     /// Who asked ([`source`]).
     pub source: &'static str,
+    /// Take the pose even if it is no N-pose (`npose force`).
+    pub force: bool,
     reply: Option<Reply>,
 }
 
@@ -53,10 +56,14 @@ pub struct Controls {
 }
 
 impl Controls {
-    /// Ask for an N-pose re-take on behalf of `source`; `reply`, if given, gets the outcome
-    /// (at once, when the queue is full).
-    pub fn retake_npose(&self, source: &'static str, reply: Option<Reply>) {
-        match self.tx.try_send(Request { source, reply }) {
+    /// Ask for an N-pose re-take on behalf of `source` (`force`: even if the pose is no
+    /// N-pose); `reply`, if given, gets the outcome (at once, when the queue is full).
+    pub fn retake_npose(&self, source: &'static str, force: bool, reply: Option<Reply>) {
+        match self.tx.try_send(Request {
+            source,
+            force,
+            reply,
+        }) {
             Ok(()) => {}
             Err(TrySendError::Full(r)) | Err(TrySendError::Disconnected(r)) => {
                 self.refused.fetch_add(1, Ordering::Relaxed);
@@ -118,9 +125,10 @@ impl ControlQueue {
     ) -> Option<Result<String, String>> {
         let waiting: Vec<Request> = self.rx.try_iter().collect();
         let first = waiting.first()?.source;
-        let result = pipeline.retake_npose(first, out);
+        let force = waiting.iter().any(|r| r.force);
+        let result = pipeline.retake_npose(first, force, out);
         match &result {
-            Ok(done) => tracing::info!(source = first, asked = waiting.len(), "{done}"),
+            Ok(done) => tracing::info!(source = first, asked = waiting.len(), force, "{done}"),
             Err(why) => tracing::warn!(source = first, "N-pose not re-taken: {why}"),
         }
         for r in waiting {

@@ -26,6 +26,6 @@ pub mod source;
 pub mod tracker;
 
 pub use diagnostics::{Diagnostics, PipelineCounters, SensorDiagnostics};
-pub use npose::{Alignment, BoardAlignment, NPOSE_HISTORY_NS, NPOSE_STILL_DEG};
+pub use npose::{Alignment, BoardAlignment, NPOSE_HISTORY_NS, NPOSE_SHAPE_DEG, NPOSE_STILL_DEG};
 pub use pipeline::{Pipeline, CALIBRATION_REPEAT_NS};
 pub use sink::{CollectEstimates, Event, OnEstimate, Sink, SinkError};

@@ -2,11 +2,16 @@
 //! (the garment slipped, or was put on again): the last [`NPOSE_HISTORY_NS`] of estimates,
 //! the wearer standing straight with the arms hanging, give every board's alignment again
 //! (`fusion::body::alignment::npose`, headings from the torso's facing).
+//!
+//! The re-take makes whatever pose it is given the N-pose, so it first checks that the pose is
+//! one: under the alignment in force, each segment's long axis must be within
+//! [`NPOSE_SHAPE_DEG`] of vertical (up for the torso, down for the limbs) — [`npose_offsets`].
+//! A forced re-take skips that check (not the stillness one) and its stage says so.
 
 use fusion::body::{PerSegment, SEGMENT_COUNT};
 use std::collections::VecDeque;
 
-use fusion::body::alignment::still_pose;
+use fusion::body::alignment::{segment_axes, still_pose};
 use fusion::body::Segment;
 use nalgebra::{UnitQuaternion, Vector3};
 use protocol::SensorId;
@@ -17,6 +22,15 @@ pub const NPOSE_HISTORY_NS: u64 = 2_000_000_000;
 /// [`NPOSE_HISTORY_NS`], degrees (a still board moved by up to 3.2° in the quaternion filter's first
 /// seconds, `tests/npose_retake.rs`; walking moves them by tens).
 pub const NPOSE_STILL_DEG: f32 = 5.0;
+/// A re-taken N-pose needs every segment's long axis within this angle of vertical under the
+/// alignment in force, degrees. Measured (`cargo test -p tier2-daemon --test npose_retake
+/// npose_offsets -- --nocapture`, seeds 1–10, square boards, 6 s in): a true N-pose (sim-bus
+/// `BodyCalibrationPoses`, arms 3° out) gives at most 6.0° (4.0° 10 s in, the filters' tilt
+/// settled); standing with the arms 8° out and the elbows 10° bent (`StillPose`) gives the
+/// forearms 11.3° or more (upper arms 4.2–10.3°). 8° lies between, 2° above the one and 3.3°
+/// below the other. A board that slipped by more than that across its segment needs a forced
+/// re-take; a turn about the long axis (where sleeves turn) does not count.
+pub const NPOSE_SHAPE_DEG: f32 = 8.0;
 
 /// The alignment in force, as recorded on `/body/calibration`.
 #[derive(Debug, Clone, PartialEq)]
@@ -77,9 +91,9 @@ impl PoseHistory {
         }
     }
 
-    /// Every board's alignment if the last [`NPOSE_HISTORY_NS`] were an N-pose held still;
-    /// else why not.
-    pub fn npose(&self) -> Result<PerSegment<UnitQuaternion<f32>>, String> {
+    /// Each board's still pose over the last [`NPOSE_HISTORY_NS`] (its up direction and middle
+    /// orientation, by segment); why not, if a segment has too few estimates or moved.
+    pub fn still(&self) -> Result<StillPoses, String> {
         let mut up = [Vector3::zeros(); SEGMENT_COUNT];
         let mut boards = [UnitQuaternion::identity(); SEGMENT_COUNT];
         for s in Segment::ALL {
@@ -109,6 +123,71 @@ impl PoseHistory {
             up[s.index()] = pose.up;
             boards[s.index()] = pose.middle;
         }
-        fusion::body::alignment::npose(&up, &boards).map_err(|e| e.to_string())
+        Ok(StillPoses { up, boards })
     }
+}
+
+/// Every board over a still pose, by segment.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StillPoses {
+    /// Up (ENU z) in board axes, summed over the pose.
+    pub up: PerSegment<Vector3<f32>>,
+    /// The middle orientation, board → ENU.
+    pub boards: PerSegment<UnitQuaternion<f32>>,
+}
+
+impl StillPoses {
+    /// Every board's alignment, taking this pose as the N-pose.
+    pub fn npose(&self) -> Result<PerSegment<UnitQuaternion<f32>>, String> {
+        fusion::body::alignment::npose(&self.up, &self.boards).map_err(|e| e.to_string())
+    }
+}
+
+/// How far a still pose is from the N-pose, per segment, degrees: the angle of the segment's
+/// long axis (x, under `board_to_segment`, the alignment in force) from vertical — up for the
+/// torso, down for the limbs. Rotation about the long axis and heading do not count: an
+/// N-pose fixes neither.
+pub fn npose_offsets(
+    pose: &StillPoses,
+    board_to_segment: &PerSegment<UnitQuaternion<f32>>,
+) -> PerSegment<f32> {
+    let mut off = [0.0; SEGMENT_COUNT];
+    for s in Segment::ALL {
+        let i = s.index();
+        let x = segment_axes(&board_to_segment[i]).column(0).into_owned();
+        let along = if s == Segment::Torso { x } else { -x };
+        off[i] = along.angle(&pose.up[i]).to_degrees();
+    }
+    off
+}
+
+/// The offsets as a list, largest first (`left_forearm 13.1°, …`).
+pub fn describe_offsets(offsets: &PerSegment<f32>) -> String {
+    let mut order: Vec<Segment> = Segment::ALL.to_vec();
+    order.sort_by(|a, b| offsets[b.index()].total_cmp(&offsets[a.index()]));
+    order
+        .iter()
+        .map(|s| format!("{} {:.1}°", s.name(), offsets[s.index()]))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Refuse a pose whose segments are not all within [`NPOSE_SHAPE_DEG`] of vertical, saying
+/// by how much each is off.
+pub fn check_npose_shape(offsets: &PerSegment<f32>) -> Result<(), String> {
+    let over: Vec<Segment> = Segment::ALL
+        .into_iter()
+        .filter(|s| offsets[s.index()] > NPOSE_SHAPE_DEG)
+        .collect();
+    if over.is_empty() {
+        return Ok(());
+    }
+    let names: Vec<&str> = over.iter().map(|s| s.name()).collect();
+    Err(format!(
+        "not an N-pose: {} more than {NPOSE_SHAPE_DEG}° from vertical (each segment's long axis \
+         from vertical: {}); stand straight with the arms hanging and the elbows straight, or \
+         force the re-take (stdin `npose force`, the live view's request {{\"force\": true}})",
+        names.join(", "),
+        describe_offsets(offsets)
+    ))
 }

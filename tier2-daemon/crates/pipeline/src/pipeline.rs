@@ -14,7 +14,7 @@ use crate::diagnostics::{
 };
 use crate::figure::{Figure, Segments};
 use crate::headings::LiveHeadings;
-use crate::npose::{Alignment, AlignmentState, BoardAlignment, PoseHistory};
+use crate::npose::{self, Alignment, AlignmentState, BoardAlignment, PoseHistory};
 use crate::sink::{Event, Sink, SinkError};
 use crate::source::Chunk;
 use crate::tracker::Tracker;
@@ -258,17 +258,43 @@ impl Pipeline {
         }
     }
 
+    /// How far the last [`crate::NPOSE_HISTORY_NS`] of estimates are from the N-pose, per
+    /// segment (degrees, [`npose::npose_offsets`] under the alignment in force); why they cannot
+    /// say, if a segment has too few estimates or moved.
+    pub fn npose_offsets(&self) -> std::result::Result<PerSegment<f32>, String> {
+        let pose = self.history.still()?;
+        Ok(npose::npose_offsets(&pose, &self.alignment_by_segment()))
+    }
+
+    /// Each segment's `board_to_segment` in force (identity for a segment without a board).
+    fn alignment_by_segment(&self) -> PerSegment<UnitQuaternion<f32>> {
+        let mut b2s = [UnitQuaternion::identity(); SEGMENT_COUNT];
+        for t in self.trackers() {
+            b2s[t.placement().segment.index()] = t.placement().board_to_segment;
+        }
+        b2s
+    }
+
     /// Re-take the N-pose now from the last [`crate::NPOSE_HISTORY_NS`] of estimates (the
     /// wearer standing straight, arms hanging, still): every board's alignment to its segment
     /// is found again and used from the next estimate on; `out` gets the new alignment.
     /// `source` names who asked (`stdin`, `SIGUSR1`, `live view`). Refused, with the reason,
-    /// when a segment has no sensor or has been moving.
+    /// when a segment has no sensor or has been moving, and — unless `force` — when the pose is
+    /// no N-pose ([`npose::check_npose_shape`]: each segment's offset and the threshold). A
+    /// forced re-take records the stage `N-pose (re-taken, forced)`.
     pub fn retake_npose(
         &mut self,
         source: &str,
+        force: bool,
         out: &mut dyn Sink,
     ) -> std::result::Result<String, String> {
-        let b2s = self.history.npose()?;
+        let pose = self.history.still()?;
+        let offsets = npose::npose_offsets(&pose, &self.alignment_by_segment());
+        let shape = npose::check_npose_shape(&offsets);
+        if !force {
+            shape.clone()?;
+        }
+        let b2s = pose.npose()?;
         let mut before = [None; SEGMENT_COUNT];
         for t in self.trackers.iter_mut().flatten() {
             let i = t.placement().segment.index();
@@ -281,7 +307,11 @@ impl Pipeline {
         let t = self.last_t_ns;
         self.alignment = AlignmentState {
             source: source.to_string(),
-            stage: "N-pose (re-taken)".into(),
+            stage: if force {
+                "N-pose (re-taken, forced)".into()
+            } else {
+                "N-pose (re-taken)".into()
+            },
             taken_ns: Some(t),
             recorded_ns: Some(t),
         };
@@ -292,7 +322,18 @@ impl Pipeline {
             .map(|b| format!("{} {:.1}°", b.segment.name(), b.change_deg))
             .collect();
         out.emit(Event::Alignment(&a)).map_err(|e| e.to_string())?;
-        Ok(format!("N-pose re-taken; changes: {}", changes.join(", ")))
+        let forced = match shape {
+            Err(_) if force => format!(
+                " (forced: the pose is no N-pose, {})",
+                npose::describe_offsets(&offsets)
+            ),
+            _ if force => " (forced)".to_string(),
+            _ => String::new(),
+        };
+        Ok(format!(
+            "N-pose re-taken{forced}; changes: {}",
+            changes.join(", ")
+        ))
     }
 
     fn maybe_diagnostics(&mut self, t: u64, out: &mut dyn Sink) -> Result<()> {

@@ -7,8 +7,9 @@
 //! encoding | payload`; the answer a binary frame `0x03 |` the same fields `| payload`, or
 //! `{"op":"serviceCallFailure","serviceId":…,"callId":…,"message":…}` for a call that could not
 //! be made (unknown service, an encoding other than `json`, a payload that is not a JSON object,
-//! the daemon stopping). A refused re-take (someone moved) is an answer, `retaken: false`, with
-//! the reason. Parsing is a pure function of the bytes (the fuzz target and tests drive it).
+//! the daemon stopping). The request is a JSON object, empty or `{"force": true}` (take the pose
+//! even if it is no N-pose; the recorded stage says so). A refused re-take (someone moved, or
+//! the pose is no N-pose) is an answer, `retaken: false`, with the reason. Parsing is a pure function of the bytes (the fuzz target and tests drive it).
 
 use serde::Serialize;
 use serde_json::json;
@@ -26,7 +27,7 @@ pub const ENCODING: &str = "json";
 /// Longest encoding name accepted (`json` is four bytes).
 const MAX_ENCODING_BYTES: usize = 64;
 
-const REQUEST_SCHEMA: &str = r#"{"type":"object","description":"No fields: re-take the N-pose from the last 2 s (stand straight, arms hanging, still)","properties":{}}"#;
+const REQUEST_SCHEMA: &str = r#"{"type":"object","description":"Re-take the N-pose from the last 2 s (stand straight, arms hanging, still)","properties":{"force":{"type":"boolean","description":"take the pose even if it is no N-pose (a segment more than the threshold from vertical); the recorded stage says forced"}},"additionalProperties":false}"#;
 const RESPONSE_SCHEMA: &str = r#"{"type":"object","properties":{"retaken":{"type":"boolean","description":"the N-pose was re-taken and is in use"},"message":{"type":"string","description":"each board's change, or why the N-pose was not re-taken"}},"required":["retaken","message"]}"#;
 
 /// A service call request, parsed.
@@ -40,6 +41,8 @@ pub struct ServiceCall {
     pub encoding: String,
     /// The request.
     pub payload: Vec<u8>,
+    /// The request's `force`: re-take even if the pose is no N-pose.
+    pub force: bool,
 }
 
 /// Why a binary frame is no call the server can make; `ids` when the frame got as far as them
@@ -54,6 +57,28 @@ pub struct CallError {
 
 fn u32_at(b: &[u8], at: usize) -> Option<u32> {
     Some(u32::from_le_bytes(b.get(at..at + 4)?.try_into().ok()?))
+}
+
+/// The request's `force` (false when absent, or for an empty payload); why not, for anything
+/// but a JSON object whose only field is a boolean `force`.
+fn request_force(payload: &[u8]) -> Result<bool, String> {
+    if payload.iter().all(u8::is_ascii_whitespace) {
+        return Ok(false);
+    }
+    let Ok(object) = serde_json::from_slice::<serde_json::Map<String, serde_json::Value>>(payload)
+    else {
+        return Err("the request must be a JSON object ({} or {\"force\": true})".into());
+    };
+    if let Some(other) = object.keys().find(|k| *k != "force") {
+        return Err(format!(
+            "the request has a field {other:?}: it takes only \"force\" (true or false)"
+        ));
+    }
+    match object.get("force") {
+        None => Ok(false),
+        Some(serde_json::Value::Bool(b)) => Ok(*b),
+        Some(v) => Err(format!("\"force\" must be true or false, not {v}")),
+    }
 }
 
 /// Parse a client's binary frame as a call of the `npose` service.
@@ -115,19 +140,13 @@ pub fn parse_call(frame: &[u8]) -> Result<ServiceCall, CallError> {
         ));
     }
     let payload = &frame[13 + len..];
-    let is_object = payload.iter().all(u8::is_ascii_whitespace)
-        || serde_json::from_slice::<serde_json::Map<String, serde_json::Value>>(payload).is_ok();
-    if !is_object {
-        return Err(err(
-            ids,
-            format!("{NPOSE_SERVICE}: the request must be a JSON object (it takes no fields)"),
-        ));
-    }
+    let force = request_force(payload).map_err(|m| err(ids, format!("{NPOSE_SERVICE}: {m}")))?;
     Ok(ServiceCall {
         service_id,
         call_id,
         encoding: encoding.to_string(),
         payload: payload.to_vec(),
+        force,
     })
 }
 
@@ -199,7 +218,10 @@ mod tests {
             (c.service_id, c.call_id, c.encoding.as_str()),
             (1, 77, "json")
         );
-        assert!(parse_call(&frame(2, 1, 78, "json", b"")).is_ok());
+        assert!(!c.force);
+        assert!(!parse_call(&frame(2, 1, 78, "json", b"")).unwrap().force);
+        let forced = parse_call(&frame(2, 1, 79, "json", br#"{"force": true}"#)).unwrap();
+        assert!(forced.force);
         let r = response(
             1,
             77,
@@ -218,7 +240,7 @@ mod tests {
     #[test]
     fn bad_calls_say_what_was_wrong() {
         type Case = (Vec<u8>, Option<(u32, u32)>, &'static str);
-        let cases: [Case; 7] = [
+        let cases: [Case; 9] = [
             (vec![], None, "empty"),
             (vec![1, 0, 0], None, "opcode 0x01"),
             (vec![2, 1, 0, 0, 0], None, "shorter than"),
@@ -233,6 +255,16 @@ mod tests {
                 "encoding \"cdr\"",
             ),
             (frame(2, 1, 5, "json", b"[1]"), Some((1, 5)), "JSON object"),
+            (
+                frame(2, 1, 7, "json", br#"{"force":"yes"}"#),
+                Some((1, 7)),
+                "\"force\" must be true or false, not \"yes\"",
+            ),
+            (
+                frame(2, 1, 8, "json", br#"{"forse":true}"#),
+                Some((1, 8)),
+                "a field \"forse\": it takes only \"force\"",
+            ),
             (
                 {
                     let mut f = frame(2, 1, 6, "json", b"");
