@@ -1,8 +1,9 @@
 """A VMC marionette stand-in: receive OSC bundles on UDP and parse them with python-osc.
 
 Prints the bound port on the first line, then, once the sender has been quiet for --quiet
-seconds (or --limit seconds pass), one JSON line summarising what arrived. The parsing is
-python-osc's own (OscBundle / OscMessage), not ours.
+seconds (or --limit seconds pass), one JSON line summarising what arrived; with --roots it
+also lists every bundle's time and root position, `[t, x, y, z]`. The parsing is python-osc's
+own (OscBundle / OscMessage), not ours.
 """
 
 import argparse
@@ -20,6 +21,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quiet", type=float, default=2.0)
     ap.add_argument("--limit", type=float, default=60.0)
+    ap.add_argument("--roots", action="store_true")
     args = ap.parse_args()
 
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -38,6 +40,7 @@ def main() -> None:
     times = []
     worst_norm_error = 0.0
     bones_per_bundle = set()
+    roots = []
     while time.monotonic() - start < args.limit:
         if arrivals and time.monotonic() - arrivals[-1] > args.quiet:
             break
@@ -57,6 +60,7 @@ def main() -> None:
         arrivals.append(now)
         sizes.append(len(data))
         n_bones = 0
+        t, root = None, None
         for m in bundle:
             if not isinstance(m, OscMessage):
                 bad.append("nested bundle")
@@ -75,16 +79,20 @@ def main() -> None:
                 root_names.add(p[0])
                 if len(p) != 8:
                     bad.append(f"Root/Pos: {p}")
+                root = p[1:4]
             elif m.address == "/VMC/Ext/OK":
                 ok_args.add(tuple(p))
             elif m.address == "/VMC/Ext/T":
                 times.append(p[0])
+                t = p[0]
             else:
                 bad.append(f"unexpected address {m.address}")
         bones_per_bundle.add(n_bones)
+        if t is not None and root is not None:
+            roots.append([t, *root])
 
     span = arrivals[-1] - arrivals[0] if len(arrivals) > 1 else 0.0
-    print(json.dumps({
+    summary = {
         "bundles": len(arrivals),
         "not_bundles": not_bundles,
         "bad": bad[:10],
@@ -100,7 +108,10 @@ def main() -> None:
         "worst_norm_error": worst_norm_error,
         "bytes_max": max(sizes, default=0),
         "rate_hz": (len(arrivals) - 1) / span if span > 0 else 0.0,
-    }), flush=True)
+    }
+    if args.roots:
+        summary["roots"] = roots
+    print(json.dumps(summary), flush=True)
 
 
 if __name__ == "__main__":

@@ -2,10 +2,13 @@
 //! one OSC bundle per body frame, as VSeeFace and EVMC4U read them, over UDP.
 //!
 //! Each bundle holds `/VMC/Ext/OK` (loaded, calibration state, calibration mode, tracking
-//! status), `/VMC/Ext/T` (the frame's acquisition time, s), `/VMC/Ext/Root/Pos` (the avatar at
-//! the origin, unrotated) and one `/VMC/Ext/Bone/Pos` per bone: name, local position (m), local
-//! rotation (x, y, z, w), Unity axes ([`super::unity`]). We have one torso sensor, so Hips
-//! carries the torso and Spine and Chest are sent unbent.
+//! status), `/VMC/Ext/T` (the frame's acquisition time, s), `/VMC/Ext/Root/Pos` (the placed
+//! pelvis, unrotated: the body's root, where the figure walks) and one `/VMC/Ext/Bone/Pos` per
+//! bone: name, local position (m), local rotation (x, y, z, w). Positions and rotations are in
+//! Unity axes ([`super::unity`]: left-handed, y up; an ENU point `(e, n, u)` is `(e, u, n)`,
+//! floor at y = 0), the same change of axes for both. The root is the pelvis, so Hips sits at it
+//! (local position 0). We have one torso sensor, so Hips carries the torso and Spine and Chest
+//! are sent unbent.
 //!
 //! The socket is non-blocking: a full send buffer or an unreachable peer costs that bundle and
 //! a counter, never the pipeline's time.
@@ -15,7 +18,7 @@ use std::io::ErrorKind;
 use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};
 
 use fusion::body::{BodyDimensions, Segment};
-use nalgebra::UnitQuaternion;
+use nalgebra::{UnitQuaternion, Vector3};
 use rosc::{OscBundle, OscMessage, OscPacket, OscTime, OscType};
 use serde::Serialize;
 
@@ -65,11 +68,28 @@ pub const BONES: [(&str, Option<Segment>); 11] = [
     ("RightLowerLeg", Some(Segment::RightShin)),
 ];
 
+/// The body's root: the pelvis placed from the legs (ENU, m, floor z = 0), or — while a
+/// segment is missing and nothing is placed — the pelvis of the figure standing at the origin.
+pub fn root_position(body: &tier2_pipeline::figure::PlacedBody) -> Vector3<f32> {
+    body.placed.root.map_or_else(
+        || {
+            let d = &body.dims;
+            Vector3::new(
+                0.0,
+                0.0,
+                tier2_pipeline::figure::ankle_height(d) + d.shin + d.thigh,
+            )
+        },
+        |r| r.pelvis,
+    )
+}
+
 /// One body frame as a VMC bundle. `t_s`: acquisition time; `segments`: segment → ENU, as the
-/// pipeline holds them.
+/// pipeline holds them; `pelvis`: the root, ENU m ([`root_position`]).
 pub fn bundle(
     t_s: f64,
     segments: &PerSegment<Option<UnitQuaternion<f32>>>,
+    pelvis: &Vector3<f32>,
     dims: &BodyDimensions,
 ) -> OscBundle {
     let local = unity::local_rotations(segments);
@@ -88,7 +108,12 @@ pub fn bundle(
     ));
     content.push(message("/VMC/Ext/T", vec![OscType::Float(t_s as f32)]));
     let mut root = vec![OscType::String("root".into())];
-    root.extend([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0].map(OscType::Float));
+    root.extend(
+        unity::vector(*pelvis)
+            .into_iter()
+            .chain([0.0, 0.0, 0.0, 1.0])
+            .map(OscType::Float),
+    );
     content.push(message("/VMC/Ext/Root/Pos", root));
     for (name, segment) in BONES {
         let q = segment.map_or([0.0, 0.0, 0.0, 1.0], |s| unity::rotation(&local[s.index()]));
@@ -118,12 +143,12 @@ fn message(addr: &str, args: Vec<OscType>) -> OscPacket {
     })
 }
 
-/// Where a bone's joint sits from its parent's in the T-pose, Unity axes, m: hips at leg height
-/// above the root, the torso box split in thirds up to the shoulder line.
+/// Where a bone's joint sits from its parent's in the T-pose, Unity axes, m: hips at the root
+/// (the root is the placed pelvis), the torso box split in thirds up to the shoulder line.
 fn rest_offset(name: &str, d: &BodyDimensions) -> [f32; 3] {
     let third = d.torso_length / 3.0;
     match name {
-        "Hips" => [0.0, d.thigh + d.shin, 0.0],
+        "Hips" => [0.0; 3],
         "Spine" | "Chest" => [0.0, third, 0.0],
         "LeftUpperArm" => [-d.shoulder_width / 2.0, third, 0.0],
         "RightUpperArm" => [d.shoulder_width / 2.0, third, 0.0],
@@ -195,9 +220,10 @@ impl VmcSink {
         &mut self,
         t_s: f64,
         segments: &PerSegment<Option<UnitQuaternion<f32>>>,
+        pelvis: &Vector3<f32>,
         dims: &BodyDimensions,
     ) {
-        let packet = OscPacket::Bundle(bundle(t_s, segments, dims));
+        let packet = OscPacket::Bundle(bundle(t_s, segments, pelvis, dims));
         let bytes = match rosc::encoder::encode(&packet) {
             Ok(b) => b,
             Err(e) => {
@@ -247,7 +273,8 @@ pub fn loopback_figures(n: usize) -> std::io::Result<(f64, f64, f64)> {
                 * unity::t_pose(Segment::Torso),
         );
         let sent = std::time::Instant::now();
-        sink.send(i as f64 / 60.0, &segments, &dims);
+        let pelvis = Vector3::new(i as f32 * 0.02, 0.0, 0.9);
+        sink.send(i as f64 / 60.0, &segments, &pelvis, &dims);
         peer.recv(&mut buf)?;
         latency_us.push(sent.elapsed().as_secs_f64() * 1e6);
     }
@@ -264,7 +291,12 @@ impl crate::Outlet for VmcSink {
         event: &tier2_pipeline::Event<'_>,
     ) -> Result<(), tier2_pipeline::SinkError> {
         if let tier2_pipeline::Event::Body(b) = event {
-            self.send(b.t_ns as f64 * 1e-9, &b.segments, &b.dims);
+            self.send(
+                b.t_ns as f64 * 1e-9,
+                &b.segments,
+                &root_position(b),
+                &b.dims,
+            );
         }
         Ok(())
     }
@@ -321,7 +353,8 @@ mod tests {
     #[test]
     fn bundle_round_trips_through_rosc_with_every_bone() {
         let segments = [Some(UnitQuaternion::from_euler_angles(0.1, 0.2, 0.3)); SEGMENT_COUNT];
-        let b = bundle(1.5, &segments, &BodyDimensions::default());
+        let pelvis = Vector3::new(1.0, 2.0, 0.9);
+        let b = bundle(1.5, &segments, &pelvis, &BodyDimensions::default());
         let bytes = rosc::encoder::encode(&OscPacket::Bundle(b)).unwrap();
         let (rest, packet) = rosc::decoder::decode_udp(&bytes).unwrap();
         assert!(rest.is_empty());
@@ -345,6 +378,14 @@ mod tests {
             _ => None,
         });
         assert_eq!(t, Some(vec![OscType::Float(1.5)]));
+        // The pelvis 1 m east, 2 m north, 0.9 m up: Unity x east, y up, z north.
+        let root = b.content.iter().find_map(|p| match p {
+            OscPacket::Message(m) if m.addr == "/VMC/Ext/Root/Pos" => Some(m.args.clone()),
+            _ => None,
+        });
+        let mut want = vec![OscType::String("root".into())];
+        want.extend([1.0, 0.9, 2.0, 0.0, 0.0, 0.0, 1.0].map(OscType::Float));
+        assert_eq!(root, Some(want));
     }
 
     #[test]
@@ -358,6 +399,7 @@ mod tests {
             sink.send(
                 f64::from(i),
                 &[None; SEGMENT_COUNT],
+                &Vector3::zeros(),
                 &BodyDimensions::default(),
             );
         }
