@@ -56,11 +56,16 @@ pub fn run(cli: Cli) -> Result<()> {
             let stdout = std::io::stdout();
             let mut out = std::io::BufWriter::new(stdout.lock());
             if args.input == "-" {
-                tier2_tools::decode::decode(&mut std::io::stdin().lock(), &mut out, args.json)?;
+                tier2_tools::decode::decode(
+                    &mut std::io::stdin().lock(),
+                    "-",
+                    &mut out,
+                    args.json,
+                )?;
             } else {
                 let mut file = std::fs::File::open(&args.input)
                     .with_context(|| format!("cannot open capture {}", args.input))?;
-                tier2_tools::decode::decode(&mut file, &mut out, args.json)?;
+                tier2_tools::decode::decode(&mut file, &args.input, &mut out, args.json)?;
             }
             std::io::Write::flush(&mut out)?;
             Ok(())
@@ -116,6 +121,7 @@ pub fn run(cli: Cli) -> Result<()> {
                 &args.out,
                 &tier2_tools::fuse::FuseOptions {
                     rate_hz: args.rate,
+                    time_unit: args.time_unit,
                     filter,
                     compass_rate_hz: args.compass_rate,
                     offline: args.offline,
@@ -135,7 +141,15 @@ pub fn run(cli: Cli) -> Result<()> {
                 .lever_a
                 .zip(args.lever_b)
                 .map(|(a, b)| LeverArms { a, b });
-            tier2_tools::joint::joint_command(&args.a, &args.b, &args.out, args.rate, dof, levers)
+            tier2_tools::joint::joint_command(
+                &args.a,
+                &args.b,
+                &args.out,
+                args.rate,
+                dof,
+                levers,
+                args.time_unit,
+            )
         }
         Command::Bench(args) => {
             let progress = tier2_tools::progress::Progress::spinner("bench");
@@ -189,6 +203,23 @@ pub fn run(cli: Cli) -> Result<()> {
                     rate_hz: args.rate,
                 })?;
             crate::print::out!("{}", report.text)?;
+            Ok(())
+        }
+        Command::Export(args) if args.format == tier2_tools::export::ExportFormat::Raw => {
+            if args.truth || args.config.is_some() {
+                anyhow::bail!("export raw takes neither --truth nor --config: it copies the bridge bytes as recorded");
+            }
+            for c in
+                tier2_tools::export::raw::export_raw(&args.input, &args.out, args.suit.as_deref())?
+            {
+                eprintln!(
+                    "exported {} bytes of bridge {} to {} (a raw capture: tier2 decode {})",
+                    c.bytes,
+                    c.source,
+                    c.path.display(),
+                    c.path.display()
+                );
+            }
             Ok(())
         }
         Command::Export(args) => {

@@ -1,5 +1,6 @@
 //! `tier2 export bvh|csv FILE.mcap --out FILE`: a recording's per-sensor orientations as a
-//! Biovision Hierarchy (BVH) animation or a tidy CSV.
+//! Biovision Hierarchy (BVH) animation or a tidy CSV; `tier2 export raw` its bridge bytes as a
+//! raw capture ([`raw`]).
 //!
 //! # Frames
 //! Evenly spaced frames at the rate of the fastest sensor's orientation messages (60 Hz from
@@ -54,6 +55,7 @@
 mod bvh;
 mod csv;
 mod frames;
+pub mod raw;
 
 pub use crate::alignments::START_SOURCE;
 pub use bvh::{bvh_skeleton, enu_to_bvh, write_bvh, zxy_degrees, BvhJoint};
@@ -78,6 +80,8 @@ pub enum ExportFormat {
     Bvh,
     /// Tidy CSV (long format).
     Csv,
+    /// The bridge bytes (`/raw`) as a raw capture, for `tier2 decode` ([`raw`]).
+    Raw,
 }
 
 /// One frame: per segment (by [`Segment::index`]) its orientation (segment → ENU) and the
@@ -94,6 +98,10 @@ pub fn export(
     truth: bool,
     suit: Option<&str>,
 ) -> Result<Frames> {
+    if format == ExportFormat::Raw {
+        // Bytes, not frames: `raw::export_raw` says what it wrote.
+        bail!("`export raw` writes captures, not frames (raw::export_raw)");
+    }
     let config = match config {
         Some(p) => SuitConfig::load(p)?,
         None => SuitConfig::default(),
@@ -124,6 +132,7 @@ pub fn export(
     match format {
         ExportFormat::Bvh => write_bvh(&mut w, &frames, &config.body),
         ExportFormat::Csv => write_csv(&mut w, &frames, &config.body),
+        ExportFormat::Raw => Ok(()),
     }
     .with_context(|| format!("cannot write {}", out.display()))?;
     w.commit()?;
