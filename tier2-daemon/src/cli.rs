@@ -33,6 +33,9 @@ pub enum Command {
     Fuse(FuseArgs),
     /// Relative orientation of two IMUs across a joint, magnetometer-free (two CSVs in).
     Joint(JointArgs),
+    /// A folder of per-sensor IMU CSVs and a map of file → segment become a body: joint
+    /// angles (CSV) and an MCAP recording.
+    Import(ImportArgs),
     /// Measure throughput, latency and memory on this machine.
     Bench(BenchArgs),
     /// Calibrate one sensor's accelerometer, gyros or compass from a recording of still poses.
@@ -210,6 +213,24 @@ pub struct FuseArgs {
     /// not given keep their defaults), e.g. for tuning on held-out trials.
     #[arg(long)]
     pub quaternion_config: Option<PathBuf>,
+}
+
+/// `tier2 import`.
+#[derive(Debug, Clone, PartialEq, Args)]
+pub struct ImportArgs {
+    /// Folder of the recording: one CSV per sensor (`t,gx,gy,gz,ax,ay,az`, optional
+    /// `mx,my,mz`; s, rad/s, m/s²), plain or `.gz`.
+    pub dir: PathBuf,
+    /// Map of file → segment, with optional placement hints (TOML; docs/body.md, "The map").
+    #[arg(long)]
+    pub map: PathBuf,
+    /// Joint angles to write: CSV `t,knee_flex_l,knee_flex_r,hip_flex_l,hip_flex_r,
+    /// elbow_flex_l,elbow_flex_r`, degrees.
+    #[arg(long)]
+    pub angles: Option<PathBuf>,
+    /// MCAP recording to write (segment orientations, figure, joint angles).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 /// `tier2 joint`.

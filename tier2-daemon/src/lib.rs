@@ -124,6 +124,7 @@ pub fn run(cli: Cli) -> Result<()> {
             progress.finish();
             r
         }
+        Command::Import(args) => commands::import::import(&args),
         Command::Joint(args) => {
             use fusion::joint::{JointDof, LeverArms};
             let dof = match args.dof {

@@ -3,6 +3,7 @@
 //! `tier2_outlets`, `tier2_tools`, `tier2_sim`).
 
 pub mod bench;
+pub mod import;
 pub mod peers;
 pub mod replay;
 pub mod requests;

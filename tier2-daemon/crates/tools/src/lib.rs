@@ -10,6 +10,7 @@ pub mod calibrate;
 pub mod decode;
 pub mod export;
 pub mod fuse;
+pub mod import;
 pub mod joint;
 pub mod plot;
 pub mod progress;
