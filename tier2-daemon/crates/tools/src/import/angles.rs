@@ -8,7 +8,7 @@ use fusion::body::Segment;
 use nalgebra::{Matrix3, Vector3};
 
 use super::calib::{forward_angle, Calibration};
-use super::hinge::{rz, Track};
+use super::hinge::{rz, wrap, Track};
 use super::map::BodyPart;
 
 /// The columns, in the scorer's order (`shared/bench/body_eval.py`).
@@ -39,6 +39,12 @@ fn col(m: &Matrix3<f64>, k: usize) -> Vector3<f64> {
     m.column(k).into()
 }
 
+/// The angle of the vertical in a segment's X-Y (sagittal) plane, from Y toward X, rad:
+/// heading-free (the frame's z components are those of the sensor's inclination).
+fn sagittal_up(m: &Matrix3<f64>) -> f64 {
+    m[(2, 0)].atan2(m[(2, 1)])
+}
+
 /// The six series, degrees, NaN where a segment is missing (column order [`COLUMNS`]).
 pub fn joint_angles(frames: &BTreeMap<BodyPart, Vec<Matrix3<f64>>>, n: usize) -> [Vec<f64>; 6] {
     let g = BodyPart::Garment;
@@ -50,10 +56,13 @@ pub fn joint_angles(frames: &BTreeMap<BodyPart, Vec<Matrix3<f64>>>, n: usize) ->
             _ => vec![f64::NAN; n],
         }
     };
-    // Knee: the shank's long axis in the thigh's sagittal plane (normal to the knee axis),
-    // from the thigh's long axis, + when the shank swings back (flexion).
-    let knee =
-        |t: &Matrix3<f64>, s: &Matrix3<f64>| -forward_angle(&col(t, 0), &col(t, 1), &col(s, 1));
+    // Knee: the vertical's angle in the thigh's sagittal plane (normal to the knee axis) less
+    // its angle in the shank's. For a hinge that is the shank's turn about the axis relative to
+    // the thigh, + flexion — the truth's planar angle — and it needs no heading: only the
+    // inclinations of a 6-axis filter, never the relative heading, which drifts (the
+    // inclination-based hinge angle of Seel, Raisch & Schauer, Sensors 14(4), 2014, sec. 3.3,
+    // with filtered inclinations in place of raw accelerations).
+    let knee = |t: &Matrix3<f64>, s: &Matrix3<f64>| wrap(sagittal_up(t) - sagittal_up(s));
     // Hip: the thigh's long axis in the pelvis' sagittal plane, + forward (flexion).
     let hip =
         |p: &Matrix3<f64>, t: &Matrix3<f64>| forward_angle(&col(p, 0), &col(p, 1), &col(t, 1));

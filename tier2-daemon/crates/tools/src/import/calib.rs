@@ -217,8 +217,7 @@ pub fn calibrate(inputs: &[Input<'_>], standing: Range<usize>) -> Calibration {
         });
         let Some((fit, dtrack)) = fit else {
             cal.segments.insert(pp, prox_cal);
-            if let Some(d) = ctx.inputs.get(&dp) {
-                let _ = d;
+            if ctx.inputs.contains_key(&dp) {
                 let y = ctx.long(dp);
                 let x = any_perpendicular(y);
                 let mount = Matrix3::from_columns(&[x, y, x.cross(&y)]);
