@@ -35,8 +35,11 @@ pub fn import(args: &ImportArgs) -> Result<()> {
 /// `fusion::body` (limbs: x along the segment away from its proximal joint, z front; torso:
 /// x up, z front; y = z × x), segment → world.
 pub fn garment_frame(s: Segment, isb: &Matrix3<f64>) -> UnitQuaternion<f32> {
-    let (x, y, z): (Vector3<f64>, Vector3<f64>, Vector3<f64>) =
-        (isb.column(0).into(), isb.column(1).into(), isb.column(2).into());
+    let (x, y, z): (Vector3<f64>, Vector3<f64>, Vector3<f64>) = (
+        isb.column(0).into(),
+        isb.column(1).into(),
+        isb.column(2).into(),
+    );
     let m = if s == Segment::Torso {
         Matrix3::from_columns(&[y, z, x])
     } else {

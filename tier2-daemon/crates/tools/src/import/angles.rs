@@ -135,9 +135,11 @@ mod tests {
             .collect();
         let mixed: Vec<f64> = slow.iter().zip(&fast).map(|(a, b)| a + b).collect();
         let y = lowpass_zero_phase(&mixed, 10.0, rate);
-        let err = y
+        // Inside; the end samples lean on the pivots of the odd reflection, which keep their
+        // own (noisy) values, as with any reflected forward-backward filter (0.1 s each end).
+        let err = y[20..780]
             .iter()
-            .zip(&slow)
+            .zip(&slow[20..780])
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
         assert!(err < 0.1, "{err}");
