@@ -128,10 +128,10 @@ mod tests {
     fn lowpass_keeps_slow_motion_and_removes_fast() {
         let rate = 200.0;
         let slow: Vec<f64> = (0..800)
-            .map(|i| (i as f64 / rate * 6.28).sin() * 30.0)
+            .map(|i| (i as f64 / rate * std::f64::consts::TAU).sin() * 30.0)
             .collect();
         let fast: Vec<f64> = (0..800)
-            .map(|i| (i as f64 / rate * 6.28 * 40.0).sin())
+            .map(|i| (i as f64 / rate * std::f64::consts::TAU * 40.0).sin())
             .collect();
         let mixed: Vec<f64> = slow.iter().zip(&fast).map(|(a, b)| a + b).collect();
         let y = lowpass_zero_phase(&mixed, 10.0, rate);

@@ -105,7 +105,7 @@ pub fn import(dir: &Path, map: &SensorMap) -> Result<Imported> {
         let acc = l.rows.iter().map(|r| v3(r.accel)).collect();
         tracks.insert(l.entry.part, hinge::Track { r, gyro, acc });
     }
-    let quiet: Vec<(&[Vector3<f64>], &[Vector3<f64>])> = tracks
+    let quiet: Vec<standing::Motion> = tracks
         .values()
         .map(|tr| (tr.gyro.as_slice(), tr.acc.as_slice()))
         .collect();
@@ -135,7 +135,7 @@ pub fn import(dir: &Path, map: &SensorMap) -> Result<Imported> {
         .map(|(p, f)| {
             let q = f
                 .iter()
-                .map(|m| UnitQuaternion::from_matrix(m))
+                .map(UnitQuaternion::from_matrix)
                 .collect::<Vec<_>>();
             (p, q)
         })

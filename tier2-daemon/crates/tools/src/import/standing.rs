@@ -16,6 +16,9 @@ pub const QUIET_RATE: f64 = 0.35;
 pub const QUIET_ACCEL: f64 = 1.0;
 const G: f64 = 9.80665;
 
+/// One sensor's gyro (rad/s) and accelerometer (m/s²) samples.
+pub type Motion<'a> = (&'a [Vector3<f64>], &'a [Vector3<f64>]);
+
 /// Where the standing window is and whether it met the thresholds.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Standing {
@@ -30,7 +33,7 @@ pub struct Standing {
 
 /// Find the standing window in `sensors` (gyro rad/s, accelerometer m/s², one pair of slices
 /// per sensor, equal lengths) sampled every `period` s, stepping by a fifth of a window.
-pub fn find_standing(sensors: &[(&[Vector3<f64>], &[Vector3<f64>])], period: f64) -> Standing {
+pub fn find_standing(sensors: &[Motion<'_>], period: f64) -> Standing {
     let n = sensors.iter().map(|s| s.0.len()).min().unwrap_or(0);
     let len = ((WINDOW_S / period).round() as usize).clamp(1, n.max(1));
     let step = (len / 5).max(1);
