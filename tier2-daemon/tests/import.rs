@@ -98,11 +98,14 @@ fn a_real_walk_becomes_angles_near_the_optical_truth() {
         &mcap,
         tier2_recording::reader::Want {
             scene: true,
+            orientation: true,
             ..Default::default()
         },
     )
     .unwrap();
     assert!(rec.scene.len() >= 240, "{} figures in 5 s", rec.scene.len());
+    // The nine garment segments' orientations (sensor id = segment index), for export.
+    assert_eq!(rec.orientation.len(), 9, "{:?}", rec.orientation.keys());
 }
 
 /// A copy of the slice, plain CSVs, with `edit` applied to the text of one file.
@@ -112,7 +115,9 @@ fn edited_copy(tag: &str, file: &str, edit: impl Fn(String) -> String) -> PathBu
     for e in std::fs::read_dir(SLICE).unwrap() {
         let p = e.unwrap().path();
         let name = p.file_name().unwrap().to_str().unwrap();
-        let plain = name.trim_end_matches(".gz");
+        let Some(plain) = name.strip_suffix(".gz") else {
+            continue; // the slice's README
+        };
         let mut text = gunzip(&p);
         if plain == file {
             text = edit(text);

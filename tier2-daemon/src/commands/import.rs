@@ -1,13 +1,16 @@
 //! `tier2 import`: the front end of [`tier2_tools::import`]. The joint angles go to a CSV;
-//! the body goes through the same fan-out and recorder as `tier2 run` (scene, transforms and
-//! joint-angle topics of the nine garment segments), so every reader of a recording (export,
-//! plot, Foxglove) reads an import too.
+//! the body goes through the same fan-out and recorder as `tier2 run` (per segment an
+//! orientation topic, sensor id = segment index as in the default suit, and the scene,
+//! transforms and joint-angle topics of the nine garment segments), so every reader of a
+//! recording (export, plot, Foxglove) reads an import too. The recorded "boards" are virtual
+//! boards square on their segments: the import's calibration is already undone.
 
 use anyhow::{bail, Context, Result};
 use fusion::body::{BodyDimensions, Segment};
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 use tier2_outlets::Fanout;
 use tier2_pipeline::figure::{Figure, Segments};
+use tier2_pipeline::tracker::Estimate;
 use tier2_pipeline::{Event, Sink};
 use tier2_recording::writer::Recorder;
 use tier2_tools::import::{BodyPart, Imported};
@@ -76,6 +79,34 @@ pub fn record(im: &Imported, path: &std::path::Path) -> Result<usize> {
             }
         }
         let t_ns = ((im.t[i] - t0).max(0.0) * 1e9) as u64;
+        for s in Segment::ALL {
+            let (Some(q), Some(sensor)) = (
+                segments[s.index()],
+                protocol::SensorId::new(s.index() as u8),
+            ) else {
+                continue;
+            };
+            let x = q * Vector3::x();
+            let estimate = Estimate {
+                t_ns,
+                sensor,
+                segment: s,
+                board: q,
+                segment_orientation: q,
+                angles: fusion::FramedAngles {
+                    angles: fusion::angles::quaternion_to_hpr(&q),
+                    frame: protocol::CompassFrame::Level,
+                },
+                limb: [x.x, x.y, x.z],
+                sample: None,
+            };
+            fanout
+                .emit(Event::Estimate {
+                    estimate: &estimate,
+                    filter: "quaternion-6axis-smoothed",
+                })
+                .with_context(|| format!("cannot write {}", path.display()))?;
+        }
         let body = figure.place(t_ns, &segments);
         fanout
             .emit(Event::Body(&body))
