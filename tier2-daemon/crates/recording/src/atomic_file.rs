@@ -3,9 +3,12 @@
 //!
 //! The rename never replaces anything but a regular file: a target that is a device, FIFO or
 //! socket (`--out /dev/null`, `--out /dev/stdout`) is written through directly, a symlink is
-//! followed (the link stays and its target is replaced), and a directory is refused. The
-//! temporary name carries the whole target name and the process id, so two commands writing
-//! `a.csv` and `a.bvh` at once never share one.
+//! followed (the link stays and its target is replaced; a dangling link's relative target is
+//! taken from the link's own folder, as the system resolves it), and a directory is refused.
+//! The temporary name carries the whole target name and the process id, so two commands
+//! writing `a.csv` and `a.bvh` at once never share one, and it is created new: a file or
+//! symlink planted under that name is removed (never followed) before it is made. Every
+//! command that writes a file goes through here (export, plot, calibrate, fuse, joint).
 
 use std::fs::{File, OpenOptions};
 use std::io::{BufWriter, Write};
@@ -48,8 +51,14 @@ impl Output {
         let resolved = match std::fs::symlink_metadata(target) {
             Ok(m) if m.file_type().is_symlink() => match std::fs::canonicalize(target) {
                 Ok(p) => p,
-                // A dangling link: create what it points to.
-                Err(_) => std::fs::read_link(target).map_err(io("follow", target))?,
+                // A dangling link: create what it points to, relative to the link's folder.
+                Err(_) => {
+                    let to = std::fs::read_link(target).map_err(io("follow", target))?;
+                    match target.parent() {
+                        Some(dir) if to.is_relative() => dir.join(to),
+                        _ => to,
+                    }
+                }
             },
             _ => target.to_path_buf(),
         };
@@ -73,12 +82,20 @@ impl Output {
             .file_name()
             .map_or_else(|| "output".into(), |n| n.to_string_lossy().into_owned());
         let temp = resolved.with_file_name(format!(".{name}.{}.partial", std::process::id()));
-        let file = OpenOptions::new()
-            .write(true)
-            .create(true)
-            .truncate(true)
-            .open(&temp)
-            .map_err(io("create", &temp))?;
+        let create_new = || OpenOptions::new().write(true).create_new(true).open(&temp);
+        let file = match create_new() {
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                // Left by a killed run of this pid, or planted: a symlink there would redirect
+                // the write. Remove the name itself (a link, not its target) and start anew.
+                match std::fs::symlink_metadata(&temp) {
+                    Ok(m) if m.is_dir() => return Err(OutputError::IsDirectory(temp)),
+                    _ => std::fs::remove_file(&temp).map_err(io("remove the stale", &temp))?,
+                }
+                create_new()
+            }
+            other => other,
+        }
+        .map_err(io("create", &temp))?;
         Ok(Output {
             target: resolved,
             temp: Some(temp),
@@ -194,5 +211,36 @@ mod tests {
             Output::create(&d),
             Err(OutputError::IsDirectory(_))
         ));
+    }
+
+    #[test]
+    fn a_planted_temporary_is_never_followed() {
+        // A symlink where the temporary will be (issue 31: it redirected the write).
+        let d = dir("planted");
+        let victim = d.join("victim");
+        std::fs::write(&victim, "keep").unwrap();
+        let target = d.join("calib.toml");
+        let temp = d.join(format!(".calib.toml.{}.partial", std::process::id()));
+        std::os::unix::fs::symlink(&victim, &temp).unwrap();
+        let mut out = Output::create(&target).unwrap();
+        out.write_all(b"written").unwrap();
+        out.commit().unwrap();
+        assert_eq!(std::fs::read_to_string(&victim).unwrap(), "keep");
+        assert_eq!(std::fs::read_to_string(&target).unwrap(), "written");
+    }
+
+    #[test]
+    fn a_dangling_relative_link_is_resolved_from_its_own_folder() {
+        let d = dir("dangling");
+        let link = d.join("out.csv");
+        std::os::unix::fs::symlink("made.csv", &link).unwrap();
+        let mut out = Output::create(&link).unwrap();
+        out.write_all(b"x").unwrap();
+        assert_eq!(out.commit().unwrap(), d.join("made.csv"));
+        assert_eq!(std::fs::read_to_string(d.join("made.csv")).unwrap(), "x");
+        assert!(
+            !Path::new("made.csv").exists(),
+            "nothing in the current directory"
+        );
     }
 }

@@ -205,9 +205,8 @@ pub fn joint_command(
     check_pairs(&rows_a, &rows_b, rate_hz, (&names.0, &names.1))?;
     let mut estimator = JointEstimator::new(JointConfig::DEFAULT, dof, lever_arms)
         .context("cannot start the joint estimator")?;
-    let f =
-        std::fs::File::create(out).with_context(|| format!("cannot create {}", out.display()))?;
-    let mut w = std::io::BufWriter::new(f);
+    // Through the safe-write path: a partial file never takes `out`'s name.
+    let mut w = tier2_recording::atomic_file::Output::create(out)?;
     estimate(
         &rows_a,
         &rows_b,
@@ -217,7 +216,6 @@ pub fn joint_command(
         &mut w,
     )
     .with_context(|| format!("writing {}", out.display()))?;
-    w.flush()
-        .with_context(|| format!("cannot write {}", out.display()))?;
+    w.commit()?;
     Ok(())
 }

@@ -13,6 +13,16 @@ pub enum RecordError {
         /// Why.
         source: std::io::Error,
     },
+    /// A rotating recording's numbers are used up ([`super::series::MAX_SERIES_NUMBER`]).
+    #[error(
+        "cannot start the next file of {}: its numbers are used up (the highest allowed, {}, \
+         is taken); move the numbered files away",
+        base.display(), super::series::MAX_SERIES_NUMBER
+    )]
+    SeriesFull {
+        /// The series' base name.
+        base: PathBuf,
+    },
     /// The MCAP writer failed (usually an I/O error: a full disk, a removed device).
     #[error("cannot {what} {}: {source}", path.display())]
     Mcap {

@@ -26,6 +26,7 @@ use serde::Serialize;
 pub use tier2_pipeline::config::Rotation;
 
 pub use error::RecordError;
+pub use series::MAX_SERIES_NUMBER;
 use series::{next_number, numbered, open_writer};
 
 use crate::clock::{unix_now_ns, utc_string};
@@ -166,9 +167,12 @@ impl Recorder {
         let first = if rotation.is_off() {
             path.to_path_buf()
         } else {
-            numbered(path, next_number(path, 0))
+            let n = next_number(path, 0).ok_or_else(|| RecordError::SeriesFull {
+                base: path.to_path_buf(),
+            })?;
+            numbered(path, n)
         };
-        let writer = open_writer(&first, free_space)?;
+        let writer = open_writer(&first, !rotation.is_off(), free_space)?;
         let mut recorder = Recorder {
             path: first.clone(),
             base: path.to_path_buf(),
@@ -295,8 +299,11 @@ impl Recorder {
             .last()
             .and_then(|p| p.file_stem()?.to_str()?.rsplit('-').next()?.parse().ok())
             .unwrap_or(0);
-        let next = numbered(&self.base, next_number(&self.base, last));
-        let writer = open_writer(&next, self.free_space)?;
+        let n = next_number(&self.base, last).ok_or_else(|| RecordError::SeriesFull {
+            base: self.base.clone(),
+        })?;
+        let next = numbered(&self.base, n);
+        let writer = open_writer(&next, true, self.free_space)?;
         let mut old = std::mem::replace(&mut self.writer, writer);
         let finished = old.finish().map_err(|source| RecordError::Mcap {
             what: "finish",

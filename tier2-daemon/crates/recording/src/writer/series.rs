@@ -10,12 +10,23 @@ use crate::free_space::{Probe, FLOOR_BYTES};
 
 type Result<T> = std::result::Result<T, RecordError>;
 
+/// The highest number a series file takes: a billion files of a second each is 31 years, so
+/// a larger number beside the recording (`suit-18446744073709551615.mcap`) is not one of ours
+/// and is passed over; it must not make the next number wrap to 0 and the series start again
+/// over its first files (issue 31).
+pub const MAX_SERIES_NUMBER: usize = 999_999_999;
+
 /// The number of the next file of the series at `base`: one past the highest present, so a
 /// restarted daemon continues the series (never filling a gap left by deleted files, which
-/// would put a newer recording before an older one) and never overwrites a recording.
-pub(super) fn next_number(base: &Path, after: usize) -> usize {
-    let highest = series_numbers(base).into_iter().max().unwrap_or(0);
-    highest.max(after) + 1
+/// would put a newer recording before an older one) and never overwrites a recording; `None`
+/// when the series is full ([`MAX_SERIES_NUMBER`]).
+pub(super) fn next_number(base: &Path, after: usize) -> Option<usize> {
+    let highest = series_numbers(base)
+        .into_iter()
+        .filter(|&n| n <= MAX_SERIES_NUMBER)
+        .max()
+        .unwrap_or(0);
+    Some(highest.max(after) + 1).filter(|&n| n <= MAX_SERIES_NUMBER)
 }
 
 /// The numbers of the files `STEM-NNNN.EXT` beside `base`.
@@ -59,7 +70,11 @@ pub(super) fn numbered(base: &Path, n: usize) -> PathBuf {
 
 /// A new MCAP file at `path`. A file this creates but cannot start (a full disk) is removed
 /// again, so a service restarted on failure does not leave an empty file per attempt.
-pub(super) fn open_writer(path: &Path, free_space: Probe) -> Result<mcap::Writer<BufWriter<File>>> {
+pub(super) fn open_writer(
+    path: &Path,
+    numbered_file: bool,
+    free_space: Probe,
+) -> Result<mcap::Writer<BufWriter<File>>> {
     // Room for the header, the first chunks and their summary; a restart on a full disk then
     // refuses at once instead of leaving a file it cannot finish.
     let needed = 2 * FLOOR_BYTES;
@@ -73,7 +88,17 @@ pub(super) fn open_writer(path: &Path, free_space: Probe) -> Result<mcap::Writer
         }
     }
     let existed = path.exists();
-    let file = File::create(path).map_err(|source| RecordError::Create {
+    let file = if numbered_file {
+        // A series file is always new: never truncate one already there (a number taken
+        // meanwhile, or one planted ahead of us).
+        std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(path)
+    } else {
+        File::create(path)
+    }
+    .map_err(|source| RecordError::Create {
         path: path.to_path_buf(),
         source,
     })?;

@@ -24,6 +24,36 @@ fn rotation_continues_after_the_highest_number_not_in_a_gap() {
 }
 
 #[test]
+fn a_huge_number_beside_the_series_neither_wraps_it_nor_truncates_its_files() {
+    let dir = std::env::temp_dir().join(format!("tier2-wrap-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    // Issue 31: this made the next number wrap to 0, and every restart truncated suit-0000.
+    std::fs::write(dir.join("suit-18446744073709551615.mcap"), b"planted").unwrap();
+    std::fs::write(dir.join("suit-0000.mcap"), b"old").unwrap();
+    std::fs::write(dir.join("suit-0007.mcap"), b"old").unwrap();
+    let rotation = Rotation {
+        max_bytes: Some(1 << 20),
+        max_duration_ns: None,
+    };
+    for expected in ["suit-0008.mcap", "suit-0009.mcap"] {
+        let r = Recorder::with_rotation(&dir.join("suit.mcap"), rotation).unwrap();
+        assert_eq!(r.path(), dir.join(expected));
+        r.finish().unwrap();
+    }
+    assert_eq!(std::fs::read(dir.join("suit-0000.mcap")).unwrap(), b"old");
+    // The last number allowed taken: the series is full, said so, nothing overwritten.
+    let last = format!("suit-{MAX_SERIES_NUMBER}.mcap");
+    std::fs::write(dir.join(&last), b"last").unwrap();
+    let err = Recorder::with_rotation(&dir.join("suit.mcap"), rotation)
+        .err()
+        .expect("a full series is refused");
+    assert!(err.to_string().contains("used up"), "{err}");
+    assert_eq!(std::fs::read(dir.join(&last)).unwrap(), b"last");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn times_are_unix_times_and_log_times_never_step_back() {
     let dir = std::env::temp_dir().join(format!("tier2-clock-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

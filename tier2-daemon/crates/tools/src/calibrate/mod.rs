@@ -207,20 +207,48 @@ pub fn load_set(path: &Path) -> Result<CalibrationSet> {
     })
 }
 
-/// Write `set` to `path` (through a temporary file beside it).
+/// Write `set` to `path` (through [`tier2_recording::atomic_file`]: a temporary beside it,
+/// created new, renamed only over a regular file; a device or a planted link is never
+/// replaced).
 pub fn save_set(path: &Path, set: &CalibrationSet) -> Result<()> {
     let text = toml::to_string(set).context("cannot serialise the calibration")?;
     let header = "# Sensor calibration written by `tier2 calibrate` (fusion::calibration::CalibrationSet).\n\
                   # Read by the suit config with [calibration] file = \"<this file>\".\n";
-    let tmp = path.with_extension("toml.tmp");
-    std::fs::write(&tmp, format!("{header}{text}"))
-        .with_context(|| format!("cannot write {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("cannot replace {}", path.display()))
+    let mut w = tier2_recording::atomic_file::Output::create(path)?;
+    std::io::Write::write_all(&mut w, format!("{header}{text}").as_bytes())
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    w.commit()?;
+    Ok(())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `calibrate --out` renamed a temporary (`OUT.toml.tmp`, followed if planted) over a
+    /// symlink or a device (issue 31); now through the one safe-write path.
+    #[test]
+    fn a_calibration_is_written_through_a_link_and_never_through_a_planted_temporary() {
+        let dir = std::env::temp_dir().join(format!("tier2-save-set-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let (real, link) = (dir.join("real.toml"), dir.join("calib.toml"));
+        std::os::unix::fs::symlink(&real, &link).unwrap();
+        let victim = dir.join("victim");
+        std::fs::write(&victim, "keep").unwrap();
+        std::os::unix::fs::symlink(&victim, dir.join("calib.toml.tmp")).unwrap();
+        std::os::unix::fs::symlink(&victim, dir.join("real.toml.tmp")).unwrap();
+        let mut set = CalibrationSet::default();
+        set.insert(SensorCalibration::datasheet(SensorId::new(3).unwrap()));
+        save_set(&link, &set).unwrap();
+        assert!(std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink());
+        assert_eq!(load_set(&real).unwrap(), set);
+        assert_eq!(std::fs::read_to_string(&victim).unwrap(), "keep");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 
     /// A typo key in the file `--out` names was accepted (and the file overwritten without
     /// it) before `load_set` used the suit config's calibration check (issue 15).

@@ -274,10 +274,10 @@ pub fn fuse_command(imu: &str, out: &str, options: &FuseOptions) -> Result<()> {
         fuse(&log, options, &mut w).with_context(|| format!("in {imu}"))?;
         w.flush()?;
     } else {
-        let f = std::fs::File::create(out).with_context(|| format!("cannot create {out}"))?;
-        let mut w = std::io::BufWriter::new(f);
+        // Through the safe-write path: a partial file never takes `out`'s name.
+        let mut w = tier2_recording::atomic_file::Output::create(std::path::Path::new(out))?;
         fuse(&log, options, &mut w).with_context(|| format!("in {imu}"))?;
-        w.flush().with_context(|| format!("cannot write {out}"))?;
+        w.commit()?;
     }
     Ok(())
 }

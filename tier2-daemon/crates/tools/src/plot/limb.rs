@@ -2,7 +2,6 @@
 //! ENU components over time, the truth dashed beside them, and the error angle below.
 
 use plotters::prelude::*;
-use std::path::Path;
 
 use tier2_recording::reader::{self, OrientationTrack};
 
@@ -42,7 +41,7 @@ fn paired(
 }
 
 pub(super) fn limb_figure(
-    path: &Path,
+    svg: &mut String,
     id: u8,
     est: &OrientationTrack,
     truth: Option<&OrientationTrack>,
@@ -57,7 +56,7 @@ pub(super) fn limb_figure(
     let t0 = pts.first().map_or(0.0, |p| p.0);
     let t1 = pts.last().map_or(1.0, |p| p.0).max(t0 + 1e-3);
     let has_truth = pts.iter().any(|p| p.2.is_some());
-    let root = SVGBackend::new(path, LIMB_FIGURE_SIZE).into_drawing_area();
+    let root = SVGBackend::with_string(svg, LIMB_FIGURE_SIZE).into_drawing_area();
     root.fill(&WHITE)?;
     let (upper, lower) = if has_truth {
         root.split_vertically(LIMB_FIGURE_SIZE.1 * 62 / 100)

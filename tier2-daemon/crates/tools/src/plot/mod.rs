@@ -39,6 +39,16 @@ fn draw_err(path: &Path, e: impl std::fmt::Display) -> anyhow::Error {
     anyhow::anyhow!("cannot draw {}: {e}", path.display())
 }
 
+/// Put a drawn figure at `path` through the safe-write path
+/// ([`tier2_recording::atomic_file`]).
+fn write_svg(path: &Path, svg: &str) -> Result<()> {
+    let mut w = tier2_recording::atomic_file::Output::create(path)?;
+    std::io::Write::write_all(&mut w, svg.as_bytes())
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    w.commit()?;
+    Ok(())
+}
+
 /// What `tier2 plot` wrote.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct PlotSummary {
@@ -103,8 +113,10 @@ pub fn plot(
     );
     for (&id, track) in &rec.orientation {
         let path = out_dir.join(format!("limb_{}.svg", track.segment));
+        let mut svg = String::new();
         let stats =
-            limb_figure(&path, id, track, rec.truth.get(&id)).map_err(|e| draw_err(&path, e))?;
+            limb_figure(&mut svg, id, track, rec.truth.get(&id)).map_err(|e| draw_err(&path, e))?;
+        write_svg(&path, &svg)?;
         if let Some((rms, max)) = stats {
             summary.errors.push((id, rms, max));
         }
@@ -126,8 +138,15 @@ pub fn plot(
             .cloned()
             .or_else(|| recomputed(&rec.truth, t_ns, &body, &truth_alignments));
         let path = out_dir.join(format!("stick_{t:.2}s.svg"));
-        stick_figure(&path, t, &drawn(&est), truth.as_ref().map(drawn).as_ref())
-            .map_err(|e| draw_err(&path, e))?;
+        let mut svg = String::new();
+        stick_figure(
+            &mut svg,
+            t,
+            &drawn(&est),
+            truth.as_ref().map(drawn).as_ref(),
+        )
+        .map_err(|e| draw_err(&path, e))?;
+        write_svg(&path, &svg)?;
         summary.files.push(path);
         progress.inc(1);
     }

@@ -4,7 +4,6 @@
 
 use std::collections::BTreeMap;
 use std::ops::Range;
-use std::path::Path;
 
 use fusion::body::{Body, PerSegment, Segment, SEGMENT_COUNT};
 use nalgebra::{UnitQuaternion, Vector3};
@@ -216,9 +215,14 @@ fn stick_panel(
     Ok(())
 }
 
-/// Draw the figure at `t_s` (the truth's beside it, if any) into `path`.
-pub fn stick_figure(path: &Path, t_s: f64, est: &Drawn, truth: Option<&Drawn>) -> DrawResult<()> {
-    let root = SVGBackend::new(path, STICK_FIGURE_SIZE).into_drawing_area();
+/// Draw the figure at `t_s` (the truth's beside it, if any) as SVG into `svg`.
+pub fn stick_figure(
+    svg: &mut String,
+    t_s: f64,
+    est: &Drawn,
+    truth: Option<&Drawn>,
+) -> DrawResult<()> {
+    let root = SVGBackend::with_string(svg, STICK_FIGURE_SIZE).into_drawing_area();
     root.fill(&WHITE)?;
     let root = root.titled(
         &format!("stick figure at t = {t_s:.2} s (world, m; floor at 0)"),
