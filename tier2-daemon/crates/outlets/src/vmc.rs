@@ -49,7 +49,8 @@ pub struct VmcStats {
     pub bytes: u64,
     /// Bundles dropped because the socket's buffer was full.
     pub would_block: u64,
-    /// Bundles lost to other send errors (no route, peer port closed, ...).
+    /// Bundles lost to other send errors (no route, peer port closed: the socket is connected,
+    /// so a peer's ICMP refusal is the next send's error, ...).
     pub send_errors: u64,
 }
 
@@ -175,6 +176,8 @@ pub fn open(
 #[derive(Debug)]
 pub struct VmcSink {
     socket: UdpSocket,
+    /// Connected to the target (its refusals then come back as send errors).
+    connected: bool,
     target: SocketAddr,
     stats: VmcStats,
 }
@@ -197,9 +200,20 @@ impl VmcSink {
             "[::]:0".parse().map_err(|_| bad("bad local".into()))?
         };
         let socket = UdpSocket::bind(local)?;
+        // Connected, so the peer's "port unreachable" comes back as the next send's error and
+        // is counted: unconnected, nobody listening looked like bundles delivered (issue 31).
+        // A target with no route yet must not stop the recording: then unconnected.
+        let connected = match socket.connect(addr) {
+            Ok(()) => true,
+            Err(e) => {
+                tracing::warn!(target = %addr, error = %e, "VMC target not reachable now; sending anyway");
+                false
+            }
+        };
         socket.set_nonblocking(true)?;
         Ok(VmcSink {
             socket,
+            connected,
             target: addr,
             stats: VmcStats::default(),
         })
@@ -231,7 +245,12 @@ impl VmcSink {
                 return;
             }
         };
-        match self.socket.send_to(&bytes, self.target) {
+        let sent = if self.connected {
+            self.socket.send(&bytes)
+        } else {
+            self.socket.send_to(&bytes, self.target)
+        };
+        match sent {
             Ok(n) => {
                 self.stats.bundles += 1;
                 self.stats.bytes += n as u64;
@@ -406,6 +425,8 @@ mod tests {
         let s = sink.stats();
         assert_eq!(s.bundles + s.would_block + s.send_errors, 20);
         assert!(s.bundles > 0);
+        // The refusals are counted (each send reports the one before it was refused).
+        assert!(s.send_errors > 0, "{s:?}");
     }
 
     #[test]
