@@ -7,7 +7,7 @@ Fetch it by hand (see bench/README.md) and lay each trial out in one folder DATA
   <trial>.imu.csv.gz    t,gx,gy,gz,ax,ay,az,mx,my,mz   s, rad/s, m/s^2 (specific force), uT; sensor frame
   <trial>.truth.csv.gz  t,qw,qx,qy,qz,movement         sensor -> ENU, scalar first, nan = markers lost
   trials.json           optional: {"<trial>": {"rate_hz": ...}}  (default 2000/7 Hz, BROAD's rate)
-(`broad_score.py convert` writes this layout from BROAD's published HDF5 files.)
+(`broad_score.py convert` writes this layout from BROAD's published data_mat/*.mat files.)
 
 Error measure (paper, sec. 4): the published optical quaternions already carry the per-trial
 reference-frame and IMU-to-marker misalignments the authors estimated (paper, sec. 3), so the
@@ -21,7 +21,7 @@ reference is valid; the summary is the unweighted mean over trials, degrees.
 
   broad_score.py run --data DATA --cmd 'CMD {imu} {out} {rate}' [--peers] [--json F]
   broad_score.py score --data DATA --est DIR [--json F]     (estimates DIR/<trial>.est.csv)
-  broad_score.py convert --hdf5 DIR --out DATA              (needs h5py)
+  broad_score.py convert --mat BROAD/data_mat --out DATA    (needs scipy)
 
 CMD runs once per trial through the shell: {imu} is a plain CSV of that trial's IMU file, {out}
 the CSV it must write (header t,qw,qx,qy,qz; one row per IMU row: sensor -> ENU after that
@@ -124,34 +124,41 @@ def peers(imu_gz, rate):
     return {"VQF": (q, time.perf_counter() - t0)}
 
 
-def convert(hdf5_dir, out):
-    """BROAD's published data_hdf5/<trial>.hdf5 -> the CSV layout above (values unchanged)."""
+def convert(mat_dir, out):
+    """BROAD's published data_mat/<trial>.mat -> the CSV layout above (values unchanged).
+
+    BROAD ships the same data as HDF5 and as .mat (its README); the .mat files are read with scipy.
+    """
     try:
-        import h5py
+        import scipy.io
     except ImportError:
-        raise SystemExit("convert needs h5py: pip install h5py")
-    files = sorted(f for f in os.listdir(hdf5_dir) if f.endswith(".hdf5"))
+        raise SystemExit("convert needs scipy: pip install scipy")
+    if not os.path.isdir(mat_dir):
+        raise SystemExit(f"{mat_dir}: not a folder (BROAD's data_mat folder)")
+    files = sorted(f for f in os.listdir(mat_dir) if f.endswith(".mat"))
     if not files:
-        raise SystemExit(f"{hdf5_dir}: no .hdf5 files (BROAD's data_hdf5 folder)")
+        raise SystemExit(f"{mat_dir}: no .mat files (BROAD's data_mat folder)")
     os.makedirs(out, exist_ok=True)
     meta = {}
+    need = ["imu_gyr", "imu_acc", "imu_mag", "opt_quat", "movement", "sampling_rate"]
     for f in files:
-        name = f[: -len(".hdf5")]
-        with h5py.File(os.path.join(hdf5_dir, f), "r") as h:
-            need = ["imu_gyr", "imu_acc", "imu_mag", "opt_quat", "movement"]
-            missing = [k for k in need if k not in h]
-            if missing:
-                raise SystemExit(f"{f}: lacks {', '.join(missing)} (is this BROAD's data_hdf5?)")
-            rate = float(np.asarray(h.attrs.get("sampling_rate", BROAD_RATE_HZ)).ravel()[0])
-            gyr, acc, mag, quat = (np.asarray(h[k], float) for k in need[:4])
-            mov = np.asarray(h["movement"]).ravel().astype(int)
+        name = f[: -len(".mat")]
+        m = scipy.io.loadmat(os.path.join(mat_dir, f))
+        missing = [k for k in need if k not in m]
+        if missing:
+            raise SystemExit(f"{f}: lacks {', '.join(missing)} (is this one of BROAD's data_mat trials?)")
+        rate = float(np.asarray(m["sampling_rate"]).ravel()[0])
+        gyr, acc, mag, quat = (np.asarray(m[k], float) for k in need[:4])
+        mov = np.asarray(m["movement"]).ravel().astype(int)
+        if not (len(gyr) == len(acc) == len(mag) == len(quat) == len(mov)) or quat.shape[1:] != (4,):
+            raise SystemExit(f"{f}: arrays of different lengths or a quaternion without 4 columns")
         t = np.arange(len(gyr)) / rate
         with gzip.open(os.path.join(out, name + ".imu.csv.gz"), "wt") as o:
-            np.savetxt(o, np.column_stack([t, gyr, acc, mag]), delimiter=",", fmt="%.9g",
-                       header="t,gx,gy,gz,ax,ay,az,mx,my,mz", comments="")
+            o.write("t,gx,gy,gz,ax,ay,az,mx,my,mz\n")
+            np.savetxt(o, np.column_stack([t, gyr, acc, mag]), delimiter=",", fmt="%.17g")
         with gzip.open(os.path.join(out, name + ".truth.csv.gz"), "wt") as o:
-            np.savetxt(o, np.column_stack([t, quat, mov]), delimiter=",", fmt="%.9g",
-                       header="t,qw,qx,qy,qz,movement", comments="")
+            o.write("t,qw,qx,qy,qz,movement\n")
+            np.savetxt(o, np.column_stack([t, quat, mov]), delimiter=",", fmt="%.17g")
         meta[name] = {"rate_hz": rate, "samples": len(gyr)}
         print(f"{name}: {len(gyr)} samples at {rate:.3f} Hz")
     json.dump(meta, open(os.path.join(out, "trials.json"), "w"), indent=1)
@@ -174,15 +181,15 @@ def main():
     ap.add_argument("--data", help="folder of <trial>.imu.csv.gz / .truth.csv.gz")
     ap.add_argument("--cmd", help="run: command template with {imu} {out} {rate}")
     ap.add_argument("--est", help="score: folder of <trial>.est.csv")
-    ap.add_argument("--hdf5", help="convert: BROAD's data_hdf5 folder")
+    ap.add_argument("--mat", help="convert: BROAD's data_mat folder")
     ap.add_argument("--out", help="convert: where to write the CSV layout")
     ap.add_argument("--peers", action="store_true", help="also score VQF if installed")
     ap.add_argument("--json", help="write per-trial figures and the summary here")
     o = ap.parse_args()
     if o.mode == "convert":
-        if not (o.hdf5 and o.out):
-            ap.error("convert needs --hdf5 and --out")
-        return convert(o.hdf5, o.out)
+        if not (o.mat and o.out):
+            ap.error("convert needs --mat and --out")
+        return convert(o.mat, o.out)
     if not o.data:
         ap.error(f"{o.mode} needs --data")
     if o.mode == "run" and not o.cmd:
