@@ -4,10 +4,10 @@
 For each trial: choose, from a fixed grid of parameter sets, the one with the lowest mean total
 RMSE on the *other* trials, and score the held-out trial with it. Reports the held-out figures
 per trial and their mean, beside VQF (online and offline) and x-io Fusion on the same trials in
-the same run, all scored by broad_eval.py's own functions (imported, not copied).
+the same run, all scored by bench/broad_score.py's functions (imported; --eval picks another
+scorer with the same functions). DATA is the public BROAD data laid out as bench/README.md says.
 
-  python3 fusion/scripts/broad_loo.py --eval ../shared/bench/broad_eval.py \
-      --data ../shared/data/broad --tier2 target/release/tier2 [--offline] [--json F]
+  python3 fusion/scripts/broad_loo.py --data DATA --tier2 target/release/tier2 [--offline] [--json F]
 
 The grid covers the magnetic mechanisms issue 18 suspects (field-norm and dip gates, the
 fallback time, the heading time constant), the online hard-iron fit and the accelerometer
@@ -28,6 +28,9 @@ GRID = {
 }
 
 
+SCORER = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "bench", "broad_score.py")
+
+
 def load(path):
     spec = importlib.util.spec_from_file_location("broad_eval", path)
     mod = importlib.util.module_from_spec(spec)
@@ -41,7 +44,7 @@ def toml(cfg):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--eval", required=True)
+    ap.add_argument("--eval", default=SCORER, help="scorer module (default: %(default)s)")
     ap.add_argument("--data", required=True)
     ap.add_argument("--tier2", required=True)
     ap.add_argument("--offline", action="store_true")

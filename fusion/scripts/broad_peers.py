@@ -1,16 +1,18 @@
 #!/usr/bin/env python3
-"""broad_eval.py with offline VQF as a further peer.
+"""bench/broad_score.py with offline VQF as a further peer.
 
-Runs `broad_eval.py` (imported, not copied) with its `peers()` extended by VQF's offline
-smoother (`vqf.offlineVQF(gyr, acc, mag, Ts)`, 9-D quaternion), so one run scores our command,
-VQF online, x-io Fusion and offline VQF on the same trials.
+Runs the scorer (imported) with its `peers()` extended by VQF's offline smoother
+(`vqf.offlineVQF(gyr, acc, mag, Ts)`, 9-D quaternion), so one run scores our command, VQF
+online and offline VQF on the same trials.
 
-  python3 fusion/scripts/broad_peers.py --eval ../shared/bench/broad_eval.py run \
-      --data ../shared/data/broad --peers --cmd '...'
+  python3 fusion/scripts/broad_peers.py run --data DATA --peers --cmd '...'
+  python3 fusion/scripts/broad_peers.py --eval OTHER_SCORER.py run ...
 
-Everything after --eval PATH is broad_eval.py's own command line.
+Everything after the optional --eval PATH is the scorer's own command line.
 """
-import importlib.util, sys, time
+import importlib.util, os, sys, time
+
+SCORER = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "bench", "broad_score.py")
 
 
 def load(path):
@@ -21,9 +23,13 @@ def load(path):
 
 
 def main():
-    if len(sys.argv) < 3 or sys.argv[1] != "--eval":
-        raise SystemExit(__doc__)
-    be = load(sys.argv[2])
+    if len(sys.argv) > 1 and sys.argv[1] == "--eval":
+        if len(sys.argv) < 3:
+            raise SystemExit(__doc__)
+        path, rest = sys.argv[2], sys.argv[3:]
+    else:
+        path, rest = SCORER, sys.argv[1:]
+    be = load(path)
     online = be.peers
 
     def peers(imu_gz, rate):
@@ -37,7 +43,7 @@ def main():
         return out
 
     be.peers = peers
-    sys.argv = [sys.argv[2]] + sys.argv[3:]
+    sys.argv = [path] + rest
     be.main()
 
 

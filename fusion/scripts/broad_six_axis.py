@@ -2,14 +2,13 @@
 """6-axis (no magnetometer) scores on BROAD: ours beside VQF's 6-D output.
 
 Writes the BROAD trials with empty magnetometer columns into a temporary directory (nothing
-is kept), runs shared/bench/broad_eval.py on them with CMD, and scores VQF 2.x's `quat6D`
+is kept), runs bench/broad_score.py (or --eval) on them with CMD, and scores VQF 2.x's `quat6D`
 (`updateBatch(gyr, acc)`, defaults) on the same samples with the scorer's own error function.
 Only the inclination is meaningful in 6-axis mode (heading is unobservable).
 
 Usage (from the repository root):
-  python3 fusion/scripts/broad_six_axis.py --data ../shared/data/broad \
-      --eval ../shared/bench/broad_eval.py \
-      --cmd '/work/target-q/release/tier2 fuse --imu {imu} --out {out} --rate {rate} --filter quaternion'
+  python3 fusion/scripts/broad_six_axis.py --data DATA \
+      --cmd 'target/release/tier2 fuse --imu {imu} --out {out} --rate {rate} --filter quaternion'
 """
 import argparse, gzip, importlib.util, os, subprocess, sys, tempfile
 
@@ -17,7 +16,8 @@ import argparse, gzip, importlib.util, os, subprocess, sys, tempfile
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--data", required=True)
-    ap.add_argument("--eval", required=True)
+    ap.add_argument("--eval", default=os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..",
+                                                   "bench", "broad_score.py"))
     ap.add_argument("--cmd", required=True)
     args = ap.parse_args()
     spec = importlib.util.spec_from_file_location("broad_eval", args.eval)
