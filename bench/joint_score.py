@@ -15,6 +15,7 @@ Error measure (as the data's README defines it): per sample the angle of q_truth
 is the unweighted mean over trials, degrees.
 
   joint_score.py run --data DATA --cmd 'CMD {a} {b} {out} {rate} {dof} {ra} {rb}' [--peers] [--json F]
+  joint_score.py convert --mat DFJIMU/data --out DATA [TRIAL ...]   (needs scipy)
 
 CMD runs once per trial through the shell: {a}, {b} are plain CSVs of the two IMU files (values
 unchanged), {out} the CSV it must write (header t,qw,qx,qy,qz; one row per IMU row: b in a after
@@ -80,7 +81,66 @@ def peers(a, b, rate):
     return {"VQF 6-D x2": qmul(conj(q[0]), q[1])}
 
 
+def convert(mat_dir, out, only):
+    """dfjimu's data/data_<trial>.mat -> the CSV layout above.
+
+    Each .mat holds a struct `data`: sensorData = [acc1 gyr1 acc2 gyr2] (N x 12), ref = the optical
+    [q_GS1 q_GS2] (N x 8, scalar first), r_12 / r_21 = sensor -> joint centre lever arms (we store
+    centre from sensor as the README says, the negated vectors, as dfjimu's own demo passes them),
+    rate in Hz. The truth is b in a: conj(q_GS1) * q_GS2. The joint's DoF is the name's 1D/2D/3D.
+    """
+    try:
+        import scipy.io
+    except ImportError:
+        raise SystemExit("convert needs scipy: pip install scipy")
+    if not os.path.isdir(mat_dir):
+        raise SystemExit(f"{mat_dir}: not a folder (dfjimu's data folder)")
+    files = sorted(f for f in os.listdir(mat_dir) if f.startswith("data_") and f.endswith(".mat"))
+    names = [f[len("data_"):-len(".mat")] for f in files]
+    if only:
+        unknown = sorted(set(only) - set(names))
+        if unknown:
+            raise SystemExit(f"{mat_dir}: no data_<trial>.mat for {', '.join(unknown)} (has {', '.join(names)})")
+        files = [f for f, n in zip(files, names) if n in only]
+    if not files:
+        raise SystemExit(f"{mat_dir}: no data_<trial>.mat files (dfjimu's data folder)")
+    os.makedirs(out, exist_ok=True)
+    meta = {}
+    for f in files:
+        trial = f[len("data_"):-len(".mat")]
+        if trial[:2] not in ("1D", "2D", "3D"):
+            raise SystemExit(f"{f}: the name does not start with 1D, 2D or 3D (the joint's DoF)")
+        d = scipy.io.loadmat(os.path.join(mat_dir, f), squeeze_me=True, struct_as_record=False).get("data")
+        if d is None or not all(hasattr(d, k) for k in ("sensorData", "ref", "r_12", "r_21")):
+            raise SystemExit(f"{f}: no struct data with sensorData, ref, r_12, r_21 (is this dfjimu's data?)")
+        sd, ref = np.asarray(d.sensorData, float), np.asarray(d.ref, float)
+        if sd.ndim != 2 or sd.shape[1] < 12 or ref.ndim != 2 or ref.shape[1] < 8 or len(sd) != len(ref):
+            raise SystemExit(f"{f}: sensorData {sd.shape} / ref {ref.shape} are not N x 12 / N x 8")
+        rate = float(getattr(d, "rate", 50.0))
+        t = np.arange(len(sd)) / rate
+        for k, cols in (("a", slice(0, 6)), ("b", slice(6, 12))):
+            acc, gyr = sd[:, cols][:, :3], sd[:, cols][:, 3:]
+            with gzip.open(os.path.join(out, f"{trial}.{k}.csv.gz"), "wt") as o:
+                o.write(",".join(IMU) + "\n")
+                np.savetxt(o, np.column_stack([t, gyr, acc]), delimiter=",", fmt="%.17g")
+        truth = qmul(conj(ref[:, 0:4]), ref[:, 4:8])
+        with gzip.open(os.path.join(out, f"{trial}.truth.csv.gz"), "wt") as o:
+            o.write(",".join(QUAT) + "\n")
+            np.savetxt(o, np.column_stack([t, truth]), delimiter=",", fmt="%.17g")
+        meta[trial] = {"rate_hz": rate, "dof": int(trial[0]), "samples": len(sd),
+                       "r_a_m": [-float(x) for x in np.ravel(d.r_12)], "r_b_m": [-float(x) for x in np.ravel(d.r_21)]}
+        print(f"{trial}: {len(sd)} samples at {rate:g} Hz, dof {trial[0]}")
+    json.dump(meta, open(os.path.join(out, "trials.json"), "w"), indent=1)
+
+
 def main():
+    if len(sys.argv) > 1 and sys.argv[1] == "convert":
+        cp = argparse.ArgumentParser(prog="joint_score.py convert")
+        cp.add_argument("--mat", required=True, help="dfjimu's data folder (data_<trial>.mat)")
+        cp.add_argument("--out", required=True)
+        cp.add_argument("trials", nargs="*", help="only these trials (default: all)")
+        c = cp.parse_args(sys.argv[2:])
+        return convert(c.mat, c.out, c.trials)
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("mode", choices=["run"])
     ap.add_argument("--data", required=True)
