@@ -25,8 +25,8 @@ reference is valid; the summary is the unweighted mean over trials, degrees.
 
 CMD runs once per trial through the shell: {imu} is a plain CSV of that trial's IMU file, {out}
 the CSV it must write (header t,qw,qx,qy,qz; one row per IMU row: sensor -> ENU after that
-sample), {rate} the sampling rate in Hz. --peers also scores VQF (`pip install vqf`) on the
-same data, if it is installed.
+sample), {rate} the sampling rate in Hz. --peers also scores VQF (`pip install vqf`) and
+x-io Fusion (`pip install imufusion`) on the same data, those of them that are installed.
 """
 import argparse, gzip, json, math, os, shlex, subprocess, sys, tempfile, time
 
@@ -112,16 +112,41 @@ def errors(est, truth):
 
 
 def peers(imu_gz, rate):
-    """{name: (quaternions, seconds)} for the peers that are installed (VQF 9-D)."""
-    try:
-        import vqf
-    except ImportError:
-        return {}
+    """{name: (quaternions, seconds)} for the peers that are installed: VQF 9-D (`vqf`, defaults)
+    and x-io Fusion (`imufusion`, the settings docs/filter.md names)."""
+    out = {}
     a = _table(imu_gz, gzip.open, ["t", "gx", "gy", "gz", "ax", "ay", "az", "mx", "my", "mz"])
     gyr, acc, mag = (np.ascontiguousarray(a[:, i:i + 3]) for i in (1, 4, 7))
+    try:
+        import vqf
+        t0 = time.perf_counter()
+        out["VQF"] = (vqf.VQF(1.0 / rate).updateBatch(gyr, acc, mag)["quat9D"], time.perf_counter() - t0)
+    except ImportError:
+        pass
+    try:
+        import imufusion
+    except ImportError:
+        return out
+    # Fusion wants deg/s and g; gain 0.1, 10 deg acceleration/magnetic rejection with a 5 s
+    # timeout, its gyro-bias block (3 deg/s for 3 s), ENU like BROAD's earth frame.
+    st = imufusion.AhrsSettings()
+    st.convention, st.gain, st.gyroscope_range = imufusion.CONVENTION_ENU, 0.1, 2000.0
+    st.acceleration_rejection = st.magnetic_rejection = 10.0
+    st.rejection_timeout, st.sample_rate = int(5 * rate), rate
+    ahrs = imufusion.Ahrs()
+    ahrs.set_settings(st)
+    bs = imufusion.BiasSettings()
+    bs.sample_rate, bs.stationary_threshold, bs.stationary_period = rate, 3.0, 3.0
+    bias = imufusion.Bias()
+    bias.set_settings(bs)
+    g_dps, a_g = np.degrees(gyr), acc / 9.81
+    q = np.empty((len(gyr), 4))
     t0 = time.perf_counter()
-    q = vqf.VQF(1.0 / rate).updateBatch(gyr, acc, mag)["quat9D"]
-    return {"VQF": (q, time.perf_counter() - t0)}
+    for i in range(len(gyr)):
+        ahrs.update(bias.update(g_dps[i]), a_g[i], mag[i])
+        q[i] = ahrs.get_quaternion()
+    out["Fusion"] = (q, time.perf_counter() - t0)
+    return out
 
 
 def convert(mat_dir, out):
@@ -223,7 +248,7 @@ def main():
             print(f"{name:36s} " + "  ".join(f"{k}: {v[0]:6.2f} / {v[1]:6.2f} / {v[2]:5.2f}" for k, v in res.items()),
                   flush=True)
     if o.peers and not any(len(r) > 1 for r in results.values()):
-        print("(--peers: vqf is not installed, pip install vqf)", file=sys.stderr)
+        print("(--peers: neither vqf nor imufusion is installed: pip install vqf imufusion)", file=sys.stderr)
     summary = summarise(results)
     print("\nmean RMSE over trials, degrees: total / heading / inclination")
     for a, s in summary.items():
