@@ -20,7 +20,8 @@ is the unweighted mean over trials, degrees.
 CMD runs once per trial through the shell: {a}, {b} are plain CSVs of the two IMU files (values
 unchanged), {out} the CSV it must write (header t,qw,qx,qy,qz; one row per IMU row: b in a after
 that sample), {ra}/{rb} the lever arms as "x,y,z" (a method may ignore them). --peers also
-scores two independent VQF 6-D filters (`pip install vqf`; no joint knowledge), if installed.
+scores, those that are installed: two independent VQF 6-D filters (`pip install vqf`; no joint
+knowledge) and Weygers & Kok's MEKF-acc and MAP-acc (`pip install dfjimu`).
 """
 import argparse, gzip, json, os, shlex, subprocess, sys, tempfile, time
 
@@ -70,15 +71,35 @@ def rmse_deg(truth, est):
     return float(np.degrees(np.sqrt(np.mean(ang * ang))))
 
 
-def peers(a, b, rate):
-    """{name: relative quaternions} for the installed peers."""
+def peers(a, b, rate, ra, rb):
+    """{name: relative quaternions} for the installed peers: two independent VQF 6-D filters
+    (`vqf`), and Weygers & Kok's MEKF-acc (online) and MAP-acc (offline) from `dfjimu`, given
+    the same lever arms, defaults otherwise (MAP-acc: 10 iterations, the covariances of dfjimu's
+    demo)."""
+    out = {}
     try:
         from vqf import VQF
+        q = [VQF(1.0 / rate).updateBatch(np.ascontiguousarray(s[:, 1:4]), np.ascontiguousarray(s[:, 4:7]))["quat6D"]
+             for s in (a, b)]
+        out["VQF 6-D x2"] = qmul(conj(q[0]), q[1])
     except ImportError:
-        return {}
-    q = [VQF(1.0 / rate).updateBatch(np.ascontiguousarray(s[:, 1:4]), np.ascontiguousarray(s[:, 4:7]))["quat6D"]
-         for s in (a, b)]
-    return {"VQF 6-D x2": qmul(conj(q[0]), q[1])}
+        pass
+    try:
+        import contextlib, io, warnings
+        from dfjimu import map_acc, mekf_acc
+    except ImportError:
+        return out
+    args = (a[:, 1:4], b[:, 1:4], a[:, 4:7], b[:, 4:7], np.asarray(ra, float), np.asarray(rb, float),
+            float(rate), np.array([1.0, 0, 0, 0]))
+    # dfjimu's row k is the state *before* sample k (row 0 = q_init); ours is after it.
+    after = lambda q: np.vstack([q[1:], q[-1:]])
+    q1, q2 = mekf_acc(*args)
+    out["MEKF-acc"] = qmul(conj(after(q1)), after(q2))
+    with warnings.catch_warnings(), contextlib.redirect_stdout(io.StringIO()):
+        warnings.simplefilter("ignore")
+        q1, q2 = map_acc(*args, np.eye(6) * 0.01, np.eye(3) * 0.1, np.eye(3), iterations=10)
+    out["MAP-acc"] = qmul(conj(after(q1)), after(q2))
+    return out
 
 
 def convert(mat_dir, out, only):
@@ -180,12 +201,12 @@ def main():
             res = {"trial": trial, "dof": m["dof"], "seconds": len(imus["a"]) / m["rate_hz"],
                    "project": rmse_deg(truth, load(out, QUAT)[:, 1:5]), "project_s": time.perf_counter() - t0}
             if o.peers:
-                for name, q in peers(imus["a"], imus["b"], m["rate_hz"]).items():
+                for name, q in peers(imus["a"], imus["b"], m["rate_hz"], m["r_a_m"], m["r_b_m"]).items():
                     res[name] = rmse_deg(truth, q)
             rows.append(res)
     names = [k for k in rows[0] if k not in ("trial", "dof", "seconds", "project_s")]
     if o.peers and names == ["project"]:
-        print("(--peers: vqf is not installed, pip install vqf)", file=sys.stderr)
+        print("(--peers: neither vqf nor dfjimu is installed: pip install vqf dfjimu)", file=sys.stderr)
     print(f"{'trial':8} {'dof':>3} {'s':>5} " + " ".join(f"{n:>12}" for n in names))
     for r in rows:
         print(f"{r['trial']:8} {r['dof']:>3} {r['seconds']:5.0f} " + " ".join(f"{r[n]:12.2f}" for n in names))
