@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """VQF's C++ `updateBatch` speed (9-D samples/s) on one BROAD trial, median of N runs.
 
-Usage: python3 fusion/scripts/vqf_speed.py ../shared/data/broad/02_undisturbed_slow_rotation_B.imu.csv.gz [N]
+Usage: python3 fusion/scripts/vqf_speed.py data/broad/02_undisturbed_slow_rotation_B.imu.csv.gz [N]  (data/broad: bench/README.md)
 Compare with `cargo bench -p fusion --bench quaternion` (quaternion_filter/9-D) run right
 before or after on the same machine.
 """
