@@ -69,7 +69,7 @@ def read_truth(path):
 def read_est(path):
     """(N, 4) estimate quaternions, scalar first."""
     if not os.path.exists(path):
-        raise SystemExit(f"{path}: the command wrote no estimate")
+        raise SystemExit(f"{path}: no estimate there (run: the command did not write it; score: not in --est)")
     return _table(path, open, ["t", "qw", "qx", "qy", "qz"])[:, 1:5]
 
 
