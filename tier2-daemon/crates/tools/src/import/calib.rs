@@ -22,6 +22,7 @@ use fusion::body::Segment;
 use nalgebra::{Matrix3, Vector3};
 
 use super::hinge::{fit_hinge, rz, Track};
+use super::magnet::{relative_heading, RelativeHeading};
 use super::map::{BodyPart, SensorEntry};
 
 /// One segment's calibration.
@@ -50,6 +51,9 @@ pub struct Calibration {
     pub segments: BTreeMap<BodyPart, SegmentCal>,
     /// The hinge fits, by distal segment.
     pub hinges: BTreeMap<BodyPart, HingeReport>,
+    /// The field's verdict on each limb's proximal heading relative to its root (used when
+    /// consistent), by proximal segment.
+    pub magnetic: BTreeMap<BodyPart, RelativeHeading>,
 }
 
 /// A sensor's input to the calibration.
@@ -58,6 +62,8 @@ pub struct Input<'a> {
     pub entry: &'a SensorEntry,
     /// Its orientations and gyro.
     pub track: &'a Track,
+    /// Its magnetometer, sensor frame, per sample (any unit), if it has one.
+    pub mag: Option<&'a [Option<Vector3<f64>>]>,
 }
 
 /// Unit `v` made perpendicular to unit `axis` (`None` when they are nearly parallel).
@@ -113,6 +119,12 @@ impl Ctx<'_> {
             .entry
             .along
             .unwrap_or_else(|| self.rest_up(p))
+    }
+
+    /// `b`'s heading relative to `a`'s from their magnetometers, if both have one.
+    fn field_heading(&self, a: BodyPart, b: BodyPart) -> Option<RelativeHeading> {
+        let (ia, ib) = (self.inputs.get(&a)?, self.inputs.get(&b)?);
+        relative_heading(&ia.track.r, ia.mag?, &ib.track.r, ib.mag?)
     }
 
     /// Frame with Y = long axis and X from `front` (pelvis, torso), else any perpendicular.
@@ -264,11 +276,30 @@ pub fn calibrate(inputs: &[Input<'_>], standing: Range<usize>) -> Calibration {
             z = -z;
         }
         prox_cal.mount = frame(z);
-        // Proximal heading: its hinge axis along the root's right at the standing window.
+        // Proximal heading: from the field where it is one field for root and limb, else its
+        // hinge axis along the root's right at the standing window.
+        let field = ctx.field_heading(root, pp);
+        if let Some(f) = field {
+            cal.magnetic.insert(pp, f);
+        }
         if let Some(rc) = cal.segments.get(&root).filter(|_| front_known[&root]) {
             let right = rz(rc.heading) * ctx.rest_r(root) * rc.mount.column(2);
-            let axis = ctx.rest_r(pp) * z;
-            prox_cal.heading = heading_between(axis, right);
+            let anchor = heading_between(ctx.rest_r(pp) * z, right);
+            prox_cal.heading = match field.filter(RelativeHeading::consistent) {
+                Some(f) => rc.heading + f.heading,
+                None => anchor,
+            };
+            if let Some(f) = field {
+                tracing::info!(
+                    segment = pp.name(),
+                    anchor_deg = anchor.to_degrees(),
+                    field_deg = (rc.heading + f.heading).to_degrees(),
+                    spread_deg = f.spread.to_degrees(),
+                    dip_diff_deg = f.dip_diff.to_degrees(),
+                    used = f.consistent(),
+                    "heading from the field"
+                );
+            }
         }
         // Distal frame: Y its long axis, Z the hinge axis carried over at the standing window.
         let z_d = ctx.rest_r(dp).transpose() * turn.transpose() * ctx.rest_r(pp) * z;

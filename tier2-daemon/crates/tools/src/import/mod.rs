@@ -17,6 +17,7 @@
 pub mod angles;
 pub mod calib;
 pub mod hinge;
+pub mod magnet;
 pub mod map;
 pub mod read;
 pub mod standing;
@@ -119,11 +120,16 @@ pub fn import(dir: &Path, map: &SensorMap) -> Result<Imported> {
             "no window with every sensor quiet: the quietest is taken as the standing pose"
         );
     }
+    let mags: BTreeMap<BodyPart, Vec<Option<Vector3<f64>>>> = logs
+        .iter()
+        .map(|l| (l.entry.part, l.rows.iter().map(|r| r.mag.map(v3)).collect()))
+        .collect();
     let inputs: Vec<calib::Input> = logs
         .iter()
         .map(|l| calib::Input {
             entry: &l.entry,
             track: &tracks[&l.entry.part],
+            mag: Some(mags[&l.entry.part].as_slice()),
         })
         .collect();
     let calibration = calib::calibrate(&inputs, standing.range.clone());
