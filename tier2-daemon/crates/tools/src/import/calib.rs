@@ -42,6 +42,10 @@ pub struct HingeReport {
     pub heading: f64,
     /// Share of the relative rate along the axis.
     pub on_axis: f64,
+    /// Flexion excursion (5th to 95th percentile), rad.
+    pub excursion: f64,
+    /// Whether the distal heading was taken from the magnetometers instead.
+    pub from_field: bool,
 }
 
 /// The calibration of every mapped segment.
@@ -75,13 +79,28 @@ fn perpendicular(v: Vector3<f64>, axis: Vector3<f64>) -> Option<Vector3<f64>> {
 /// The 5th + 95th percentile of `x` (finite values); > 0 when the series goes further up
 /// than down from zero.
 pub fn skew_sign(x: &[f64]) -> f64 {
+    tails(x).map_or(0.0, |(lo, hi)| lo + hi)
+}
+
+/// The 5th and 95th percentiles of the finite values of `x`.
+fn tails(x: &[f64]) -> Option<(f64, f64)> {
     let mut v: Vec<f64> = x.iter().copied().filter(|a| a.is_finite()).collect();
     if v.is_empty() {
-        return 0.0;
+        return None;
     }
     v.sort_by(f64::total_cmp);
     let at = |p: f64| v[((v.len() - 1) as f64 * p).round() as usize];
-    at(0.05) + at(0.95)
+    Some((at(0.05), at(0.95)))
+}
+
+/// Least flexion excursion (5th to 95th percentile) over the recording under which the hinge
+/// fit's relative heading is taken over the magnetometers': 30°, half a walking knee's
+/// (Perry, Gait Analysis, 1992: ~60° in swing), twice a walking elbow's. A-priori.
+pub const MIN_HINGE_EXCURSION: f64 = 30.0 * std::f64::consts::PI / 180.0;
+
+/// The 95th less the 5th percentile of `x` (finite values), 0 when empty.
+pub fn excursion(x: &[f64]) -> f64 {
+    tails(x).map_or(0.0, |(lo, hi)| hi - lo)
 }
 
 /// Signed sagittal angle of the distal long axis `yd` in a proximal frame (X anterior, Y up):
@@ -248,6 +267,8 @@ pub fn calibrate(inputs: &[Input<'_>], standing: Range<usize>) -> Calibration {
             HingeReport {
                 heading: fit.heading,
                 on_axis: fit.on_axis,
+                excursion: 0.0,
+                from_field: false,
             },
         );
         let y_d = ctx.long(dp);
@@ -275,6 +296,20 @@ pub fn calibrate(inputs: &[Input<'_>], standing: Range<usize>) -> Calibration {
         if skew_sign(&flex) < 0.0 {
             z = -z;
         }
+        // The distal heading relative to the proximal: the hinge fit's where the hinge moved
+        // enough to define it, else the field's where it is one field (an elbow in walking
+        // bends by ~15°: its axis is found, its heading about the long axis barely is).
+        let dist_field = ctx.field_heading(pp, dp);
+        let dist_heading =
+            match dist_field.filter(|f| f.consistent() && excursion(&flex) < MIN_HINGE_EXCURSION) {
+                Some(f) => f.heading,
+                None => fit.heading,
+            };
+        if let Some(h) = cal.hinges.get_mut(&dp) {
+            h.excursion = excursion(&flex);
+            h.from_field = dist_heading != fit.heading;
+        }
+        let turn = rz(dist_heading);
         prox_cal.mount = frame(z);
         // Proximal heading: from the field where it is one field for root and limb, else its
         // hinge axis along the root's right at the standing window.
@@ -306,7 +341,7 @@ pub fn calibrate(inputs: &[Input<'_>], standing: Range<usize>) -> Calibration {
         let z_d = perpendicular(z_d, y_d).unwrap_or_else(|| any_perpendicular(y_d));
         let dist_cal = SegmentCal {
             mount: Matrix3::from_columns(&[y_d.cross(&z_d), y_d, z_d]),
-            heading: prox_cal.heading + fit.heading,
+            heading: prox_cal.heading + dist_heading,
         };
         cal.segments.insert(pp, prox_cal);
         cal.segments.insert(dp, dist_cal);

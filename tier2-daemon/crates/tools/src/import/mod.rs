@@ -188,6 +188,8 @@ pub fn import_command(dir: &Path, map: &Path, angles_out: Option<&Path>) -> Resu
             segment = part.name(),
             heading_deg = h.heading.to_degrees(),
             on_axis = h.on_axis,
+            excursion_deg = h.excursion.to_degrees(),
+            heading_from_field = h.from_field,
             "hinge fit"
         );
     }
