@@ -22,6 +22,7 @@ use sim_bus::{Garment, GarmentConfig};
 
 use super::joint_errors::{JointAngleErrors, Sums};
 use super::root_score::{RootScore, RootScorer, SHINS};
+use super::wobble::{heel_strikes, Wobble};
 use super::{run_garment, to_quaternion, GarmentOptions, MotionChoice};
 use tier2_pipeline::config::{SensorPlacement, SuitConfig};
 use tier2_pipeline::Pipeline;
@@ -39,6 +40,9 @@ pub enum MountingChoice {
     /// As `random`, and slipping on the segments after the body calibration, each board at a
     /// rate up to 3°/min about a random axis (sim-bus `Slipping`).
     RandomSlipping,
+    /// As `random`, and each board ringing on its soft tissue after every heel strike of the
+    /// walk (damped 15 Hz turns of 0.3–1.8°, [`super::wobble`]); other motions as `random`.
+    RandomWobbling,
 }
 
 /// The wearer and the mounts (`--wearer-height`, `--mounting`).
@@ -58,6 +62,7 @@ struct MountedBox {
     seed: u64,
     spec: MountingSpec,
     slip: Option<SlipSpec>,
+    wobble: Option<Wobble>,
 }
 
 impl Motion for MountedBox {
@@ -65,7 +70,7 @@ impl Motion for MountedBox {
         self.inner.body_count()
     }
     fn body(&self, body: usize, t: f64) -> BodyState {
-        match self.slip {
+        let s = match self.slip {
             Some(spec) => Slipping {
                 motion: &*self.inner,
                 seed: self.seed,
@@ -73,6 +78,10 @@ impl Motion for MountedBox {
             }
             .body(body, t),
             None => self.inner.body(body, t),
+        };
+        match &self.wobble {
+            Some(w) => w.apply(body, t, s),
+            None => s,
         }
     }
     fn default_mount(&self, body: usize) -> Mount {
@@ -94,8 +103,15 @@ impl BodyOptions {
     pub fn motion(&self, choice: MotionChoice, seed: u64) -> Option<Box<dyn Motion>> {
         let wearer = self.wearer(seed);
         let w = wearer.unwrap_or_else(|| Wearer::mean(1.75));
+        let mut strikes = Vec::new();
         let inner: Box<dyn Motion> = match (choice, wearer) {
-            (MotionChoice::Walk, _) => Box::new(Walk::for_wearer(&w)),
+            (MotionChoice::Walk, _) => {
+                let walk = Walk::for_wearer(&w);
+                if self.mounting == MountingChoice::RandomWobbling {
+                    strikes = heel_strikes(&walk, walk.duration());
+                }
+                Box::new(walk)
+            }
             (MotionChoice::BodyCalibration, _) => Box::new(BodyCalibrationPoses::for_wearer(&w)),
             (MotionChoice::Exercises, _) => Box::new(Exercises::for_wearer(&w)),
             (MotionChoice::Natural, Some(w)) => Box::new(sim_bus::motions::FullBodySequence {
@@ -117,11 +133,14 @@ impl BodyOptions {
             .then(SlipSpec::default);
         Some(match self.mounting {
             MountingChoice::Nominal => inner,
-            MountingChoice::Random | MountingChoice::RandomSlipping => Box::new(MountedBox {
+            MountingChoice::Random
+            | MountingChoice::RandomSlipping
+            | MountingChoice::RandomWobbling => Box::new(MountedBox {
                 inner,
                 seed,
                 spec: MountingSpec::default(),
                 slip,
+                wobble: (!strikes.is_empty()).then_some(Wobble { strikes, seed }),
             }),
         })
     }
@@ -130,7 +149,9 @@ impl BodyOptions {
     pub fn truth(&self, choice: MotionChoice, seed: u64) -> Option<Box<dyn Motion>> {
         BodyOptions {
             mounting: match self.mounting {
-                MountingChoice::RandomSlipping => MountingChoice::Random,
+                MountingChoice::RandomSlipping | MountingChoice::RandomWobbling => {
+                    MountingChoice::Random
+                }
                 m => m,
             },
             ..*self
@@ -492,6 +513,9 @@ pub fn body_report(run: &BodyRun) -> Result<BodyReport> {
             MountingChoice::Nominal => "nominal",
             MountingChoice::Random => "random (up to 30°)",
             MountingChoice::RandomSlipping => "random (up to 30°), slipping (up to 3°/min)",
+            MountingChoice::RandomWobbling => {
+                "random (up to 30°), soft-tissue wobble after heel strikes"
+            }
         },
         stages,
         root: root.map(|r| r.score()),

@@ -23,6 +23,7 @@ pub mod joint_errors;
 pub mod motion;
 pub mod root_score;
 pub mod summary;
+pub mod wobble;
 
 use anyhow::{Context, Result};
 use fusion::body::{Body, Segment};
