@@ -184,3 +184,51 @@ fn bad_maps_and_csvs_are_named_with_file_and_line() {
     // Nothing to write.
     fails_with(&["import", SLICE, "--map", MAP], "nothing to write");
 }
+
+/// The left hip's offset-removed RMSE of an import of `d` against the slice's truth.
+fn left_hip_ormse(d: &Path, tag: &str) -> f64 {
+    let out = dir().join(format!("{tag}.csv"));
+    ok(&["import", s(d), "--map", MAP, "--angles", s(&out)]);
+    let (_, est) = table(&std::fs::read_to_string(&out).unwrap());
+    assert!(est.iter().flatten().all(|v| v.is_finite()), "{tag}");
+    let (_, truth) = table(&gunzip(&Path::new(SLICE).join("truth.csv.gz")));
+    let offset = est
+        .iter()
+        .position(|r| (r[0] - truth[0][0]).abs() < 1e-6)
+        .unwrap();
+    errors(&est[offset..offset + truth.len()], &truth, 3).0
+}
+
+/// Headings come from the magnetometers only where the field is one field (docs/body.md,
+/// step 3): a left thigh without a magnetometer, or with its field turned by up to 120° along
+/// the recording (a disturbance), still imports, through the body's anchor, within the same
+/// bound as the undisturbed recording.
+#[test]
+fn an_absent_or_disturbed_magnetometer_never_breaks_the_import() {
+    let file = "imu_left_thigh.csv";
+    let none = edited_copy("no_mag", file, |text| {
+        text.lines()
+            .map(|l| l.split(',').take(7).collect::<Vec<_>>().join(",") + "\n")
+            .collect()
+    });
+    let bent = edited_copy("bent_mag", file, |text| {
+        let n = text.lines().count() as f64;
+        text.lines()
+            .enumerate()
+            .map(|(i, l)| {
+                let mut f: Vec<String> = l.split(',').map(str::to_string).collect();
+                if i > 0 {
+                    let a = (120.0 * i as f64 / n).to_radians();
+                    let (x, y): (f64, f64) = (f[7].parse().unwrap(), f[8].parse().unwrap());
+                    f[7] = (x * a.cos() - y * a.sin()).to_string();
+                    f[8] = (x * a.sin() + y * a.cos()).to_string();
+                }
+                f.join(",") + "\n"
+            })
+            .collect()
+    });
+    for (d, tag) in [(none, "no_mag"), (bent, "bent_mag")] {
+        let e = left_hip_ormse(&d, tag);
+        assert!(e < 4.5, "{tag}: left hip offset-removed RMSE {e:.2}°");
+    }
+}
