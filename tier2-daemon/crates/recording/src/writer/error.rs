@@ -13,15 +13,17 @@ pub enum RecordError {
         /// Why.
         source: std::io::Error,
     },
-    /// A rotating recording's numbers are used up ([`super::series::MAX_SERIES_NUMBER`]).
+    /// A rotating recording's numbers are used up (`MAX_SERIES_NUMBER`).
     #[error(
-        "cannot start the next file of {}: its numbers are used up (the highest allowed, {}, \
-         is taken); move the numbered files away",
-        base.display(), super::series::MAX_SERIES_NUMBER
+        "cannot start the next file of {}: its numbers are used up (the highest allowed, \
+         {highest}, is taken); move the numbered files away",
+        base.display()
     )]
     SeriesFull {
         /// The series' base name.
         base: PathBuf,
+        /// The highest number a series file takes.
+        highest: usize,
     },
     /// The MCAP writer failed (usually an I/O error: a full disk, a removed device).
     #[error("cannot {what} {}: {source}", path.display())]

@@ -169,6 +169,7 @@ impl Recorder {
         } else {
             let n = next_number(path, 0).ok_or_else(|| RecordError::SeriesFull {
                 base: path.to_path_buf(),
+                highest: MAX_SERIES_NUMBER,
             })?;
             numbered(path, n)
         };
@@ -301,6 +302,7 @@ impl Recorder {
             .unwrap_or(0);
         let n = next_number(&self.base, last).ok_or_else(|| RecordError::SeriesFull {
             base: self.base.clone(),
+            highest: MAX_SERIES_NUMBER,
         })?;
         let next = numbered(&self.base, n);
         let writer = open_writer(&next, true, self.free_space)?;

@@ -5,7 +5,10 @@ use plotters::prelude::*;
 
 use tier2_recording::reader::{self, OrientationTrack};
 
-use super::{DrawResult, LIMB_FIGURE_SIZE};
+use super::draw::DrawResult;
+
+/// Size of a limb-vector figure, px.
+pub const LIMB_FIGURE_SIZE: (u32, u32) = (1000, 700);
 
 /// The true sample at each estimate's time (truth is recorded at the estimates' times; the
 /// nearest one is taken otherwise).

@@ -13,6 +13,7 @@
 //!   ([`fusion::body::Body`]) when the scene was not recorded; the floor and a nominal head
 //!   drawn, the axes fitted to the figures at one scale both ways ([`stick::panel_axes`]).
 
+mod draw;
 mod limb;
 pub mod stick;
 
@@ -28,12 +29,8 @@ use stick::{drawn, nearest, recomputed, stick_figure};
 use tier2_pipeline::config::SuitConfig;
 use tier2_recording::reader::{self, Recording, Want};
 
-/// Size of a limb-vector figure, px.
-pub const LIMB_FIGURE_SIZE: (u32, u32) = (1000, 700);
-/// Size of a stick-figure figure, px.
-pub const STICK_FIGURE_SIZE: (u32, u32) = (1000, 560);
-
-type DrawResult<T> = std::result::Result<T, Box<dyn std::error::Error + Send + Sync>>;
+pub use limb::LIMB_FIGURE_SIZE;
+pub use stick::STICK_FIGURE_SIZE;
 
 fn draw_err(path: &Path, e: impl std::fmt::Display) -> anyhow::Error {
     anyhow::anyhow!("cannot draw {}: {e}", path.display())

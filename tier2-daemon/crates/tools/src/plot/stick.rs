@@ -11,9 +11,11 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use tier2_recording::reader::{OrientationTrack, SceneFrame};
 
-use super::{DrawResult, STICK_FIGURE_SIZE};
+use super::draw::DrawResult;
 use crate::alignments::Alignments;
 
+/// Size of a stick-figure figure, px.
+pub const STICK_FIGURE_SIZE: (u32, u32) = (1000, 560);
 /// Radius of the head drawn over the neck, m (a nominal head: the garment has no sensor
 /// there; Winter's head and neck, 0.182 H, is ~0.32 m for a 1.75-m wearer).
 pub const HEAD_RADIUS: f32 = 0.11;
