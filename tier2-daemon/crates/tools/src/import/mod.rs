@@ -194,12 +194,10 @@ pub fn import_command(dir: &Path, map: &Path, angles_out: Option<&Path>) -> Resu
         );
     }
     if let Some(p) = angles_out {
-        let f =
-            std::fs::File::create(p).with_context(|| format!("cannot create {}", p.display()))?;
-        let mut w = std::io::BufWriter::new(f);
+        // Through the safe-write path: a partial file never takes the name.
+        let mut w = tier2_recording::atomic_file::Output::create(p)?;
         write_angles(&im, &mut w).with_context(|| format!("cannot write {}", p.display()))?;
-        w.flush()
-            .with_context(|| format!("cannot write {}", p.display()))?;
+        w.commit()?;
     }
     Ok(im)
 }
