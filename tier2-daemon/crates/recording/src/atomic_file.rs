@@ -8,7 +8,7 @@
 //! The temporary name carries the whole target name and the process id, so two commands
 //! writing `a.csv` and `a.bvh` at once never share one, and it is created new: a file or
 //! symlink planted under that name is removed (never followed) before it is made. Every
-//! command that writes a file goes through here (export, plot, calibrate, fuse, joint).
+//! command that writes a file goes through here (export, plot, calibrate, fuse, joint, import).
 
 use std::fs::{File, OpenOptions};
 use std::io::{BufWriter, Write};
