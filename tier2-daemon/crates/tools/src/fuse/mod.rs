@@ -82,6 +82,29 @@ pub struct Timing {
     pub period: f64,
 }
 
+impl Timing {
+    /// The filters' samples of `rows` with these time steps; magnetometer readings only with
+    /// `magnetometer` (an import fuses 6-axis whatever the logs hold).
+    pub fn samples(&self, rows: &[ImuRow], magnetometer: bool) -> Vec<ImuSample> {
+        rows.iter()
+            .zip(&self.dt)
+            .map(|(r, &dt)| ImuSample {
+                dt,
+                gyro: r.gyro,
+                accel: r.accel,
+                compass: None,
+                mag: r.mag.filter(|_| magnetometer),
+            })
+            .collect()
+    }
+
+    /// The rows of each stretch between gaps (the filter restarts at each), of `n` rows.
+    pub fn stretches(&self, n: usize) -> impl Iterator<Item = std::ops::Range<usize>> + '_ {
+        let ends = self.starts[1..].iter().copied().chain(std::iter::once(n));
+        self.starts.iter().zip(ends).map(|(&a, b)| a..b)
+    }
+}
+
 /// Time steps from the time column `column` (or `rate_hz`), checked: times must increase, a
 /// given rate must agree with them ([`time::check_rate`]), a bare `t` must give a plausible
 /// rate ([`time::check_plausible`]), and the nominal period must be one the filters can
@@ -186,22 +209,10 @@ pub fn orientations(
         }
     }
     let timing = timing(rows, options.rate_hz, column)?;
-    let samples: Vec<ImuSample> = rows
-        .iter()
-        .zip(&timing.dt)
-        .map(|(r, &dt)| ImuSample {
-            dt,
-            gyro: r.gyro,
-            accel: r.accel,
-            compass: None,
-            mag: r.mag,
-        })
-        .collect();
+    let samples = timing.samples(rows, true);
     let mut out = vec![UnitQuaternion::identity(); rows.len()];
-    let mut ends = timing.starts[1..].to_vec();
-    ends.push(rows.len());
     let mut refused = 0usize;
-    for (&a, &b) in timing.starts.iter().zip(&ends) {
+    for std::ops::Range { start: a, end: b } in timing.stretches(rows.len()) {
         match (options.offline, options.filter) {
             (true, FilterChoice::Quaternion(c)) => {
                 let mut f = fusion::QuaternionFilter::new(c).unwrap_or_default();

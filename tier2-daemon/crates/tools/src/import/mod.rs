@@ -27,7 +27,7 @@ use std::io::Write;
 use std::path::Path;
 
 use anyhow::{bail, Context, Result};
-use fusion::{ImuSample, QuaternionConfig, QuaternionFilter};
+use fusion::{QuaternionConfig, QuaternionFilter};
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
 pub use map::{BodyPart, SensorMap};
@@ -66,23 +66,11 @@ fn orientations(log: &read::SensorLog) -> Result<Vec<Matrix3<f64>>> {
     let (rows, path) = (&log.rows, &log.path);
     let timing =
         timing(rows, None, log.time.as_ref()).with_context(|| format!("in {}", path.display()))?;
-    let samples: Vec<ImuSample> = rows
-        .iter()
-        .zip(&timing.dt)
-        .map(|(r, &dt)| ImuSample {
-            dt,
-            gyro: r.gyro,
-            accel: r.accel,
-            compass: None,
-            mag: None,
-        })
-        .collect();
+    let samples = timing.samples(rows, false);
     let mut q = vec![UnitQuaternion::identity(); rows.len()];
-    let mut ends = timing.starts[1..].to_vec();
-    ends.push(rows.len());
-    for (&a, &b) in timing.starts.iter().zip(&ends) {
+    for r in timing.stretches(rows.len()) {
         let mut f = QuaternionFilter::new(QuaternionConfig::default()).unwrap_or_default();
-        fusion::quaternion::smooth(&mut f, &samples[a..b], &mut q[a..b]);
+        fusion::quaternion::smooth(&mut f, &samples[r.clone()], &mut q[r]);
     }
     Ok(q.iter()
         .map(|q| q.cast::<f64>().to_rotation_matrix().into_inner())
